@@ -1,0 +1,25 @@
+import numpy as np
+import pytest
+
+from tripend_pin import CartPendulum, Parameters
+
+
+@pytest.fixture(scope="session")
+def robot():
+    return CartPendulum.default()
+
+
+@pytest.fixture(scope="session")
+def experimental():
+    return CartPendulum.from_parameters(Parameters.preset("experimental"))
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261215)
+
+
+def random_state(rng, n_links, scale=np.pi, speed=3.0):
+    q = np.concatenate([[rng.uniform(-0.5, 0.5)], rng.uniform(-scale, scale, n_links)])
+    v = rng.uniform(-speed, speed, n_links + 1)
+    return q, v

@@ -1,0 +1,193 @@
+"""URDF generation, parameter round trips, foreign URDFs and refused inputs."""
+
+import math
+import re
+import numpy as np
+import pytest
+
+from tripend_pin import CartPendulum, ParameterError, Parameters, URDFError, generate_urdf
+from tripend_pin.model import DEFAULT_URDF
+from tripend_pin.urdf import example_robot_data_urdf, normalize_urdf
+
+from closed_form import chain_terms
+from conftest import random_state
+
+PI = repr(math.pi)
+
+
+def erd_urdf(name):
+    return example_robot_data_urdf(name)
+
+
+def test_bundled_urdf_is_the_generated_default():
+    assert DEFAULT_URDF.read_text() == generate_urdf(Parameters.preset("adjusted"))
+    robot = CartPendulum.from_urdf(DEFAULT_URDF)
+    assert robot.parameters.allclose(Parameters.preset("adjusted"))
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5])
+def test_parameter_roundtrip_exact(n, rng):
+    p = Parameters(l=rng.uniform(0.1, 1, n), a=rng.uniform(0.01, 0.1, n), m=rng.uniform(0.1, 2, n),
+                   J=rng.uniform(1e-3, 1e-1, n), d=rng.uniform(0, 0.1, n), m0=rng.uniform(0.5, 3),
+                   d0=rng.uniform(0, 1), g=9.80665, x_max=0.7, v_max=3.0, u_max=40.0, f_max=120.0)
+    back = CartPendulum.from_parameters(p).parameters
+    assert back.allclose(p, rtol=1e-12)
+
+
+def _variant(text, old, new, count=1):
+    assert text.count(old) >= count, old
+    return text.replace(old, new, count)
+
+
+def _variants():
+    base = generate_urdf(Parameters.preset("adjusted"))
+    p = Parameters.preset("adjusted")
+    yield "base", base
+    yield "flipped_axis", _variant(base, '<child link="link_2"/><origin xyz="0 0 0.319"/><axis xyz="0 -1 0"/>',
+                                   '<child link="link_2"/><origin xyz="0 0 0.319"/><axis xyz="0 1 0"/>')
+    yield "axial_offset", _variant(base, '<origin xyz="0 0 0.319"/>', '<origin xyz="0 0.07 0.319"/>')
+    # link 2 frame turned upside down: its geometry is expressed along -z
+    t = _variant(base, '<origin xyz="0 0 0.319"/><axis xyz="0 -1 0"/>', f'<origin xyz="0 0 0.319" rpy="0 {PI} 0"/><axis xyz="0 -1 0"/>')
+    t = _variant(t, f'<origin xyz="0 0 {p.a[1]!r}"/><mass', f'<origin xyz="0 0 {-p.a[1]!r}"/><mass')
+    t = _variant(t, '<parent link="link_2"/><child link="link_3"/><origin xyz="0 0 0.419"/>',
+                 '<parent link="link_2"/><child link="link_3"/><origin xyz="0 0 -0.419" rpy="0 ' + PI + ' 0"/>')
+    yield "rotated_frame", t
+    # whole chain hangs at zero joint angles
+    yield "hanging_zero", _variant(base, '<child link="link_1"/><origin xyz="0 0 0.0"/>',
+                                   f'<child link="link_1"/><origin xyz="0 0 0.0" rpy="0 {PI} 0"/>')
+    # cart axis reversed: x_c now measured along world -x
+    yield "reversed_cart", _variant(base, '<axis xyz="1 0 0"/>', '<axis xyz="-1 0 0"/>')
+    yield "continuous_as_revolute", base.replace('type="continuous">', 'type="revolute">\n    <limit lower="-100" upper="100" effort="0" velocity="0"/>')
+
+
+@pytest.mark.parametrize("name,text", list(_variants()), ids=[v[0] for v in _variants()])
+def test_urdf_variants_give_the_same_absolute_dynamics(name, text, tmp_path, rng):
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text)
+    robot = CartPendulum.from_urdf(path)
+    ref = Parameters.preset("adjusted")
+    assert robot.parameters.allclose(ref, rtol=1e-9, atol=1e-12)
+    for _ in range(20):
+        q, v = random_state(rng, 3)
+        M, C, D, g = chain_terms(ref, q, v)
+        assert np.allclose(robot.mass_matrix(q), M, rtol=1e-10, atol=1e-12)
+        assert np.allclose(robot.coriolis_matrix(q, v), C, rtol=1e-10, atol=1e-12)
+        assert np.allclose(robot.gravity(q), g, rtol=1e-10, atol=1e-12)
+        assert np.allclose(robot.damping_matrix(), D, rtol=1e-10, atol=1e-12)
+    if name == "hanging_zero":
+        assert np.allclose(np.cos(robot.phi), -1.0)
+    if name == "flipped_axis":
+        assert list(robot.signs) == [1, -1, 1]
+
+
+def test_example_robot_data_double_pendulum_on_default_cart(rng):
+    path = erd_urdf("double_pendulum_description/urdf/double_pendulum_simple.urdf")
+    robot = CartPendulum.from_urdf(path)
+    assert robot.n_links == 2
+    # That file's own inertial data (axis +x, offsets along x, tip on a fixed joint):
+    default_cart = Parameters.__dataclass_fields__["m0"].default
+    p = Parameters(l=(0.1, 0.2), a=(0.05, 0.1), m=(0.2, 0.3), J=(0.000177083, 0.001015625), d=(0.05, 0.05),
+                   m0=default_cart + 0.1, d0=Parameters.__dataclass_fields__["d0"].default)  # base_link rides on the cart
+    assert robot.parameters.allclose(p, rtol=1e-12)
+    for _ in range(50):
+        q, v = random_state(rng, 2)
+        M, C, D, g = chain_terms(p, q, v)
+        assert np.allclose(robot.mass_matrix(q), M, rtol=1e-12, atol=1e-15)
+        assert np.allclose(robot.gravity(q), g, rtol=1e-12, atol=1e-15)
+        assert np.allclose(robot.coriolis_matrix(q, v), C, rtol=1e-12, atol=1e-15)
+    # eq. 1.7 reduced to two links, entry by entry at one state
+    q = np.array([0.0, 0.4, -0.3])
+    M = robot.mass_matrix(q)
+    k1 = 0.05 * 0.2 + 0.1 * 0.3
+    assert M[0, 1] == pytest.approx(-k1 * np.cos(0.4), rel=1e-12)
+    assert M[1, 2] == pytest.approx(0.1 * 0.1 * 0.3 * np.cos(0.7), rel=1e-12)
+    assert M[2, 2] == pytest.approx(0.001015625 + 0.3 * 0.1**2, rel=1e-12)
+
+
+# ---------------------------------------------------------------- refused URDFs
+BASE = generate_urdf(Parameters.preset("adjusted"))
+LINK = ('<link name="extra"><inertial><mass value="0.1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>'
+        '</inertial></link>')
+BAD_URDFS = {
+    "not_xml": ("<robot><link name='a'>", "not well-formed XML"),
+    "not_urdf": ("<sdf version='1.6'/>", "not a URDF"),
+    "branching": (BASE.replace("</robot>", LINK + '<joint name="extra_joint" type="continuous"><parent link="link_1"/>'
+                               '<child link="extra"/><axis xyz="0 -1 0"/></joint></robot>'), "branches at link 'link_1'"),
+    "non_parallel": (_variant(BASE, '<child link="link_2"/><origin xyz="0 0 0.319"/><axis xyz="0 -1 0"/>',
+                              '<child link="link_2"/><origin xyz="0 0 0.319"/><axis xyz="1 0 0"/>'), "joint 'joint_2' axis"),
+    "floating": (BASE.replace('type="prismatic"', 'type="floating"'), "joint 'cart_joint' is of type 'floating'"),
+    "missing_inertial": (re.sub(r'(<link name="link_2">\s*)<inertial>.*?</inertial>', r"\1", BASE, flags=re.S),
+                         "link 'link_2'"),
+    "negative_mass": (BASE.replace('<mass value="0.852"/>', '<mass value="-0.852"/>'), "link 'link_2' has a negative"),
+    "non_psd_inertia": (BASE.replace('ixx="0.024" ixy="0"', 'ixx="0.024" ixy="0.5"', 1), "not positive semi-definite"),
+    "second_prismatic": (BASE.replace('<joint name="joint_3" type="continuous">', '<joint name="joint_3" type="prismatic">'),
+                         "joint 'joint_3' is prismatic"),
+    "tilted_cart": (BASE.replace('<axis xyz="1 0 0"/>', '<axis xyz="1 0 1"/>'), "cart joint 'cart_joint' is not horizontal"),
+    "com_off_line": (BASE.replace('<origin xyz="0 0 0.225"/><mass', '<origin xyz="0.03 0 0.225"/><mass'), "off the joint-to-joint line"),
+    "com_outside_link": (BASE.replace('<origin xyz="0 0 0.221"/><mass', '<origin xyz="0 0 0.5"/><mass'), "inside the link"),
+    "unknown_link": (BASE.replace('<parent link="link_2"/>', '<parent link="link_9"/>'), "unknown parent link 'link_9'"),
+    "no_revolute": ('<robot name="r"><link name="w"/><link name="c"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0"'
+                    ' iyy="1" iyz="0" izz="1"/></inertial></link><joint name="j" type="prismatic"><parent link="w"/>'
+                    '<child link="c"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+                    "no revolute joint"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_URDFS))
+def test_bad_urdf_refused_with_named_problem(case, tmp_path):
+    text, message = BAD_URDFS[case]
+    path = tmp_path / f"{case}.urdf"
+    path.write_text(text)
+    with pytest.raises(URDFError, match=re.escape(message)):
+        CartPendulum.from_urdf(path)
+
+
+def test_missing_file_and_vertical_axis(tmp_path):
+    with pytest.raises(URDFError, match="not found"):
+        CartPendulum.from_urdf(tmp_path / "nope.urdf")
+    text = erd_urdf("double_pendulum_description/urdf/double_pendulum_simple.urdf").read_text()
+    path = tmp_path / "vertical.urdf"
+    path.write_text(text.replace('xyz="1 0 0" />', 'xyz="0 0 1" />'))
+    with pytest.raises(URDFError, match="vertical axis"):
+        CartPendulum.from_urdf(path)
+
+
+def test_urdf_error_is_a_value_error():
+    assert issubclass(URDFError, ValueError)
+    with pytest.raises(ValueError):
+        normalize_urdf("<robot/>")
+
+
+# ---------------------------------------------------------------- refused parameters
+BAD_PARAMS = {
+    "negative_mass": ({"m": (-1, 1, 1)}, "mass m of link 1"),
+    "zero_length": ({"l": (0.3, 0.0, 0.4)}, "length l of link 2"),
+    "com_outside": ({"a": (0.221, 0.5, 0.185)}, "centre of mass of link 2"),
+    "zero_inertia": ({"J": (0.009, 0.024, 0.0)}, "inertia J of link 3"),
+    "negative_damping": ({"d": (0.1, -0.1, 0.0)}, "damping d of link 2"),
+    "length_mismatch": ({"m": (1.0, 1.0)}, "same length"),
+    "nan": ({"J": (np.nan, 0.1, 0.1)}, "must be finite"),
+    "cart_mass": ({"m0": 0.0}, "cart mass m0"),
+    "negative_limit": ({"x_max": -1.0}, "limit x_max"),
+    "unknown_field": ({"mass": 1.0}, "unknown parameter"),
+    "not_numbers": ({"l": ("a", "b", "c")}, "sequence of numbers"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_PARAMS))
+def test_bad_parameters_refused(case):
+    changes, message = BAD_PARAMS[case]
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        Parameters.preset("adjusted").replace(**changes)
+
+
+def test_unknown_preset():
+    with pytest.raises(ParameterError, match="unknown parameter preset"):
+        Parameters.preset("nominal")
+
+
+def test_scaled_and_dict_roundtrip():
+    p = Parameters.preset("experimental")
+    assert Parameters.from_dict(p.to_dict()) == p
+    s = p.scaled(mass=1.1, length=0.9)
+    assert np.allclose(s.m, np.array(p.m) * 1.1) and np.allclose(s.J, np.array(p.J) * 1.1 * 0.81)

@@ -1,0 +1,59 @@
+"""Argument validation shared by the whole package (private).
+
+All public functions convert their array arguments with these helpers, so that
+every error names the argument and gives the expected and actual shapes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .errors import NonFiniteError, ParameterError, ShapeError
+
+
+def as_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``value`` as a float64 array of exactly ``shape``.
+
+    Raises
+    ------
+    ShapeError
+        If the shape differs (the message names ``name``, expected and actual).
+    NonFiniteError
+        If any entry is NaN or infinite.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be numeric with shape {shape}, got {value!r:.80}") from exc
+    if arr.shape != shape:
+        raise ShapeError(f"{name} must have shape {shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} contains NaN or inf: {arr!r:.120}")
+    return arr
+
+
+def as_vector(name: str, value: Any, n: int) -> np.ndarray:
+    """Return ``value`` as a finite float64 vector of length ``n``."""
+    return as_array(name, value, (n,))
+
+
+def as_scalar(name: str, value: Any) -> float:
+    """Return ``value`` as a finite Python float."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be a real number, got {value!r:.80}") from exc
+    if not np.isfinite(out):
+        raise NonFiniteError(f"{name} must be finite, got {out}")
+    return out
+
+
+def positive(name: str, value: Any, *, strict: bool = True) -> float:
+    """Return ``value`` as a float that is > 0 (``strict``) or >= 0."""
+    out = as_scalar(name, value)
+    if (strict and out <= 0.0) or (not strict and out < 0.0):
+        bound = "> 0" if strict else ">= 0"
+        raise ParameterError(f"{name} must be {bound}, got {out}")
+    return out

@@ -1,0 +1,7 @@
+"""Feedback controllers (TV-LQR, balancing LQR, cascaded EIC).
+
+Every controller follows one protocol: ``force(t, x)`` returns the cart force
+[N] for the state ``x`` (shape (nx,), report order) at time ``t``, and, where
+the law is designed in cart acceleration, ``acceleration(t, x)`` returns the
+commanded cart acceleration [m/s^2].
+"""

@@ -1,0 +1,84 @@
+"""Exception hierarchy of tripend-pin.
+
+Every error raised on purpose by the package derives from :class:`TripendError`.
+Each specific class also derives from the builtin exception a caller would
+naturally catch (``ValueError``, ``RuntimeError``, ``OSError``), so that
+``except ValueError`` keeps working for code that does not know the package.
+
+=========================  ===========================================  ==================
+class                      raised for                                   builtin base
+=========================  ===========================================  ==================
+``ParameterError``         non-physical or inconsistent parameters      ``ValueError``
+``URDFError``              unreadable file, malformed XML, wrong         ``ValueError``
+                           topology, missing or invalid inertials
+``ShapeError``             array argument with the wrong shape          ``ValueError``
+``NonFiniteError``         NaN or inf in an array argument              ``ValueError``
+``DesignError``            a boundary value problem that did not        ``RuntimeError``
+                           converge (carries the solver result)
+``ControlError``           Riccati / LQR / CEIC failures, bad weights   ``ValueError``
+``SimulationError``        a simulation that cannot be run              ``RuntimeError``
+``TrajectoryFileError``    corrupted, truncated or foreign trajectory   ``ValueError``
+                           files
+=========================  ===========================================  ==================
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "TripendError",
+    "ParameterError",
+    "URDFError",
+    "ShapeError",
+    "NonFiniteError",
+    "DesignError",
+    "ControlError",
+    "SimulationError",
+    "TrajectoryFileError",
+]
+
+
+class TripendError(Exception):
+    """Root of every exception raised on purpose by tripend-pin."""
+
+
+class ParameterError(TripendError, ValueError):
+    """Physical parameters are non-physical or inconsistent."""
+
+
+class URDFError(TripendError, ValueError):
+    """A URDF file cannot be used as a planar pendulum on a cart."""
+
+
+class ShapeError(TripendError, ValueError):
+    """An array argument does not have the expected shape."""
+
+
+class NonFiniteError(TripendError, ValueError):
+    """An array argument contains NaN or infinite values."""
+
+
+class DesignError(TripendError, RuntimeError):
+    """A trajectory design (boundary value problem) failed.
+
+    Attributes
+    ----------
+    result : object or None
+        The unconverged result (e.g. a :class:`tripend_pin.design.Maneuver`),
+        when one exists, so that callers can inspect residuals.
+    """
+
+    def __init__(self, message: str, result: object | None = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+class ControlError(TripendError, ValueError):
+    """A controller cannot be built (bad weights, Riccati failure, no equilibrium)."""
+
+
+class SimulationError(TripendError, RuntimeError):
+    """A simulation cannot be run with the given settings."""
+
+
+class TrajectoryFileError(TripendError, ValueError):
+    """A trajectory file is corrupted, truncated, of another version or another robot."""

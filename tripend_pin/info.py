@@ -1,0 +1,52 @@
+"""Human-readable summary of a model: parameters, equilibria, linearisation."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .model import CartPendulum
+
+__all__ = ["equilibria", "describe"]
+
+
+def equilibria(robot: CartPendulum) -> list[dict]:
+    """All 2**n equilibria (each link up or down) with their open-loop stability.
+
+    Returns
+    -------
+    list of dict
+        ``{"name", "x", "eigenvalues", "max_real"}`` per equilibrium, with the
+        eigenvalues of ``A`` of the cart-acceleration model (:meth:`CartPendulum.linearize`)
+        at zero input.  The cart double integrator contributes two zero eigenvalues.
+    """
+    out = []
+    for combo in itertools.product((0.0, -np.pi), repeat=robot.n_links):
+        x = robot.upright_state()
+        x[1:robot.nq] = combo
+        A, _ = robot.linearize(x, 0.0)
+        eig = np.linalg.eigvals(A)
+        eig = eig[np.lexsort((eig.imag, -eig.real))]
+        name = "".join("U" if c == 0.0 else "D" for c in combo)
+        out.append({"name": name, "x": x, "eigenvalues": eig, "max_real": float(eig.real.max())})
+    return out
+
+
+def describe(robot: CartPendulum) -> str:
+    """Multi-line text summary of ``robot`` (used by ``tripend info``)."""
+    p = robot.parameters
+    lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "", "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]
+    for i in range(p.n_links):
+        lines.append(f"{i + 1:>4}  {p.l[i]:8.4f} {p.a[i]:8.4f} {p.m[i]:8.4f} {p.J[i]:10.5f} {p.d[i]:9.4f}")
+    lines += [
+        f"cart  m0 = {p.m0} kg, d0 = {p.d0} N s/m, g = {p.g} m/s^2",
+        f"limits  |x_c| <= {p.x_max} m, |x_c'| <= {p.v_max} m/s, |u| <= {p.u_max} m/s^2, |F| <= {p.f_max} N",
+        "",
+        "equilibria (U = link up, D = link down), eigenvalues of A (cart acceleration input):",
+    ]
+    for eq in equilibria(robot):
+        unstable = np.sum(eq["eigenvalues"].real > 1e-9)
+        eig = ", ".join(f"{z.real:+.3f}{z.imag:+.3f}j" if abs(z.imag) > 1e-9 else f"{z.real:+.3f}" for z in eq["eigenvalues"])
+        lines.append(f"  {eq['name']}: {unstable} unstable  [{eig}]")
+    return "\n".join(lines)
