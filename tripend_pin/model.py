@@ -121,6 +121,13 @@ class CartPendulum:
             raise URDFError(f"cannot read URDF file {path}: {exc}") from exc
         return cls(load_chain(text, str(path)), text, str(path))
 
+    @classmethod
+    def from_urdf_text(cls, text: str, source: str = "URDF text") -> "CartPendulum":
+        """Like :meth:`from_urdf` for URDF XML given as a string."""
+        if not isinstance(text, str):
+            raise URDFError(f"{source}: URDF text must be a string, got {type(text).__name__}")
+        return cls(load_chain(text, source), text, source)
+
     def with_parameters(self, **changes: Any) -> "CartPendulum":
         """Return a new robot built from a regenerated URDF with some parameters changed.
 
@@ -301,17 +308,26 @@ class CartPendulum:
         q, v = split_state(as_vector("x", x, self.nx))
         return self._linearize_acc(q, v, as_scalar("u", u))
 
+    def _internal_jac(self, q: np.ndarray, v: np.ndarray, u: float):
+        """Link accelerations and their Jacobians in absolute coordinates (no validation).
+
+        Returns ``(eta_dd (n,), d/dq (n, nq), d/dv (n, nq), d/du (n,))``.
+        """
+        ar, d = self._internal(self._pin_q(q), self._Tinv @ v, u, True)
+        L = self._T[1:, 1:]
+        nq = self.nq
+        return L @ ar, L @ d[:, :nq] @ self._Tinv, L @ d[:, nq:2 * nq] @ self._Tinv, L @ d[:, 2 * nq]
+
     def _linearize_acc(self, q: np.ndarray, v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         nq = self.nq
-        _, d = self._internal(self._pin_q(q), self._Tinv @ v, u, True)
-        L = self._T[1:, 1:]
+        _, dq, dv, du = self._internal_jac(q, v, u)
         A = np.zeros((self.nx, self.nx))
         A[:nq, nq:] = np.eye(nq)
-        A[nq + 1:, :nq] = L @ d[:, :nq] @ self._Tinv
-        A[nq + 1:, nq:] = L @ d[:, nq:2 * nq] @ self._Tinv
+        A[nq + 1:, :nq] = dq
+        A[nq + 1:, nq:] = dv
         B = np.zeros((self.nx, 1))
         B[nq, 0] = 1.0
-        B[nq + 1:, 0] = L @ d[:, 2 * nq]
+        B[nq + 1:, 0] = du
         return A, B
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:

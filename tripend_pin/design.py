@@ -1,0 +1,330 @@
+"""Manoeuvre design by a two-point boundary value problem (report section 2.1).
+
+The links' internal dynamics (eq. 2.9), ``eta'' = beta_f(eta, eta') + beta_g(eta) u(t, p)``
+with the cart acceleration ``u`` of a :class:`~tripend_pin.series.CartSeries`, is
+solved by :func:`scipy.integrate.solve_bvp` for the free series parameters ``p``
+with the analytic Jacobian (``fun_jac`` including d/dp) from Pinocchio's RNEA
+derivatives.  The solution is then polished by Newton's method on multiple
+shooting (variational equations, same analytic Jacobians) so that the
+feedforward ``u*(t)`` drives the full model onto the end state to near machine
+precision (eq. 2.11, :meth:`Maneuver.verify`).  docs/design.md has the details.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Sequence
+
+import numpy as np
+from scipy.integrate import solve_bvp, solve_ivp
+
+from ._validate import as_array, as_scalar, as_vector
+from .errors import DesignError
+from .maneuver import Maneuver
+from .model import CartPendulum
+from .series import CartSeries
+
+__all__ = ["design", "Maneuver"]
+
+
+def _node_terms(robot: CartPendulum, y: np.ndarray, u: np.ndarray, jac: bool):
+    """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,)."""
+    n, nq = robot.n_links, robot.nq
+    m = y.shape[1]
+    acc = np.empty((n, m))
+    dy = np.empty((n, 2 * n, m)) if jac else None
+    du = np.empty((n, m)) if jac else None
+    q = np.zeros(nq)
+    v = np.zeros(nq)
+    L = robot._T[1:, 1:]
+    for j in range(m):
+        q[1:] = y[:n, j]
+        v[1:] = y[n:, j]
+        if jac:
+            acc[:, j], dq, dv, du[:, j] = robot._internal_jac(q, v, float(u[j]))
+            dy[:, :n, j] = dq[:, 1:]
+            dy[:, n:, j] = dv[:, 1:]
+        else:
+            ar, _ = robot._internal(robot._pin_q(q), robot._Tinv @ v, float(u[j]), False)
+            acc[:, j] = L @ ar
+    return acc, dy, du
+
+
+class _Problem:
+    """The BVP of one design: right-hand side, Jacobians and boundary conditions."""
+
+    def __init__(self, robot: CartPendulum, series: CartSeries, ya: np.ndarray, yb: np.ndarray) -> None:
+        self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
+        self.n = robot.n_links
+
+    def fun(self, t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+        u = self.series.evaluate(t, p, 2)
+        acc, _, _ = _node_terms(self.robot, y, u, False)
+        return np.vstack([y[self.n:], acc])
+
+    def fun_jac(self, t: np.ndarray, y: np.ndarray, p: np.ndarray):
+        n, m, k = self.n, y.shape[1], len(p)
+        u = self.series.evaluate(t, p, 2)
+        _, dy, du = _node_terms(self.robot, y, u, True)
+        df_dy = np.zeros((2 * n, 2 * n, m))
+        df_dy[:n, n:, :] = np.eye(n)[:, :, None]
+        df_dy[n:] = dy
+        G = self.series.acceleration_jacobian(t)  # (m, k)
+        df_dp = np.zeros((2 * n, k, m))
+        df_dp[n:] = du[:, None, :] * G.T[None, :, :]
+        return df_dy, df_dp
+
+    def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.concatenate([ya - self.ya, yb - self.yb])
+
+    def bc_jac(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray):
+        N = 2 * self.n
+        I, Z = np.eye(N), np.zeros((N, N))
+        return np.vstack([I, Z]), np.vstack([Z, I]), np.zeros((2 * N, len(p)))
+
+    # ---- shooting with variational equations (polish)
+    def flow(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12):
+        """State at t1 from y0 at t0, with sensitivities d/dy0 (2n, 2n) and d/dp (2n, k)."""
+        N, k = 2 * self.n, len(p)
+        z0 = np.concatenate([y0, np.eye(N).ravel(), np.zeros(N * k)])
+        sol = solve_ivp(self._augmented_full, (t0, t1), z0, method="DOP853", args=(p,), rtol=rtol, atol=rtol)
+        if not sol.success:
+            raise DesignError(f"shooting integration failed: {sol.message}")
+        z = sol.y[:, -1]
+        return z[:N], z[N:N + N * N].reshape(N, N), z[N + N * N:].reshape(N, k)
+
+    def _augmented_full(self, t: float, z: np.ndarray, p: np.ndarray) -> np.ndarray:
+        n, N, k = self.n, 2 * self.n, len(p)
+        y = z[:N].reshape(N, 1)
+        u = self.series.evaluate(t, p, 2)
+        acc, dy, du = _node_terms(self.robot, y, u, True)
+        Fy = np.zeros((N, N))
+        Fy[:n, n:] = np.eye(n)
+        Fy[n:] = dy[:, :, 0]
+        Fp = np.zeros((N, k))
+        Fp[n:] = du[:, 0][:, None] * self.series.acceleration_jacobian(np.array([t]))
+        Phi = z[N:N + N * N].reshape(N, N)
+        Psi = z[N + N * N:].reshape(N, k)
+        return np.concatenate([y[n:, 0], acc[:, 0], (Fy @ Phi).ravel(), (Fy @ Psi + Fp).ravel()])
+
+
+def _polish(prob: _Problem, p: np.ndarray, sol, max_iter: int = 8, segment: float = 0.25) -> tuple[np.ndarray, float, int]:
+    """Newton's method on multiple shooting (segments of about ``segment`` s); returns (p, residual, iterations).
+
+    Unknowns: the states at the interior segment starts and p; the start state is
+    fixed.  The initial iterate comes from the collocation solution ``sol``.
+    Multiple shooting keeps the Newton steps well conditioned although the
+    internal dynamics are strongly unstable (growth rates of about 12 1/s).
+    """
+    T, N, k = prob.series.duration, 2 * prob.n, len(p)
+    m = max(1, int(np.ceil(T / segment)))
+    nodes = np.linspace(0.0, T, m + 1)
+    S = [prob.ya] + [np.asarray(sol(t), float) for t in nodes[1:-1]]
+
+    def residual(S, p):
+        R = np.zeros(m * N)
+        J = np.zeros((m * N, (m - 1) * N + k))
+        for i in range(m):
+            yT, Phi, Psi = prob.flow(nodes[i], nodes[i + 1], S[i], p)
+            target = prob.yb if i == m - 1 else S[i + 1]
+            R[i * N:(i + 1) * N] = yT - target
+            if i > 0:
+                J[i * N:(i + 1) * N, (i - 1) * N:i * N] = Phi
+            if i < m - 1:
+                J[i * N:(i + 1) * N, i * N:(i + 1) * N] = -np.eye(N)
+            J[i * N:(i + 1) * N, (m - 1) * N:] = Psi
+        return R, J
+
+    R, J = residual(S, p)
+    err = float(np.max(np.abs(R)))
+    it = 0
+    while err > 1e-10 and it < max_iter:
+        step = np.linalg.lstsq(J, R, rcond=None)[0]
+        S_new = [prob.ya] + [S[i] - step[(i - 1) * N:i * N] for i in range(1, m)]
+        p_new = p - step[(m - 1) * N:]
+        R_new, J_new = residual(S_new, p_new)
+        err_new = float(np.max(np.abs(R_new)))
+        it += 1
+        if not err_new < err:
+            break
+        S, p, R, J, err = S_new, p_new, R_new, J_new, err_new
+    return p, err, it
+
+
+def _two_sided(prob: _Problem, p: np.ndarray, t_grid: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, float]:
+    """Blend forward (from ya) and backward (from yb) integrations with a smoothstep weight."""
+    T = prob.series.duration
+
+    def rhs(t, y):
+        return prob.fun(np.array([t]), y[:, None], p)[:, 0]
+
+    fwd = solve_ivp(rhs, (0.0, T), prob.ya, method="DOP853", t_eval=t_grid, rtol=1e-12, atol=1e-12)
+    bwd = solve_ivp(rhs, (T, 0.0), prob.yb, method="DOP853", t_eval=t_grid[::-1], rtol=1e-12, atol=1e-12)
+    if not (fwd.success and bwd.success and fwd.y.shape == fallback.shape and bwd.y.shape == fallback.shape):
+        return fallback, float("nan")
+    yf, yb = fwd.y, bwd.y[:, ::-1]
+    s = t_grid / T
+    w = s * s * (3.0 - 2.0 * s)
+    return (1.0 - w) * yf + w * yb, float(np.max(np.abs(yf - yb)))
+
+
+def _initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    t = np.linspace(0.0, T, nodes)
+    s = t / T
+    return t, ya[:, None] * (1 - s) + yb[:, None] * s
+
+
+def design(
+    robot: CartPendulum,
+    duration: float,
+    eta0: Sequence[float] | np.ndarray,
+    eta_dot0: Sequence[float] | np.ndarray,
+    eta_T: Sequence[float] | np.ndarray,
+    eta_dot_T: Sequence[float] | np.ndarray,
+    *,
+    cart: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+    basis: str = "sine",
+    n_params: int | None = None,
+    guess: float | Sequence[float] | np.ndarray = 0.01,
+    nodes: int = 51,
+    tol: float = 1e-6,
+    max_nodes: int = 50000,
+    polish: bool = True,
+    allow_unconverged: bool = False,
+    periodic: bool | None = None,
+    initial: Maneuver | tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    name: str = "custom",
+) -> Maneuver:
+    """Design a manoeuvre of the links by solving the two-point BVP of eq. 2.9.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model used for the internal dynamics.
+    duration : float
+        T [s].
+    eta0, eta_dot0, eta_T, eta_dot_T : array_like, shape (n_links,)
+        Absolute link angles [rad] and rates [rad/s] at t = 0 and t = T.
+    cart : sequence of 4 float
+        Cart boundary conditions ``(x_c(0), x_c'(0), x_c(T), x_c'(T))``.
+    basis : {"sine", "cosine"}
+        Cart series (see :mod:`tripend_pin.series`).
+    n_params : int, optional
+        Number of free series coefficients; default ``2 n_links`` (as many as
+        boundary conditions minus states).
+    guess : float or array_like, shape (n_params,)
+        Initial guess of the free parameters.
+    nodes : int
+        Initial number of mesh nodes (linear interpolation of the boundary states).
+    tol : float
+        ``solve_bvp`` relative residual tolerance.
+    max_nodes : int
+        ``solve_bvp`` mesh limit.
+    polish : bool
+        Refine ``p`` by Newton's method on multiple shooting so that the forward
+        simulation meets the end state (recommended).
+    allow_unconverged : bool
+        Return the unconverged result (``success=False``) instead of raising.
+    periodic : bool, optional
+        Mark the manoeuvre as periodic (default: detected from the boundary
+        conditions, angles modulo 2 pi).
+    initial : Maneuver or tuple (t, y, p), optional
+        A previous solution used as the initial guess instead of ``guess`` and
+        the linear mesh: a Maneuver (its link trajectory rescaled in time to
+        ``duration``, and its parameters) or arrays ``t`` (m,), ``y`` (2 n_links, m)
+        on ``[0, duration]`` and ``p`` (n_params,).  The building block of
+        continuation (see :mod:`tripend_pin.maneuvers`).
+    name : str
+        Label stored with the result.
+
+    Returns
+    -------
+    Maneuver
+
+    Raises
+    ------
+    DesignError
+        If the BVP does not converge (``.result`` holds the unconverged manoeuvre).
+    """
+    if not isinstance(robot, CartPendulum):
+        raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    n = robot.n_links
+    T = as_scalar("duration", duration)
+    if not T > 0:
+        raise DesignError(f"duration must be > 0, got {T}")
+    ya = np.concatenate([as_vector("eta0", eta0, n), as_vector("eta_dot0", eta_dot0, n)])
+    yb = np.concatenate([as_vector("eta_T", eta_T, n), as_vector("eta_dot_T", eta_dot_T, n)])
+    cart = as_vector("cart", cart, 4)
+    k = 2 * n if n_params is None else int(n_params)
+    if k != 2 * n:
+        raise DesignError(f"n_params must equal 2 * n_links = {2 * n} (boundary conditions minus states), got {k}")
+    if isinstance(initial, Maneuver):
+        if initial.robot.n_links != n or initial.p.size != k:
+            raise DesignError("initial manoeuvre has another number of links or parameters")
+        t_init = np.linspace(0.0, T, max(int(nodes), 3))
+        X = initial.states(t_init * initial.duration / T)
+        scale = initial.duration / T
+        initial = (t_init, np.vstack([X[:, 1:n + 1].T, X[:, n + 2:].T * scale]), initial.p)
+    if initial is not None:
+        t_init = np.asarray(initial[0], float)
+        y_init = as_array("initial y", initial[1], (2 * n, t_init.size))
+        p0 = as_vector("initial p", initial[2], k)
+    else:
+        p0 = np.full(k, float(guess)) if np.ndim(guess) == 0 else as_vector("guess", guess, k)
+    series = CartSeries(basis, T, k, *map(float, cart))
+    if int(nodes) < 3:
+        raise DesignError(f"nodes must be >= 3, got {nodes}")
+    prob = _Problem(robot, series, ya, yb)
+    t_mesh, y_mesh = _initial_mesh(ya, yb, T, int(nodes)) if initial is None else (t_init, y_init)
+    t_start = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):
+            res = solve_bvp(prob.fun, prob.bc, t_mesh, y_mesh, p=p0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
+                            tol=tol, max_nodes=max_nodes)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"solve_bvp failed: {exc}") from exc
+    t_bvp = time.perf_counter() - t_start
+    p = np.asarray(res.p, float)
+    bc_res = prob.bc(res.sol(0.0), res.sol(T), p)
+    stats: dict[str, Any] = {
+        "status": int(res.status), "niter": int(res.niter), "nodes": int(res.x.size),
+        "max_rms_residual": float(np.max(res.rms_residuals)), "bc_residual": float(np.max(np.abs(bc_res))),
+        "bvp_time": t_bvp, "polish_iterations": 0, "shooting_residual": float("nan"),
+    }
+    success = bool(res.success) and np.all(np.isfinite(p))
+    message = str(res.message)
+    if success and polish:
+        t0 = time.perf_counter()
+        try:
+            p_pol, err, it = _polish(prob, p, res.sol)
+        except DesignError as exc:
+            p_pol, err, it = p, float("inf"), 0
+            message += f"; polish failed ({exc})"
+        stats.update(polish_iterations=it, shooting_residual=err, polish_time=time.perf_counter() - t0)
+        if err < 1e-6:
+            p = p_pol
+        else:
+            message += f"; polish did not converge (shooting residual {err:.3g})"
+    settings = {
+        "duration": T, "eta0": ya[:n].tolist(), "eta_dot0": ya[n:].tolist(), "eta_T": yb[:n].tolist(),
+        "eta_dot_T": yb[n:].tolist(), "cart": cart.tolist(), "basis": basis, "n_params": k,
+        "guess": p0.tolist(), "nodes": int(nodes), "tol": tol, "max_nodes": max_nodes, "polish": polish,
+    }
+    if periodic is None:
+        d = yb - ya
+        periodic = bool(np.allclose(np.mod(d[:n] + np.pi, 2 * np.pi) - np.pi, 0, atol=1e-12)
+                        and np.allclose(d[n:], 0) and cart[0] == cart[2] and cart[1] == cart[3])
+    # Dense reference: forward integration from the start blended smoothly with backward integration from the
+    # end (both with the final p), so that the stored trajectory meets both boundary states exactly.
+    t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
+    y_grid = res.sol(t_grid)
+    if success:
+        y_grid, gap = _two_sided(prob, p, t_grid, y_grid)
+        stats["two_sided_gap"] = gap
+    man = Maneuver(robot, series, p, t_grid, y_grid.T, settings=settings, stats=stats, success=success,
+                   status=int(res.status), message=message, periodic=periodic, name=name)
+    if not success and not allow_unconverged:
+        raise DesignError(
+            f"BVP for {name!r} did not converge: {message} (max rms residual {stats['max_rms_residual']:.3g}, "
+            f"boundary residual {stats['bc_residual']:.3g}, {stats['nodes']} nodes)", result=man)
+    return man

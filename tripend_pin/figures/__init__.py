@@ -1,0 +1,1 @@
+"""Figures like the report's (matplotlib, Agg backend), one module per subject."""

@@ -1,0 +1,242 @@
+"""The result of a manoeuvre design: a feedforward trajectory with its diagnostics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
+
+from ._validate import as_scalar, as_vector
+from .model import CartPendulum
+from .series import CartSeries
+from .state import join_state
+
+__all__ = ["Maneuver", "Feasibility", "Verification"]
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Peaks of a trajectory against the robot's limits (``ok`` when all are within).
+
+    Attributes
+    ----------
+    peak_acceleration, peak_force, peak_cart_speed : float
+        Largest ``|u|`` [m/s^2], ``|F|`` [N], ``|x_c'|`` [m/s] on the dense grid.
+    cart_travel : tuple of float
+        ``(min x_c, max x_c)`` [m].
+    peak_link_speeds : tuple of float
+        Largest ``|theta_i'|`` per link [rad/s] (no limit applies).
+    limits : dict
+        The limits compared against (``u_max, f_max, v_max, x_max``).
+    """
+
+    peak_acceleration: float
+    peak_force: float
+    peak_cart_speed: float
+    cart_travel: tuple[float, float]
+    peak_link_speeds: tuple[float, ...]
+    limits: dict[str, float]
+
+    @property
+    def violations(self) -> list[str]:
+        """Human-readable list of exceeded limits (empty when feasible)."""
+        lim, out = self.limits, []
+        if self.peak_acceleration > lim["u_max"]:
+            out.append(f"|u| = {self.peak_acceleration:.3g} > u_max = {lim['u_max']}")
+        if self.peak_force > lim["f_max"]:
+            out.append(f"|F| = {self.peak_force:.3g} > f_max = {lim['f_max']}")
+        if self.peak_cart_speed > lim["v_max"]:
+            out.append(f"|x_c'| = {self.peak_cart_speed:.3g} > v_max = {lim['v_max']}")
+        if max(abs(self.cart_travel[0]), abs(self.cart_travel[1])) > lim["x_max"]:
+            out.append(f"cart travel {self.cart_travel} exceeds +-{lim['x_max']}")
+        return out
+
+    @property
+    def ok(self) -> bool:
+        """True when no limit is exceeded."""
+        return not self.violations
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Forward simulation of the feedforward on the full model (eq. 2.11).
+
+    Attributes
+    ----------
+    angle_error, rate_error, cart_error : float
+        Largest absolute end-state error of the link angles [rad], link rates
+        [rad/s] and cart position/velocity at t = T.
+    max_deviation : float
+        Largest deviation of the simulated link angles from the reference over the whole grid [rad].
+    """
+
+    angle_error: float
+    rate_error: float
+    cart_error: float
+    max_deviation: float
+
+    @property
+    def boundary_error(self) -> float:
+        """``max(angle_error, rate_error, cart_error)``."""
+        return max(self.angle_error, self.rate_error, self.cart_error)
+
+
+class Maneuver:
+    """A designed manoeuvre: cart series, link trajectory and solver diagnostics.
+
+    Link states are stored on a dense grid (``t``, 1 ms spacing) and
+    interpolated by cubic Hermite splines using the model's accelerations, the
+    cart by its analytic series; ``offset`` (shape (nq,)) is added to the
+    positions (used to chain manoeuvres whose angles differ by multiples of 2 pi).
+
+    Attributes
+    ----------
+    success, status, message
+        As reported by the BVP solver (and the polish step).
+    p : ndarray, shape (n_params,)
+        Free series parameters.
+    coefficients : ndarray, shape (n_params + 2,)
+        All series coefficients (fixed ones first).
+    duration : float
+    stats : dict
+        Solver statistics (iterations, nodes, residuals, times).
+    settings : dict
+        The design settings (boundary conditions, basis, guess, tolerances).
+    periodic : bool
+    """
+
+    def __init__(self, robot: CartPendulum, series: CartSeries, p: np.ndarray, t_grid: np.ndarray,
+                 y_grid: np.ndarray, *, settings: dict[str, Any], stats: dict[str, Any], success: bool,
+                 status: int, message: str, periodic: bool, name: str, offset: np.ndarray | None = None) -> None:
+        self.robot = robot
+        self.series = series
+        self.p = np.asarray(p, float).copy()
+        self.settings = dict(settings)
+        self.stats = dict(stats)
+        self.success = bool(success)
+        self.status = int(status)
+        self.message = str(message)
+        self.periodic = bool(periodic)
+        self.name = str(name)
+        self.offset = np.zeros(robot.nq) if offset is None else as_vector("offset", offset, robot.nq)
+        n = robot.n_links
+        self._t = np.asarray(t_grid, float).copy()
+        self._y = np.asarray(y_grid, float).copy()  # (N, 2n): eta, eta_dot (without offset)
+        u = series.evaluate(self._t, self.p, 2)
+        acc = np.full((self._t.size, n), np.nan)
+        q, v = np.zeros(robot.nq), np.zeros(robot.nq)
+        for i, (y, ui) in enumerate(zip(self._y, u)):
+            if np.all(np.isfinite(y)):  # an unconverged design may hold NaN
+                q[1:], v[1:] = y[:n], y[n:]
+                acc[i] = robot._T[1:, 1:] @ robot._internal(robot._pin_q(q), robot._Tinv @ v, float(ui), False)[0]
+        # Splines need finite data; an unconverged design (success False) is kept inspectable.
+        y, acc = np.nan_to_num(self._y), np.nan_to_num(acc)
+        self._eta = CubicHermiteSpline(self._t, y[:, :n], y[:, n:], axis=0)
+        self._eta_dot = CubicHermiteSpline(self._t, y[:, n:], acc, axis=0)
+
+    # --------------------------------------------------------------- evaluation
+    @property
+    def duration(self) -> float:
+        """Duration T [s]."""
+        return self.series.duration
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """All cart series coefficients, shape (n_params + 2,)."""
+        return self.series.coefficients(self.p)
+
+    def states(self, ts: np.ndarray) -> np.ndarray:
+        """Reference states at times ``ts`` (clipped to [0, T]), shape (len(ts), nx)."""
+        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        n = self.robot.n_links
+        q = np.empty((ts.size, n + 1))
+        v = np.empty((ts.size, n + 1))
+        q[:, 0] = self.series.evaluate(ts, self.p, 0)
+        v[:, 0] = self.series.evaluate(ts, self.p, 1)
+        q[:, 1:] = self._eta(ts)
+        v[:, 1:] = self._eta_dot(ts)
+        return join_state(q + self.offset, v)
+
+    def state(self, t: float) -> np.ndarray:
+        """Reference state at time ``t``, shape (nx,) (report order)."""
+        return self.states(np.array([as_scalar("t", t)]))[0]
+
+    def controls(self, ts: np.ndarray) -> np.ndarray:
+        """Feedforward cart acceleration u*(t) [m/s^2], shape (len(ts),)."""
+        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        return self.series.evaluate(ts, self.p, 2)
+
+    def control(self, t: float) -> float:
+        """Feedforward cart acceleration u*(t) [m/s^2] (eq. 2.11)."""
+        return float(self.controls(np.array([as_scalar("t", t)]))[0])
+
+    def forces(self, ts: np.ndarray) -> np.ndarray:
+        """Cart force along the reference by inverse dynamics [N], shape (len(ts),)."""
+        X = self.states(ts)
+        U = self.controls(ts)
+        return np.array([self.robot.cart_force(x, u) for x, u in zip(X, U)])
+
+    def force(self, t: float) -> float:
+        """Cart force along the reference at time ``t`` [N]."""
+        return float(self.forces(np.array([as_scalar("t", t)]))[0])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Dense time grid [s], shape (N,)."""
+        return self._t.copy()
+
+    @property
+    def x(self) -> np.ndarray:
+        """Reference states on the dense grid, shape (N, nx)."""
+        return self.states(self._t)
+
+    @property
+    def u(self) -> np.ndarray:
+        """Feedforward cart acceleration on the dense grid, shape (N,)."""
+        return self.controls(self._t)
+
+    # --------------------------------------------------------------- diagnostics
+    def feasibility(self) -> Feasibility:
+        """Peaks on the dense grid against the robot's limits."""
+        X, U, F = self.x, self.u, self.forces(self._t)
+        nq = self.robot.nq
+        p = self.robot.parameters
+        return Feasibility(
+            peak_acceleration=float(np.max(np.abs(U))), peak_force=float(np.max(np.abs(F))),
+            peak_cart_speed=float(np.max(np.abs(X[:, nq]))),
+            cart_travel=(float(X[:, 0].min()), float(X[:, 0].max())),
+            peak_link_speeds=tuple(float(s) for s in np.max(np.abs(X[:, nq + 1:]), axis=0)),
+            limits={"u_max": p.u_max, "f_max": p.f_max, "v_max": p.v_max, "x_max": p.x_max},
+        )
+
+    def verify(self, rtol: float = 1e-12) -> Verification:
+        """Inject u*(t) into the full model (cart included) and integrate from the start state (eq. 2.11).
+
+        Uses an implicit integrator (Radau) independent of the explicit one used
+        in the design, on the full state with the cart-acceleration input.
+        """
+        x0 = self.state(0.0)
+        sol = solve_ivp(lambda t, x: self.robot.dynamics(x, self.control(t)), (0.0, self.duration), x0,
+                        method="Radau", rtol=rtol, atol=rtol, t_eval=self._t)
+        X = sol.y.T
+        ref = self.x
+        nq = self.robot.nq
+        end = X[-1] - ref[-1]
+        return Verification(
+            angle_error=float(np.max(np.abs(end[1:nq]))), rate_error=float(np.max(np.abs(end[nq + 1:]))),
+            cart_error=float(max(abs(end[0]), abs(end[nq]))),
+            max_deviation=float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))),
+        )
+
+    def with_offset(self, offset: np.ndarray) -> "Maneuver":
+        """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,))."""
+        return Maneuver(self.robot, self.series, self.p, self._t, self._y, settings=self.settings, stats=self.stats,
+                        success=self.success, status=self.status, message=self.message, periodic=self.periodic,
+                        name=self.name, offset=as_vector("offset", offset, self.robot.nq))
+
+    def __repr__(self) -> str:
+        return (f"Maneuver({self.name!r}, T={self.duration:.4g} s, basis={self.series.basis!r}, success={self.success}, "
+                f"p={np.array2string(self.p, precision=4)})")

@@ -1,0 +1,306 @@
+"""The report's manoeuvres (section 2.3) and the complete sequence.
+
+All boundary states are in absolute angles.  Hanging is theta = -pi; the
+swing manoeuvres are designed between upright and theta = -pi * direction
+(direction = -1: the link turns clockwise on the way up, i.e. starts at +pi),
+and the sequence shifts each phase by multiples of 2 pi so that states are
+continuous at every junction.  Defaults were chosen by :func:`tripend_pin.search.search`
+on the default robot; docs/design.md explains the choice and the measured numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ._validate import as_scalar, as_vector
+from .design import design
+from .errors import DesignError
+from .maneuver import Maneuver
+from .model import CartPendulum
+
+__all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "full_sequence", "ManeuverSequence",
+           "default_rates", "default_turns"]
+
+TWO_PI = 2.0 * np.pi
+
+
+def default_rates(n_links: int, rate: float = 1.89) -> np.ndarray:
+    """Orbit rates of the report: only the top link turns, at ``rate`` rad/s at the start of a period."""
+    out = np.zeros(n_links)
+    out[-1] = rate
+    return out
+
+
+def default_turns(n_links: int) -> np.ndarray:
+    """Turns per period of the report's orbit: the top link once, the others none."""
+    out = np.zeros(n_links)
+    out[-1] = 1.0
+    return out
+
+
+def _rates(robot: CartPendulum, theta_dot0: Sequence[float] | None) -> np.ndarray:
+    return default_rates(robot.n_links) if theta_dot0 is None else as_vector("theta_dot0", theta_dot0, robot.n_links)
+
+
+def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.ndarray:
+    d = -np.ones(robot.n_links) if directions is None else as_vector("directions", directions, robot.n_links)
+    if not np.all(np.isin(d, (-1.0, 1.0))):
+        raise DesignError(f"directions must be +1 or -1 per link, got {d.tolist()}")
+    return d
+
+
+def periodic_orbit(robot: CartPendulum, period: float = 1.096, theta_dot0: Sequence[float] | None = None,
+                   turns: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
+    """The report's periodic orbit: links start upright with rates ``theta_dot0`` and come back after ``period``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+    period : float
+        T [s] (report: 1.096).
+    theta_dot0 : array_like, shape (n_links,), optional
+        Link rates at the start (and end) of a period; default ``(0, ..., 0, 1.89)``.
+    turns : array_like, shape (n_links,), optional
+        Full turns per period of each link; default ``(0, ..., 0, 1)``.
+    guess : float or array_like, shape (2 n_links,)
+        Initial guess of the series parameters (report: 0.01 for all six).
+
+    Returns
+    -------
+    Maneuver
+        Sine series (eq. 2.8) with cart at rest at both ends; ``periodic`` is True.
+    """
+    n = robot.n_links
+    rates = _rates(robot, theta_dot0)
+    k = default_turns(n) if turns is None else as_vector("turns", turns, n)
+    zero = np.zeros(n)
+    return design(robot, period, zero, rates, TWO_PI * k, rates, basis="sine", guess=guess, periodic=True,
+                  name="periodic")
+
+
+def swing_up(robot: CartPendulum, duration: float = 2.1, directions: Sequence[float] | None = None,
+             guess: float | Sequence[float] = 0.01) -> Maneuver:
+    """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
+
+    ``directions`` (+-1 per link, default all -1) is the sense in which each link
+    turns on the way up: the design starts at ``theta = -pi * directions``.
+    """
+    d = _directions(robot, directions)
+    zero = np.zeros(robot.n_links)
+    return design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
+
+
+def swing_down(robot: CartPendulum, duration: float = 2.1, directions: Sequence[float] | None = None,
+               guess: float | Sequence[float] = 0.01) -> Maneuver:
+    """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
+
+    ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
+    so that the defaults of :func:`swing_up` and :func:`swing_down` use the same hanging angles.
+    """
+    d = _directions(robot, directions)
+    zero = np.zeros(robot.n_links)
+    return design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
+
+
+def _continue(robot: CartPendulum, start: Maneuver, steps: Sequence[tuple[float, float]], bcs, name: str,
+              min_step: float = 1.0 / 64) -> Maneuver:
+    """Natural-parameter continuation from ``start`` through ``steps`` of (lambda, duration).
+
+    ``bcs(lam)`` returns the four boundary arrays of :func:`design`.  Intermediate
+    solves use a loose tolerance and no polish; a failed step is halved.
+    """
+    prev, lam_prev, T_prev = start, 0.0, start.duration
+    queue = list(steps)
+    while queue:
+        lam, T = queue[0]
+        try:
+            prev = design(robot, T, *bcs(lam), initial=prev, tol=1e-4, max_nodes=3000, polish=False, name=name)
+            lam_prev, T_prev = lam, T
+            queue.pop(0)
+        except DesignError as exc:
+            if abs(lam - lam_prev) < min_step and abs(T - T_prev) < min_step:
+                raise DesignError(f"continuation for {name!r} stalled at lambda={lam:.4g}, T={T:.4g}: {exc}") from exc
+            queue.insert(0, ((lam + lam_prev) / 2, (T + T_prev) / 2))
+    return prev
+
+
+def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | None, kind: str) -> Maneuver:
+    """Entry or defuse by continuation from the periodic orbit (same rates, same period at first).
+
+    The rates at the rest end are lowered from ``theta_dot0`` to zero at
+    T = period, then the duration is stretched to ``duration``: a linear-mesh
+    initial guess does not converge for these manoeuvres (docs/design.md).
+    """
+    n = robot.n_links
+    rates = _rates(robot, theta_dot0)
+    T = as_scalar("duration", duration)
+    orbit = periodic_orbit(robot, theta_dot0=rates)
+    turn = TWO_PI * default_turns(n)
+    zero = np.zeros(n)
+    if kind == "defuse":
+        def bcs(lam: float):
+            return zero, rates, turn, rates * (1.0 - lam)
+    else:
+        orbit = orbit.with_offset(np.concatenate([[0.0], -turn]))
+
+        def bcs(lam: float):
+            return -turn, rates * (1.0 - lam), zero, rates
+
+    P = orbit.duration
+    steps = [(k / 8, P) for k in range(1, 9)]
+    steps += [(1.0, float(t)) for t in np.linspace(P, T, max(int(np.ceil(abs(T - P) / 0.05)), 1) + 1)[1:]]
+    seed = _continue(robot, orbit, steps, bcs, kind)
+    return design(robot, T, *bcs(1.0), initial=seed, name=kind)
+
+
+def defuse(robot: CartPendulum, duration: float = 1.6, theta_dot0: Sequence[float] | None = None) -> Maneuver:
+    """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
+
+    Designed by continuation from :func:`periodic_orbit` (docs/design.md).  The
+    default duration keeps the peak cart acceleration near the orbit's (about 31 m/s^2).
+    """
+    return _from_orbit(robot, duration, theta_dot0, "defuse")
+
+
+def entry(robot: CartPendulum, duration: float = 1.5, theta_dot0: Sequence[float] | None = None) -> Maneuver:
+    """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
+
+    The links start at ``-2 pi`` turns (the same upright pose) so that the end
+    state is exactly the orbit's start.  Designed by continuation from :func:`periodic_orbit`.
+    """
+    return _from_orbit(robot, duration, theta_dot0, "entry")
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a :class:`ManeuverSequence`: a manoeuvre starting at ``start`` [s]."""
+
+    name: str
+    maneuver: Maneuver
+    start: float
+
+    @property
+    def end(self) -> float:
+        return self.start + self.maneuver.duration
+
+
+class ManeuverSequence:
+    """Manoeuvres played one after the other, continuous in state at every junction.
+
+    Parameters
+    ----------
+    maneuvers : sequence of Maneuver
+        Phases in order; each one's positions are shifted (multiples of 2 pi on
+        the angles) so that it starts where the previous one ended.
+    names : sequence of str, optional
+        Phase labels (default: the manoeuvres' names).
+    """
+
+    def __init__(self, maneuvers: Sequence[Maneuver], names: Sequence[str] | None = None) -> None:
+        if not maneuvers:
+            raise DesignError("a sequence needs at least one manoeuvre")
+        names = [m.name for m in maneuvers] if names is None else list(names)
+        if len(names) != len(maneuvers):
+            raise DesignError(f"got {len(names)} names for {len(maneuvers)} manoeuvres")
+        robot = maneuvers[0].robot
+        phases, t = [], 0.0
+        prev_end = None
+        for name, m in zip(names, maneuvers):
+            if m.robot.urdf_hash != robot.urdf_hash:
+                raise DesignError(f"phase {name!r} was designed for another robot")
+            if prev_end is not None:
+                start = m.state(0.0)
+                shift = np.zeros(robot.nq)
+                diff = prev_end[1:robot.nq] - start[1:robot.nq]
+                shift[1:] = TWO_PI * np.round(diff / TWO_PI)
+                m = m.with_offset(m.offset + shift)
+            phases.append(Phase(name, m, t))
+            t += m.duration
+            prev_end = m.state(m.duration)
+        self.robot = robot
+        self.phases: list[Phase] = phases
+        self.duration: float = t
+        self.boundaries = np.array([p.start for p in phases] + [t])
+
+    def phase_at(self, t: float) -> Phase:
+        """The phase active at time ``t`` (the later one at a junction)."""
+        i = int(np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, len(self.phases) - 1))
+        return self.phases[i]
+
+    def _split(self, ts: np.ndarray):
+        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.phases) - 1)
+        return ts, idx
+
+    def states(self, ts: np.ndarray) -> np.ndarray:
+        """Reference states, shape (len(ts), nx)."""
+        ts, idx = self._split(ts)
+        out = np.empty((ts.size, self.robot.nx))
+        for i, ph in enumerate(self.phases):
+            sel = idx == i
+            if np.any(sel):
+                out[sel] = ph.maneuver.states(ts[sel] - ph.start)
+        return out
+
+    def controls(self, ts: np.ndarray) -> np.ndarray:
+        """Feedforward cart accelerations, shape (len(ts),)."""
+        ts, idx = self._split(ts)
+        out = np.empty(ts.size)
+        for i, ph in enumerate(self.phases):
+            sel = idx == i
+            if np.any(sel):
+                out[sel] = ph.maneuver.controls(ts[sel] - ph.start)
+        return out
+
+    def state(self, t: float) -> np.ndarray:
+        """Reference state at time ``t``, shape (nx,)."""
+        return self.states(np.array([as_scalar("t", t)]))[0]
+
+    def control(self, t: float) -> float:
+        """Feedforward cart acceleration at time ``t``."""
+        return float(self.controls(np.array([as_scalar("t", t)]))[0])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Concatenated dense grids of the phases, shape (N,)."""
+        return np.concatenate([ph.start + ph.maneuver.t[(1 if i else 0):] for i, ph in enumerate(self.phases)])
+
+    @property
+    def x(self) -> np.ndarray:
+        """Reference states on :attr:`t`, shape (N, nx)."""
+        return self.states(self.t)
+
+    @property
+    def u(self) -> np.ndarray:
+        """Feedforward on :attr:`t`, shape (N,)."""
+        return self.controls(self.t)
+
+    def junction_errors(self) -> np.ndarray:
+        """Largest state mismatch at each junction, shape (n_phases - 1,)."""
+        return np.array([np.max(np.abs(a.maneuver.state(a.maneuver.duration) - b.maneuver.state(0.0)))
+                         for a, b in zip(self.phases[:-1], self.phases[1:])])
+
+    def __repr__(self) -> str:
+        names = " -> ".join(p.name for p in self.phases)
+        return f"ManeuverSequence({names}, T={self.duration:.4g} s)"
+
+
+def full_sequence(robot: CartPendulum, cycles: int = 5) -> ManeuverSequence:
+    """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
+
+    Starts at the hanging rest (theta = -pi) and ends at the hanging rest (modulo 2 pi).
+    The periodic orbit is designed once and repeated.
+    """
+    if int(cycles) != cycles or cycles < 0:
+        raise DesignError(f"cycles must be a non-negative integer, got {cycles!r}")
+    up, ent, orbit, dfs, down = swing_up(robot), entry(robot), periodic_orbit(robot), defuse(robot), swing_down(robot)
+    hanging = robot.hanging_state()
+    shift = np.zeros(robot.nq)
+    shift[1:] = hanging[1:robot.nq] - up.state(0.0)[1:robot.nq]
+    up = up.with_offset(shift)
+    parts = [up, ent] + [orbit] * int(cycles) + [dfs, down]
+    names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(int(cycles))] + ["defuse", "swing_down"]
+    return ManeuverSequence(parts, names)

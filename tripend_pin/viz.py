@@ -1,0 +1,598 @@
+"""meshcat replay of trajectories: a live server on localhost and standalone HTML files.
+
+The robot is drawn from the visual elements of its own URDF (``robot.urdf``,
+read by Pinocchio's geometry builder), so parameter-swapped robots draw with
+their own link lengths.  Bodies without visuals get a simple stand-in (a stick
+for a link, a box for the cart, a rail along the track).
+
+Scene layout under ``/meshcat/tripend``: one group node per moving Pinocchio
+joint (``joints/<joint name>``) whose transform is animated, with the geometry
+on child nodes that keep their fixed URDF offsets; world-fixed visuals under
+``world``; the top link's tip trace under ``trace``; the cart force arrow under
+``force`` (a shaft scaled along its axis and a head moved to its end).
+
+The animation is a meshcat (three.js) animation clip: frames are sampled at
+``fps`` per second of *playback* time, each frame advancing ``speed / fps`` of
+trajectory time, so the browser plays the motion at ``speed`` times real time.
+The same list of meshcat commands is either sent to a live server
+(:func:`replay`) or packed into one HTML file that embeds meshcat's JavaScript
+(:func:`write_html`); no server or network is needed to open that file.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import io
+import os
+import re
+import tempfile
+import time
+import webbrowser
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ._validate import as_array, positive
+from .errors import ShapeError, URDFError
+from .model import CartPendulum
+from .state import split_state
+
+__all__ = ["RobotAnimation", "Replay", "animate", "write_html", "replay"]
+
+ROOT = ("meshcat", "tripend")
+_UP = np.array([0.0, 0.0, 1.0])
+_TRACE_COLOR = 0x7F3FBF
+
+
+# ---------------------------------------------------------------------------------------- results
+@dataclass
+class RobotAnimation:
+    """A robot motion as a list of meshcat commands, plus the sampled arrays.
+
+    Attributes
+    ----------
+    times : ndarray, shape (F,)
+        Trajectory time of each animation frame [s].
+    states : ndarray, shape (F, nx)
+        Interpolated states at ``times`` (report order, absolute angles).
+    tip : ndarray, shape (F, 3)
+        World position of the top link's tip at each frame [m].
+    cart : ndarray, shape (F, 3)
+        World position of the cart joint frame at each frame [m].
+    force : ndarray, shape (F,)
+        Cart force at each frame [N] (zeros when no force was given).
+    fps : float
+        Animation frames per second of playback time.
+    speed : float
+        Playback speed factor (1 = real time).
+    commands : list
+        meshcat command objects (``SetObject``, ``SetTransform``, ``SetProperty``,
+        ``SetAnimation``) in the order they must be applied.
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    tip: np.ndarray
+    cart: np.ndarray
+    force: np.ndarray
+    fps: float
+    speed: float
+    commands: list = field(repr=False)
+
+    @property
+    def duration(self) -> float:
+        """Playback duration of the animation [s] (trajectory duration / speed)."""
+        return float((self.times[-1] - self.times[0]) / self.speed)
+
+    def html(self) -> str:
+        """Standalone HTML text of the scene (embeds meshcat's ``main.min.js``, ~0.9 MB).
+
+        The page plays the animation once when opened.  With ``#t=SECONDS``
+        after the file name it shows, paused, the pose at that trajectory time.
+        """
+        return _html(self.commands, float(self.times[0]), self.speed)
+
+    def send(self, visualizer: Any) -> None:
+        """Apply the commands to a connected ``meshcat.Visualizer``."""
+        for cmd in self.commands:
+            visualizer.window.send(cmd)
+
+
+@dataclass
+class Replay:
+    """Handle of a replay: the URL of the live server and/or the written HTML file.
+
+    The server lives until :meth:`close` (or the end of the ``with`` block, or
+    the end of the Python process: meshcat kills it at exit).
+
+    Attributes
+    ----------
+    animation : RobotAnimation
+        What was drawn.
+    url : str or None
+        ``http://127.0.0.1:PORT/static/`` of the live meshcat server, None when no server was started.
+    html : Path or None
+        The standalone HTML file written, if any.
+    """
+
+    animation: RobotAnimation
+    url: str | None
+    html: Path | None
+    _visualizer: Any = field(default=None, repr=False)
+
+    @property
+    def running(self) -> bool:
+        """True while the meshcat server subprocess is alive."""
+        proc = self._server_process
+        return proc is not None and proc.poll() is None
+
+    @property
+    def _server_process(self) -> Any:
+        return getattr(getattr(self._visualizer, "window", None), "server_proc", None)
+
+    def close(self) -> None:
+        """Stop the meshcat server subprocess (``Visualizer.close`` is broken in meshcat 0.3.2)."""
+        vis, self._visualizer = self._visualizer, None
+        if vis is None:
+            return
+        window = vis.window
+        with contextlib.suppress(Exception):
+            window.zmq_socket.close(linger=0)
+        proc = window.server_proc
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+        if proc is not None:
+            proc.wait(timeout=10)
+            for stream in (proc.stdout, proc.stderr):
+                if stream is not None:
+                    stream.close()
+
+    def serve_forever(self) -> None:
+        """Block until Ctrl-C (or the server dies), then stop the server."""
+        try:
+            while self.running:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.close()
+
+    def __enter__(self) -> "Replay":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------------------------------- geometry
+def _color(rgba: Sequence[float]) -> tuple[int, float]:
+    r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgba[:3])
+    return (r << 16) | (g << 8) | b, float(rgba[3]) if len(rgba) > 3 else 1.0
+
+
+def _material(rgba: Sequence[float]) -> Any:
+    import meshcat.geometry as mg
+
+    color, opacity = _color(rgba)
+    return mg.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)
+
+
+def _translation(offset: Sequence[float] | np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = offset
+    if rotation is not None:
+        T[:3, :3] = rotation
+    return T
+
+
+def _rot_x90() -> np.ndarray:
+    T = np.eye(4)
+    T[1:3, 1:3] = [[0.0, -1.0], [1.0, 0.0]]  # three.js cylinders lie along y; coal's along z
+    return T
+
+
+def _shape(geom: Any, name: str) -> list[tuple[Any, np.ndarray]]:
+    """meshcat geometries (with an extra local transform) for one coal shape."""
+    import meshcat.geometry as mg
+
+    kind = type(geom).__name__
+    eye = np.eye(4)
+    if kind == "Box":
+        return [(mg.Box(list(2.0 * np.asarray(geom.halfSide, float))), eye)]
+    if kind == "Sphere":
+        return [(mg.Sphere(float(geom.radius)), eye)]
+    if kind == "Ellipsoid":
+        return [(mg.Ellipsoid(list(np.asarray(geom.radii, float))), eye)]
+    if kind == "Cylinder":
+        return [(mg.Cylinder(2.0 * geom.halfLength, float(geom.radius)), _rot_x90())]
+    if kind == "Cone":
+        return [(mg.Cylinder(2.0 * geom.halfLength, radiusTop=0.0, radiusBottom=float(geom.radius)), _rot_x90())]
+    if kind == "Capsule":
+        out = [(mg.Cylinder(2.0 * geom.halfLength, float(geom.radius)), _rot_x90())]
+        return out + [(mg.Sphere(float(geom.radius)), _translation([0, 0, s * geom.halfLength])) for s in (-1, 1)]
+    if hasattr(geom, "num_tris") and hasattr(geom, "vertices"):
+        vertices = np.asarray(geom.vertices(), dtype=np.float32)
+        faces = np.empty((geom.num_tris, 3), dtype=np.uint32)
+        for i in range(geom.num_tris):
+            tri = geom.tri_indices(i)
+            faces[i] = (tri[0], tri[1], tri[2])
+        return [(mg.TriangularMeshGeometry(vertices, faces), eye)]
+    raise URDFError(f"cannot draw visual {name!r}: unsupported geometry type {kind}")
+
+
+def _visual_model(robot: CartPendulum, package_dirs: Sequence[str | Path] | None) -> Any:
+    dirs = [str(p) for p in package_dirs or ()]
+    source = Path(robot.source)
+    if source.is_file():
+        dirs += [str(source.parent), *[str(p) for p in source.parents[1:4]]]
+    try:
+        return pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
+    except Exception as exc:  # Pinocchio raises plain RuntimeError / ValueError for missing meshes
+        raise URDFError(f"cannot build the visual model of {robot.source}: {exc}") from exc
+
+
+def _clean(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "_"
+
+
+def _axis_rotation(d: np.ndarray) -> np.ndarray:
+    """Rotation whose local y axis is the unit vector ``d``."""
+    side = np.cross(d, _UP)
+    if np.linalg.norm(side) < 1e-9:
+        side = np.array([1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    return np.column_stack([side, d, np.cross(side, d)])
+
+
+class _Kinematics:
+    """Joint placements of a robot for absolute-angle states."""
+
+    def __init__(self, robot: CartPendulum) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        zero = np.zeros(self.model.nq)
+        pin.forwardKinematics(self.model, self.data, zero)
+        origins0 = [self.data.oMi[j].copy() for j in range(self.model.njoints)]
+        unit = zero.copy()
+        unit[0] = 1.0
+        pin.forwardKinematics(self.model, self.data, unit)
+        e_c = self.data.oMi[1].translation - origins0[1].translation
+        self.e_c = e_c / np.linalg.norm(e_c)
+        self.normal = np.cross(self.e_c, _UP)  # rotation axis of positive theta; the camera sits on its side
+        n = robot.n_links
+        phi, lengths = robot.phi, robot.parameters.l
+        ends = [origins0[j + 3].translation for j in range(n - 1)]
+        u_last = -np.sin(phi[-1]) * self.e_c + np.cos(phi[-1]) * _UP
+        ends.append(origins0[n + 1].translation + lengths[-1] * u_last)
+        # Link end points in their own joint frames (stand-in sticks and the tip trace).
+        self.link_ends = [origins0[j + 2].actInv(ends[j]) for j in range(n)]
+        self.origin0 = origins0[1].translation.copy()
+
+    def placements(self, x: np.ndarray) -> list[np.ndarray]:
+        q, _ = split_state(x)
+        pin.forwardKinematics(self.model, self.data, self.robot.to_relative(q))
+        return [self.data.oMi[j].homogeneous.copy() for j in range(self.model.njoints)]
+
+
+# ---------------------------------------------------------------------------------------- scene
+def _validate(robot: CartPendulum, t: Any, X: Any, force: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    if not isinstance(robot, CartPendulum):
+        raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ShapeError(f"t must have shape (N,) with N >= 1, got shape {t.shape}")
+    t = as_array("t", t, t.shape)
+    if np.any(np.diff(t) < 0):
+        raise ShapeError("t must be non-decreasing")
+    X = as_array("X", X, (t.size, robot.nx))
+    if force is not None:
+        force = np.asarray(force, dtype=float)
+        if force.shape == (t.size, 1):
+            force = force[:, 0]
+        force = as_array("force", force, (t.size,))
+    keep = np.append(np.diff(t) > 0, True)  # at a repeated time (a phase junction) the later sample wins
+    return t[keep], X[keep], None if force is None else force[keep]
+
+
+def _frames(t: np.ndarray, fps: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """Frame indices (playback frames, last one possibly fractional) and their trajectory times."""
+    span = t[-1] - t[0]
+    count = int(np.floor(span * fps / speed + 1e-9))
+    k = np.arange(count + 1, dtype=float)
+    if span > 0 and count * speed / fps < span - 1e-12:
+        k = np.append(k, span * fps / speed)
+    return k, t[0] + k * speed / fps
+
+
+def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Sequence[float]] | np.ndarray, *,
+            force: Sequence[float] | np.ndarray | None = None, trace: bool = True, fps: float = 30.0,
+            speed: float = 1.0, force_scale: float | None = None,
+            package_dirs: Sequence[str | Path] | None = None) -> RobotAnimation:
+    """Build the meshcat scene and animation of a trajectory.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot drawn (its URDF visuals).
+    t : array_like, shape (N,)
+        Non-decreasing times [s]; at a repeated time (a junction of phases)
+        the later sample is drawn.
+    X : array_like, shape (N, nx)
+        States in the report's order and absolute angles; linearly interpolated
+        to the animation frames.
+    force : array_like, shape (N,), optional
+        Cart force [N], drawn as an arrow along the track (none when omitted).
+    trace : bool
+        Draw the path of the top link's tip as a line.
+    fps : float
+        Animation frames per second of playback.
+    speed : float
+        Playback speed factor (2 = twice real time).
+    force_scale : float, optional
+        Arrow length per newton [m/N]; default: the largest force gives 0.4 m.
+    package_dirs : sequence of path, optional
+        Extra folders to resolve ``package://`` mesh file names.
+
+    Returns
+    -------
+    RobotAnimation
+    """
+    import meshcat.geometry as mg
+    from meshcat.animation import Animation, AnimationFrameVisualizer
+    from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
+    from meshcat.path import Path as MPath
+
+    t, X, force = _validate(robot, t, X, force)
+    fps = positive("fps", fps)
+    speed = positive("speed", speed)
+    kin = _Kinematics(robot)
+    geom_model = _visual_model(robot, package_dirs)
+    cmds: list = []
+
+    def path(*parts: str) -> Any:
+        return MPath(ROOT + tuple(_clean(p) for p in parts))
+
+    def put(node: Any, geometry: Any, material: Any, offset: np.ndarray) -> None:
+        obj = mg.Line(geometry, material) if isinstance(material, mg.LineBasicMaterial) else mg.Mesh(geometry, material)
+        cmds.append(SetObject(obj, path=node))
+        cmds.append(SetTransform(offset, node))
+
+    # --- robot bodies: geometry on child nodes of the joint groups, with their fixed offsets
+    njoints = robot.model.njoints
+    groups = [("world",)] + [("joints", robot.model.names[j]) for j in range(1, njoints)]
+    drawn = set()
+    for obj in geom_model.geometryObjects:
+        j = int(obj.parentJoint)
+        offset = obj.placement.homogeneous
+        for i, (shape, extra) in enumerate(_shape(obj.geometry, obj.name)):
+            put(path(*groups[j], f"{obj.name}_{i}"), shape, _material(obj.meshColor), offset @ extra)
+        drawn.add(j)
+    p = robot.parameters
+    if 0 not in drawn:  # rail along the track at the cart's zero position
+        off = _translation(kin.origin0 - 0.06 * _UP, np.column_stack([kin.e_c, np.cross(_UP, kin.e_c), _UP]))
+        put(path("world", "rail_standin"), mg.Box([2 * p.x_max + 0.3, 0.04, 0.02]), _material((0.6, 0.6, 0.6, 1)), off)
+    if 1 not in drawn:
+        put(path(*groups[1], "cart_standin"), mg.Box([0.16, 0.08, 0.06]), _material((0.2, 0.2, 0.2, 1)), np.eye(4))
+    for i, end in enumerate(kin.link_ends):
+        if i + 2 not in drawn:
+            off = _translation(end / 2, _axis_rotation(end / np.linalg.norm(end)))
+            put(path(*groups[i + 2], "stick"), mg.Cylinder(float(np.linalg.norm(end)), 0.012),
+                _material((0.53, 0.53, 0.53, 1)), off)
+
+    # --- frames
+    k, times = _frames(t, fps, speed)
+    states = np.column_stack([np.interp(times, t, X[:, i]) for i in range(X.shape[1])])
+    f = np.interp(times, t, force) if force is not None else np.zeros(times.size)
+    anim = Animation(default_framerate=fps)
+    tips = np.empty((times.size, 3))
+    carts = np.empty((times.size, 3))
+    peak = float(np.max(np.abs(f))) if force is not None else 0.0
+    scale = positive("force_scale", force_scale) if force_scale is not None else (0.4 / peak if peak > 0 else 0.0)
+    arrow_origin = 0.16 * kin.normal  # in front of the links, towards the camera
+    for i, (frame, x) in enumerate(zip(k, states)):
+        oMi = kin.placements(x)
+        fv = AnimationFrameVisualizer(anim, MPath(()), float(frame))
+        for j in range(1, njoints):
+            fv[path(*groups[j]).lower()].set_transform(oMi[j])
+        tips[i] = oMi[-1][:3, :3] @ kin.link_ends[-1] + oMi[-1][:3, 3]
+        carts[i] = oMi[1][:3, 3]
+        if force is not None:
+            d = kin.e_c if f[i] >= 0 else -kin.e_c
+            length = max(abs(f[i]) * scale, 1e-4)
+            R = _axis_rotation(d)
+            fv[path("force", "shaft").lower()].set_transform(_translation(carts[i] + arrow_origin, R))
+            fv[path("force", "shaft").lower()].set_property("scale", "vector3", [1.0, length, 1.0])
+            fv[path("force", "head").lower()].set_transform(_translation(carts[i] + arrow_origin + length * d, R))
+    if force is not None:
+        red = _material((0.84, 0.15, 0.16, 1))  # unit shaft along y from the group origin, scaled per frame
+        put(path("force", "shaft", "geometry"), mg.Cylinder(1.0, 0.008), red, _translation([0, 0.5, 0]))
+        put(path("force", "head", "geometry"), mg.Cylinder(0.05, radiusTop=0.0, radiusBottom=0.02), red,
+            _translation([0, 0.025, 0]))
+    if trace and times.size > 1:
+        line = mg.PointsGeometry(tips.T.astype(np.float32))
+        put(path("trace"), line, mg.LineBasicMaterial(color=_TRACE_COLOR, linewidth=2), np.eye(4))
+    # Camera on the side from which +theta turns counter-clockwise, framing track and links
+    # (meshcat's default camera: 75 degree vertical field of view, about 4:3 windows).
+    half_height = 1.15 * float(np.sum(p.l))
+    half_width = 1.1 * (p.x_max + 0.15)
+    distance = max(half_height, half_width / 1.33) / np.tan(np.radians(37.5))
+    cam = distance * kin.normal + 0.1 * _UP
+    cmds.append(SetProperty("position", [float(cam[0]), float(cam[2]), float(-cam[1])],
+                            MPath(("Cameras", "default", "rotated", "<object>"))))
+    cmds.append(SetProperty("visible", False, MPath(("Grid",))))
+    cmds.append(SetProperty("visible", False, MPath(("Axes",))))
+    cmds.append(SetAnimation(anim, play=True, repetitions=1))
+    return RobotAnimation(times=times, states=states, tip=tips, cart=carts, force=f, fps=fps, speed=speed,
+                          commands=cmds)
+
+
+# ---------------------------------------------------------------------------------------- output
+_TEMPLATE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<script>
+{mainjs}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var tripendCommands = [
+{commands}
+];
+for (const data of tripendCommands) {{
+  const bin = atob(data);
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+  viewer.handle_command_bytearray(bytes);
+}}
+// "#t=1.5": show the pose at trajectory time 1.5 s, paused.
+function tripendSeek() {{
+  const m = /(?:^#|&)t=([-+0-9.eE]+)/.exec(window.location.hash);
+  if (!m) return;
+  viewer.animator.pause();
+  viewer.animator.seek((parseFloat(m[1]) - {t0!r}) / {speed!r});
+}}
+tripendSeek();
+window.addEventListener("hashchange", tripendSeek);
+</script>
+</body>
+</html>
+"""
+
+
+def _html(commands: list, t0: float, speed: float, title: str = "tripend-pin replay") -> str:
+    import meshcat
+    import umsgpack
+
+    js = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+    encoded = ",\n".join('"' + base64.b64encode(umsgpack.packb(c.lower())).decode("ascii") + '"' for c in commands)
+    return _TEMPLATE.format(title=title, mainjs=js.read_text(encoding="utf-8"), commands=encoded, t0=float(t0),
+                            speed=float(speed))
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Sequence[float]] | np.ndarray,
+               path: str | Path, *, force: Sequence[float] | np.ndarray | None = None, trace: bool = True,
+               fps: float = 30.0, speed: float = 1.0,
+               package_dirs: Sequence[str | Path] | None = None) -> Path:
+    """Write a standalone HTML file that plays the trajectory (no server, no network).
+
+    Parameters are those of :func:`animate`; ``path`` is the output file, written
+    atomically.  The file embeds meshcat's viewer (~0.9 MB) plus about 18 KB per
+    second of a 30 fps triple-pendulum animation (28 KB with the force arrow).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    anim = animate(robot, t, X, force=force, trace=trace, fps=fps, speed=speed, package_dirs=package_dirs)
+    out = Path(path)
+    _atomic_write(out, anim.html())
+    return out
+
+
+def _unpack(obj: Any, robot: CartPendulum | None) -> tuple[CartPendulum, np.ndarray, np.ndarray, np.ndarray | None]:
+    for name in ("t", "x"):
+        if not hasattr(obj, name):
+            raise TypeError(f"replay needs an object with attributes .t and .x; {type(obj).__name__} has no .{name}")
+    robot = robot if robot is not None else getattr(obj, "robot", None)
+    if robot is None:
+        raise TypeError(f"{type(obj).__name__} has no .robot; pass robot=...")
+    t = np.asarray(obj.t, dtype=float)
+    X = np.asarray(obj.x, dtype=float)
+
+    def signal(name: str) -> np.ndarray | None:
+        value = getattr(obj, name, None)
+        if value is None or callable(value):  # e.g. Maneuver.force(t) is a method
+            return None
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        return arr if arr.shape == t.shape and np.all(np.isfinite(arr)) else None
+
+    force = signal("force")
+    u = signal("u") if force is None else None
+    if u is not None and X.shape == (t.size, robot.nx) and np.all(np.isfinite(X)):
+        force = np.array([robot.cart_force(x, ui) for x, ui in zip(X, u)])
+    return robot, t, X, force
+
+
+def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, html: str | Path | None = None,
+           serve: bool | None = None, open_browser: bool = False, fps: float = 30.0, trace: bool = True,
+           show_force: bool = True, package_dirs: Sequence[str | Path] | None = None) -> Replay:
+    """Replay a saved trajectory or simulation result in meshcat.
+
+    Parameters
+    ----------
+    obj : object
+        Anything with ``.t`` (shape (N,)) and ``.x`` (shape (N, nx)); the robot is
+        ``obj.robot`` unless ``robot`` is given.  The cart force arrow uses
+        ``obj.force`` (shape (N,)) or, failing that, the force producing the cart
+        acceleration ``obj.u`` (shape (N,)).
+    robot : CartPendulum, optional
+        Robot to draw (overrides ``obj.robot``).
+    speed : float
+        Playback speed factor.
+    html : path, optional
+        Also write a standalone HTML file there.
+    serve : bool, optional
+        Start a live meshcat server on localhost (default: only when ``html`` is None).
+        Its URL is printed and stored in ``Replay.url``; stop it with
+        ``Replay.close()`` (or use the result as a context manager).
+    open_browser : bool
+        Open the live URL (or the HTML file) in the default browser.
+    fps, trace, package_dirs
+        As in :func:`animate`; ``show_force=False`` hides the force arrow.
+
+    Returns
+    -------
+    Replay
+    """
+    robot, t, X, force = _unpack(obj, robot)
+    anim = animate(robot, t, X, force=force if show_force else None, trace=trace, fps=fps, speed=speed,
+                   package_dirs=package_dirs)
+    out = None
+    if html is not None:
+        out = Path(html)
+        _atomic_write(out, anim.html())
+    result = Replay(animation=anim, url=None, html=out)
+    if serve if serve is not None else html is None:
+        import meshcat
+
+        with contextlib.redirect_stdout(io.StringIO()):
+            vis = meshcat.Visualizer()
+        result._visualizer = vis
+        try:
+            anim.send(vis)
+        except BaseException:
+            result.close()
+            raise
+        result.url = vis.url()
+        print(f"meshcat: replay served at {result.url} (Ctrl-C to stop)", flush=True)
+    if open_browser:
+        target = result.url or (out.resolve().as_uri() if out is not None else None)
+        if target is not None:
+            webbrowser.open(target, new=2)
+    return result
