@@ -5,3 +5,9 @@ Every controller follows one protocol: ``force(t, x)`` returns the cart force
 the law is designed in cart acceleration, ``acceleration(t, x)`` returns the
 commanded cart acceleration [m/s^2].
 """
+
+from .ceic import CEIC, DEFAULT_GAINS, CEICGains, default_reference, tune_gains
+from .lqr import TVLQR, BalancingLQR, LQRSolution, default_weights, lqr, reference_weights, tvlqr
+
+__all__ = ["TVLQR", "BalancingLQR", "LQRSolution", "default_weights", "lqr", "reference_weights", "tvlqr",
+           "CEIC", "CEICGains", "DEFAULT_GAINS", "default_reference", "tune_gains"]

@@ -1,0 +1,368 @@
+"""Balance equilibrium manifolds (BEM) of the CEIC cascade (report eq. 3.24).
+
+Level ``i`` of the cascade (see :mod:`tripend_pin.control.cascade`) has the
+actuated coordinate ``q_i`` (``q_0 = x_c``, ``q_i = theta_i``) and the unactuated
+coordinates ``q[i+1:]``.  Its BEM is the configuration of ``q[i+1:]`` that is
+instantaneously at rest (zero velocity and acceleration) while ``q_i``
+accelerates at the virtual control ``w`` and the lower coordinates keep their
+present position and velocity.  The level equations ``D^(i) a[i:] + H^(i) = B^(i) tau``
+are the full dynamics with ``a[:i]`` eliminated, so the BEM is equivalently the
+root ``y = (a[:i], tau, q[i+1:])`` (``nq`` unknowns) of the ``nq`` equations
+
+    F(y) = M(q^e) [a[:i]; w; 0] + h(q^e, [v[:i+1]; 0]) - e_0 tau = 0,
+    q^e = [q[:i+1]; q[i+1:]],
+
+whose Jacobian comes from Pinocchio's analytic RNEA derivatives:
+``dF/da[:i] = M[:, :i]``, ``dF/dtau = -e_0``, ``dF/dq[i+1:] = d(rnea)/dq[:, i+1:]``.
+
+Level 0 has a closed form (derived in docs/ceic.md): in absolute angles the
+cart row of ``M`` and the gravity torque of link ``j`` depend on ``theta_j``
+only, ``M_0j = P_j cos(theta_j) - Q_j sin(theta_j)`` and
+``g_j = g0 (P_j sin(theta_j) + Q_j cos(theta_j))`` with ``(P_j, Q_j)`` read
+at ``q = 0``; each link row of ``F`` decouples and gives
+
+    theta_j^e = atan2(w P_j + g0 Q_j, w Q_j - g0 P_j)      (upright branch),
+
+i.e. every link leans along the effective gravity ``(w, g0)``; for the report's
+links (``Q_j = 0``, ``P_j < 0``) ``theta_j^e = -atan(w / g0)``.
+
+The BEM rates follow from the implicit function theorem,
+``dy/dt = -F_y^-1 (F_q[:, :i+1] v[:i+1] + F_v[:, :i+1] a[:i+1] + M[:, i] dw/dt)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+from scipy import optimize
+
+from .._validate import as_scalar, as_vector, positive
+from ..errors import ControlError
+from ..model import CartPendulum
+
+__all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
+
+
+@dataclass(frozen=True)
+class BEMSolution:
+    """One balance equilibrium of level ``level``.
+
+    Attributes
+    ----------
+    level : int
+        Cascade level ``i`` (0 .. n_links-1).
+    q_u : ndarray, shape (nq-i-1,)
+        Equilibrium of the unactuated coordinates ``q[i+1:]`` [rad].
+    tau : float
+        Cart force holding the equilibrium [N].
+    a_low : ndarray, shape (i,)
+        Accelerations of the eliminated coordinates ``q[:i]`` at the equilibrium.
+    residual : float
+        Infinity norm of ``F`` at the solution.
+    iterations : int
+        Newton iterations used (0 for the closed form).
+    """
+
+    level: int
+    q_u: np.ndarray
+    tau: float
+    a_low: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def y(self) -> np.ndarray:
+        """The stacked unknowns ``(a[:i], tau, q[i+1:])``, shape (nq,)."""
+        return np.concatenate([self.a_low, [self.tau], self.q_u])
+
+
+class BEMSolver:
+    """Newton solver of the BEM of every level, warm-started from its previous solution.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The controller's model.
+    tol : float
+        Convergence threshold on ``max |F|`` [N or N m]; checked at every call.
+    max_iter : int
+        Newton iterations before falling back to ``scipy.optimize.root``.
+
+    Notes
+    -----
+    One solver keeps one warm start per level: use one solver per controller
+    (and per simulation), and :meth:`reset` before a new run.
+    """
+
+    def __init__(self, robot: CartPendulum, tol: float = 1e-10, max_iter: int = 12) -> None:
+        if not isinstance(robot, CartPendulum):
+            raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        self.robot = robot
+        self.tol = positive("tol", tol)
+        self.max_iter = int(max_iter)
+        if self.max_iter < 1:
+            raise ValueError(f"max_iter must be >= 1, got {max_iter}")
+        self._data = robot.model.createData()
+        self._warm: dict[int, np.ndarray] = {}
+        nq = robot.nq
+        self._e0 = np.zeros(nq)
+        self._e0[0] = 1.0
+        q0 = np.zeros(nq)
+        M0 = robot.mass_matrix(q0)
+        self.g0 = float(np.linalg.norm(robot.model.gravity.linear))
+        if self.g0 <= 0.0:
+            raise ControlError("the model has no gravity: the balance equilibria are undefined")
+        self._P = M0[0, 1:].copy()
+        self._Q = robot.gravity(q0)[1:] / self.g0
+        self._M00 = float(M0[0, 0])
+        self._D0 = robot.damping_matrix()[0].copy()
+        self.last_iterations = 0
+        qt = np.linspace(0.1, 0.4, nq)
+        da = pin.computeRNEADerivatives(robot.model, self._data, qt, qt, qt)[2]
+        self._zeros = np.zeros(nq)
+        self._Tinv_low = [np.ascontiguousarray(robot._Tinv[:, :k + 1]) for k in range(nq)]
+        self._full_da = bool(np.allclose(da, da.T, rtol=0.0, atol=1e-14) and abs(da[-1, 0]) > 0.0)
+
+    def reset(self) -> None:
+        """Forget the warm starts."""
+        self._warm.clear()
+
+    # ------------------------------------------------------------------ residual and Jacobians
+    def _terms(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
+        """F-part ``M a + h`` and its derivatives in absolute coordinates (no validation)."""
+        r = self.robot
+        qr, vr, ar = r._pin_q(q), r._Tinv @ v, r._Tinv @ a
+        dq, dv, da = pin.computeRNEADerivatives(r.model, self._data, qr, vr, ar)
+        tau = r._TinvT @ (self._data.tau + r._D_rel @ vr)
+        Fq = r._TinvT @ dq @ r._Tinv
+        Fv = r._TinvT @ (dv + r._D_rel) @ r._Tinv
+        if not self._full_da:
+            da = np.triu(da) + np.triu(da, 1).T
+        M = r._TinvT @ da @ r._Tinv
+        return tau, Fq, Fv, M
+
+    def _unpack(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        nq = self.robot.nq
+        qe = q.copy()
+        qe[level + 1:] = y[level + 1:]
+        ve = np.zeros(nq)
+        ve[:level + 1] = v[:level + 1]
+        a = np.zeros(nq)
+        a[:level] = y[:level]
+        a[level] = w
+        return qe, ve, a
+
+    def _residual(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        """F, its Jacobian J in y, and the partial derivatives Fq, Fv, M (for the rates)."""
+        qe, ve, a = self._unpack(level, y, q, v, w)
+        tau, Fq, Fv, M = self._terms(qe, ve, a)
+        F = tau - self._e0 * y[level]
+        J = np.empty((self.robot.nq, self.robot.nq))
+        J[:, :level] = M[:, :level]
+        J[:, level] = -self._e0
+        J[:, level + 1:] = Fq[:, level + 1:]
+        return F, J, Fq, Fv, M
+
+    def _fj(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        """F and J only, in the fewest operations (hot path of Newton)."""
+        r = self.robot
+        nq = r.nq
+        qe = np.concatenate((q[:level + 1], y[level + 1:]))
+        vr = self._Tinv_low[level] @ v[:level + 1]
+        a = self._zeros.copy()
+        a[:level] = y[:level]
+        a[level] = w
+        dq, _, da = pin.computeRNEADerivatives(r.model, self._data, r._Tinv @ (qe - r._phi), vr, r._Tinv @ a)
+        if not self._full_da:
+            da = np.triu(da) + np.triu(da, 1).T
+        F = r._TinvT @ (self._data.tau + r._D_rel @ vr)
+        F[0] -= y[level]
+        J = np.empty((nq, nq))
+        J[:, :level] = r._TinvT @ (da @ r._Tinv[:, :level])
+        J[:, level] = -self._e0
+        J[:, level + 1:] = r._TinvT @ (dq @ r._Tinv[:, level + 1:])
+        return F, J
+
+    # ------------------------------------------------------------------ solvers
+    def closed_form(self, q: np.ndarray, v: np.ndarray, w: float) -> BEMSolution:
+        """Level-0 BEM in closed form (module docstring); angles nearest to the current ones.
+
+        Parameters
+        ----------
+        q, v : ndarray, shape (nq,)
+        w : float
+            Virtual cart acceleration [m/s^2].
+        """
+        g0 = self.g0
+        th = np.arctan2(w * self._P + g0 * self._Q, w * self._Q - g0 * self._P)
+        cur = q[1:]
+        th = th + 2.0 * np.pi * np.round((cur - th) / (2.0 * np.pi))
+        tau = self._M00 * w + self._D0[0] * v[0]
+        return BEMSolution(0, th, float(tau), np.zeros(0), 0.0, 0)
+
+    def _first_angle(self, q: np.ndarray, w: float) -> float:
+        """Level-0 BEM angle of link 1 only (hot path of the controller)."""
+        P, Q = self._P[0], self._Q[0]
+        th = math.atan2(w * P + self.g0 * Q, w * Q - self.g0 * P)
+        return th + 2.0 * math.pi * round((q[1] - th) / (2.0 * math.pi))
+
+    def _newton(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        for it in range(1, self.max_iter + 1):
+            F, J = self._fj(level, y, q, v, w)
+            res = float(np.max(np.abs(F)))
+            if res <= self.tol:
+                return y, res, it - 1
+            try:
+                step = np.linalg.solve(J, F)
+            except np.linalg.LinAlgError:
+                return y, res, -1
+            y = y - step
+        F = self._fj(level, y, q, v, w)[0]
+        res = float(np.max(np.abs(F)))
+        return y, res, (self.max_iter if res <= self.tol else -1)
+
+    def _fallback(self, level: int, y0: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        def fun(y):
+            return self._fj(level, y, q, v, w)
+
+        sol = optimize.root(fun, y0, jac=True, method="hybr", tol=1e-14)
+        F = self._fj(level, sol.x, q, v, w)[0]
+        return sol.x, float(np.max(np.abs(F)))
+
+    def solve(self, level: int, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
+              w: float, guess: Sequence[float] | np.ndarray | None = None) -> BEMSolution:
+        """BEM of ``level`` for the state ``(q, v)`` and the virtual acceleration ``w`` of ``q_level``.
+
+        Newton from ``guess`` (shape (nq,), the stacked ``(a[:i], tau, q[i+1:])``),
+        else from the previous solution of this level, else from the level-0
+        closed form; ``scipy.optimize.root`` (hybrid Powell) when Newton fails.
+
+        Raises
+        ------
+        ControlError
+            When no equilibrium with ``max |F| <= tol`` is found, or when the
+            equilibrium found is on another branch (a link more than pi/2 away
+            from its present angle).
+        """
+        nq = self.robot.nq
+        level = int(level)
+        if not 0 <= level < nq - 1:
+            raise ValueError(f"level must be in 0..{nq - 2} (level {nq - 1} is fully actuated), got {level}")
+        q = as_vector("q", q, nq)
+        v = as_vector("v", v, nq)
+        w = as_scalar("w", w)
+        y0 = as_vector("guess", guess, nq) if guess is not None else None
+        return self._solve(level, q, v, w, y0)
+
+    def _initial_guess(self, level: int, q: np.ndarray, v: np.ndarray, w: float) -> np.ndarray:
+        c = self.closed_form(q, v, 0.0)
+        y0 = np.zeros(self.robot.nq)
+        y0[level] = c.tau
+        y0[level + 1:] = q[level + 1:]
+        return y0
+
+    def _solve(self, level: int, q: np.ndarray, v: np.ndarray, w: float, y0: np.ndarray | None = None) -> BEMSolution:
+        """Solve without validation; ``y0`` None = warm start."""
+        y, res, it = self._solve_y(level, q, v, w, y0)
+        return BEMSolution(level, y[level + 1:].copy(), float(y[level]), y[:level].copy(), res, it)
+
+    def _solve_y(self, level: int, q: np.ndarray, v: np.ndarray, w: float,
+                 y0: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
+        """Hot path of the controller: the stacked solution ``y``, its residual and the iterations."""
+        if y0 is None:
+            y0 = self._warm.get(level)
+            if y0 is None:
+                y0 = self._initial_guess(level, q, v, w)
+        y, res, it = self._newton(level, y0, q, v, w)
+        if it < 0 or not self._same_branch(level, y, q):
+            starts = [y0, self._initial_guess(level, q, v, w)]
+            for start in starts:
+                y, res = self._fallback(level, start, q, v, w)
+                it = self.max_iter
+                if res <= self.tol and self._same_branch(level, y, q):
+                    break
+            else:
+                why = (f"residual {res:.3g} > tol {self.tol:.1g}" if not res <= self.tol else
+                       "the only equilibria found turn a link by more than pi/2 from its present angle")
+                raise ControlError(
+                    f"no balance equilibrium of cascade level {level} found for virtual acceleration "
+                    f"w = {w:.6g} at q = {np.array2string(q, precision=4)}: {why} "
+                    "(the links are too far from upright, or the virtual control is too large)")
+        self._warm[level] = y
+        self.last_iterations = it
+        return y, res, it
+
+    @staticmethod
+    def _same_branch(level: int, y: np.ndarray, q: np.ndarray) -> bool:
+        d = float(np.max(np.abs(y[level + 1:] - q[level + 1:])))
+        return d < 0.5 * np.pi  # False for NaN as well
+
+    # ------------------------------------------------------------------ rates
+    def rate(self, solution: BEMSolution, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
+             w: float, a_low: Sequence[float] | np.ndarray, w_dot: float) -> np.ndarray:
+        """Time derivative of the stacked BEM unknowns by the implicit function theorem.
+
+        Parameters
+        ----------
+        solution : BEMSolution
+            A solution of level ``i`` at ``(q, v, w)``.
+        q, v : array_like, shape (nq,)
+        w : float
+            The virtual acceleration the solution was computed for.
+        a_low : array_like, shape (i+1,)
+            Present accelerations of ``q[:i+1]``.
+        w_dot : float
+            Time derivative of ``w``.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            ``d/dt (a[:i], tau, q[i+1:])``; the last ``nq-i-1`` entries are the
+            BEM velocities of the unactuated coordinates.
+        """
+        nq = self.robot.nq
+        i = solution.level
+        q = as_vector("q", q, nq)
+        v = as_vector("v", v, nq)
+        a_low = as_vector("a_low", a_low, i + 1)
+        return self._rate(i, solution.y, q, v, as_scalar("w", w), a_low, as_scalar("w_dot", w_dot))
+
+    def _rate(self, i: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float,
+              a_low: np.ndarray, w_dot: float) -> np.ndarray:
+        _, J, Fq, Fv, M = self._residual(i, y, q, v, w)
+        s_dot = Fq[:, :i + 1] @ v[:i + 1] + Fv[:, :i + 1] @ a_low + M[:, i] * w_dot
+        return -np.linalg.solve(J, s_dot)
+
+
+def bem_level0(robot: CartPendulum, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
+               w: float) -> BEMSolution:
+    """Closed-form level-0 BEM: link angles balanced under the cart acceleration ``w``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+    q, v : array_like, shape (nq,)
+        Present state (only ``x_c'`` and, to pick the nearest turn, ``theta`` matter).
+    w : float
+        Cart acceleration [m/s^2].
+
+    Returns
+    -------
+    BEMSolution
+        ``q_u`` (shape (n_links,)) are the balanced link angles,
+        ``tau`` the cart force of that equilibrium.
+
+    Examples
+    --------
+    >>> from tripend_pin import CartPendulum
+    >>> sol = bem_level0(CartPendulum.default(), [0, 0, 0, 0], [0, 0, 0, 0], 9.81)
+    >>> bool(abs(sol.q_u[0] + np.pi / 4) < 1e-12)
+    True
+    """
+    q = as_vector("q", q, robot.nq)
+    v = as_vector("v", v, robot.nq)
+    return BEMSolver(robot).closed_form(q, v, as_scalar("w", w))

@@ -1,0 +1,404 @@
+"""Cascaded EIC controller (report section 3.2, Han & Yi arXiv:2309.16805), for n links.
+
+Level ``i`` (0 .. n) drives its actuated coordinate ``q_i`` (``q_0 = x_c``,
+``q_i = theta_i``) with the virtual acceleration
+
+    w_0 = xdd_d + kd_0 (xd_d - x_c') + kp_0 (x_d - x_c)                  (eq. 3.27)
+    w_i = rdd_i + kd_i (rd_i - q_i') + kp_i (r_i - q_i),   i >= 1         (eqs. 3.29, 3.31)
+
+where the target ``r_i`` of ``q_i`` is the first unactuated coordinate of the
+BEM of level ``i-1`` solved for ``w_{i-1}`` (eq. 3.24, :mod:`.bem`).  The top link
+is fully actuated (level ``n``), and the cart force that gives it the
+acceleration ``w_n`` (eq. 3.30) is the control: the bottom-up recursion of eqs.
+3.32-3.39 returns this same force (each ``u_i^int`` equals ``u_n^int`` once the
+higher accelerations are the commanded ones), so it is computed directly from
+``M`` and ``h``.  With ``bem_rates=False`` the BEM rates are zero (the report's
+simplification); with ``bem_rates=True`` ``rd_i`` is the implicit-function-theorem
+rate of the BEM (:meth:`.BEMSolver.rate`) with the lower coordinates moving as
+the BEM says and ``dw/dt = 0``; ``rdd_i = 0`` in both cases.
+
+Gains: near upright the whole cascade is a linear state feedback ``tau = -K x``
+whose entries on ``(q_j, q_j')`` are affine in ``(kp_j, kd_j)`` once the gains of
+the higher levels are fixed, with the common slope ``-d tau / d w_j``.
+:func:`tune_gains` uses this triangular structure to realise any stabilising
+``K`` exactly; docs/ceic.md explains why a search over positive PD gains fails.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import pinocchio as pin
+from scipy import linalg
+
+from .._validate import as_scalar, as_vector
+from ..errors import ControlError, ShapeError
+from ..model import CartPendulum
+from .bem import BEMSolver
+
+__all__ = ["CEIC", "CEICGains", "CEICStep", "CEICTrace", "GainTuning", "DEFAULT_GAINS", "default_reference",
+           "linearize_closed_loop", "tune_gains"]
+
+Reference = Callable[[float], tuple[float, float, float]]
+
+
+def default_reference(t: float) -> tuple[float, float, float]:
+    """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2]."""
+    return 0.5 * np.sin(0.5 * t), 0.25 * np.cos(0.5 * t), -0.125 * np.sin(0.5 * t)
+
+
+def _zero_reference(t: float) -> tuple[float, float, float]:
+    return 0.0, 0.0, 0.0
+
+
+@dataclass(frozen=True)
+class CEICGains:
+    """Proportional and derivative gains of the levels ``0 .. n_links``.
+
+    Attributes
+    ----------
+    kp, kd : tuple of float, length n_links + 1
+        Level 0 acts on the cart [1/s^2, 1/s], level ``i`` on ``theta_i``.  Signs
+        are free: the tuned gains of the inner levels can be negative (docs/ceic.md).
+    """
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        kp = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kp, dtype=float)))
+        kd = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kd, dtype=float)))
+        if len(kp) != len(kd) or len(kp) < 2:
+            raise ControlError(f"kp and kd must have the same length n_links + 1 >= 2, got {len(kp)} and {len(kd)}")
+        if not np.all(np.isfinite(kp + kd)):
+            raise ControlError(f"gains must be finite, got kp={kp}, kd={kd}")
+        object.__setattr__(self, "kp", kp)
+        object.__setattr__(self, "kd", kd)
+
+    @property
+    def n_levels(self) -> int:
+        """Number of levels ``n_links + 1``."""
+        return len(self.kp)
+
+    def as_array(self) -> np.ndarray:
+        """``[kp; kd]``, shape (2, n_levels)."""
+        return np.array([self.kp, self.kd])
+
+
+#: Gains shipped for the bundled triple pendulum ("adjusted" set): ``tune_gains(CartPendulum.default())``
+#: (LQR with Q = I, R = 1, degree of stability alpha = 1 1/s), rounded to 6 significant digits.
+DEFAULT_GAINS = CEICGains(
+    kp=(0.736844, 1895.45, -109.462, -11.7032),
+    kd=(1.30109, 167.056, 52.6161, 4.27753),
+)
+
+
+@dataclass(frozen=True)
+class CEICStep:
+    """Everything one evaluation of the cascade computes.
+
+    Attributes
+    ----------
+    tau : float
+        Cart force [N].
+    w : ndarray, shape (nq,)
+        Virtual accelerations of the levels (``w[0]`` cart, ``w[i]`` link ``i``).
+    targets : ndarray, shape (nq,)
+        ``targets[0] = x_d``; ``targets[i]`` the BEM target ``r_i`` of ``theta_i``.
+    target_rates : ndarray, shape (nq,)
+        ``xd_d`` and the BEM rates used (zeros when ``bem_rates`` is False).
+    bem : ndarray, shape (n_links, n_links)
+        Row ``i``: the full BEM of level ``i`` for ``theta_{i+1} .. theta_n`` (upper triangle, NaN below).
+    """
+
+    tau: float
+    w: np.ndarray
+    targets: np.ndarray
+    target_rates: np.ndarray
+    bem: np.ndarray
+
+
+@dataclass(frozen=True)
+class CEICTrace:
+    """:class:`CEICStep` quantities stacked along a trajectory of N samples.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+    tau : ndarray, shape (N,)
+    w, targets, target_rates : ndarray, shape (N, nq)
+    bem : ndarray, shape (N, n_links, n_links)
+    """
+
+    t: np.ndarray
+    tau: np.ndarray
+    w: np.ndarray
+    targets: np.ndarray
+    target_rates: np.ndarray
+    bem: np.ndarray
+
+    def bem_errors(self, X: np.ndarray) -> np.ndarray:
+        """``theta_i - r_i`` (joint minus its BEM target) for the states ``X`` (N, nx), shape (N, n_links)."""
+        n = self.targets.shape[1] - 1
+        return np.asarray(X, dtype=float)[:, 1:n + 1] - self.targets[:, 1:]
+
+
+class CEIC:
+    """Cascaded EIC controller: the cart tracks ``reference`` while every link balances.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The controller's model (may differ from the simulated plant).
+    reference : callable, optional
+        ``t -> (x_d, xd_d, xdd_d)`` [m, m/s, m/s^2]; default :func:`default_reference`.
+    gains : CEICGains, optional
+        Default: :data:`DEFAULT_GAINS` for a triple pendulum, else ``tune_gains(robot).gains``.
+    bem_rates : bool
+        Use the implicit-function-theorem BEM rates (True) or zero (False, the report).
+    bem_tol : float
+        BEM residual tolerance [N, N m].
+
+    Notes
+    -----
+    The BEM solver is warm-started from the previous call: use one controller
+    per simulation (or :meth:`reset`).  Raises :class:`ControlError` when a BEM
+    has no solution near the present state.
+
+    Examples
+    --------
+    >>> from tripend_pin import CartPendulum
+    >>> ctl = CEIC(CartPendulum.default(), reference=lambda t: (0.0, 0.0, 0.0))
+    >>> abs(ctl.force(0.0, np.zeros(8))) < 1e-9
+    True
+    """
+
+    def __init__(self, robot: CartPendulum, reference: Reference | None = None, gains: CEICGains | None = None,
+                 *, bem_rates: bool = False, bem_tol: float = 1e-10) -> None:
+        if not isinstance(robot, CartPendulum):
+            raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        self.robot = robot
+        if reference is not None and not callable(reference):
+            raise TypeError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
+        self.reference: Reference = default_reference if reference is None else reference
+        if gains is None:
+            gains = DEFAULT_GAINS if robot.n_links == 3 else tune_gains(robot, bem_rates=bem_rates).gains
+        if not isinstance(gains, CEICGains):
+            raise TypeError(f"gains must be a CEICGains, got {type(gains).__name__}")
+        if gains.n_levels != robot.nq:
+            raise ControlError(f"gains have {gains.n_levels} levels, the robot needs n_links + 1 = {robot.nq}")
+        self.gains = gains
+        self.bem_rates = bool(bem_rates)
+        self.solver = BEMSolver(robot, tol=bem_tol)
+        self._data = robot.model.createData()
+        self._T_top = np.ascontiguousarray(robot._T[-1])
+        self._kp = np.array(gains.kp)
+        self._kd = np.array(gains.kd)
+
+    def reset(self) -> None:
+        """Forget the BEM warm starts (call before a new simulation)."""
+        self.solver.reset()
+
+    def reference_state(self, t: float) -> np.ndarray:
+        """Reference state ``x*(t) = [x_d, 0, .., xd_d, 0, ..]``, shape (nx,) (links upright)."""
+        ref = self._reference(as_scalar("t", t))
+        xs = np.zeros(self.robot.nx)
+        xs[0], xs[self.robot.nq] = ref[0], ref[1]
+        return xs
+
+    def _reference(self, t: float) -> np.ndarray:
+        ref = np.asarray(self.reference(t), dtype=float)
+        if ref.shape != (3,) or not np.all(np.isfinite(ref)):
+            raise ControlError(f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}")
+        return ref
+
+    def _cascade(self, t: float, x: np.ndarray, record: bool):
+        nq = self.robot.nq
+        q, v = x[:nq], x[nq:]
+        kp, kd = self._kp, self._kd
+        xd, xd_dot, xd_ddot = self._reference(t)
+        w = np.empty(nq)
+        r = np.empty(nq)
+        rd = np.zeros(nq)
+        r[0], rd[0] = xd, xd_dot
+        w[0] = xd_ddot + kd[0] * (xd_dot - v[0]) + kp[0] * (xd - q[0])
+        bem = np.full((nq - 1, nq - 1), np.nan) if record else None
+        S = self.solver
+        for i in range(nq - 1):
+            if i == 0:
+                r[1] = S._first_angle(q, w[0])
+                if record:
+                    bem[0] = S.closed_form(q, v, w[0]).q_u
+            else:
+                y = S._solve_y(i, q, v, w[i])[0]
+                r[i + 1] = y[i + 1]
+                if self.bem_rates:
+                    a_low = np.append(y[:i], w[i])
+                    rd[i + 1] = S._rate(i, y, q, v, w[i], a_low, 0.0)[i + 1]
+                if record:
+                    bem[i, i:] = y[i + 1:]
+            w[i + 1] = kd[i + 1] * (rd[i + 1] - v[i + 1]) + kp[i + 1] * (r[i + 1] - q[i + 1])
+        tau = self._top_force(q, v, w[-1])
+        return tau, w, r, rd, bem
+
+    def _top_force(self, q: np.ndarray, v: np.ndarray, w_top: float) -> float:
+        """Force giving the top link the acceleration ``w_top`` (level n, eq. 3.30).
+
+        ``theta_n'' = a_free_n + b tau`` with the free acceleration ``a_free``
+        (tau = 0) and ``b = (M^-1)_{n,0} = B^(n) / D^(n)``; the cart force maps to
+        the same first component in URDF coordinates.
+        """
+        rob = self.robot
+        qr, vr = rob._pin_q(q), rob._Tinv @ v
+        a_free = pin.aba(rob.model, self._data, qr, vr, -(rob._D_rel @ vr))
+        Minv = pin.computeMinverse(rob.model, self._data, qr)
+        b = float(self._T_top @ Minv[0])
+        if abs(b) < 1e-12:
+            raise ControlError(f"the cart force does not act on the top link at q = {q} (B^(n) = {b:.3g})")
+        return float((w_top - self._T_top @ a_free) / b)
+
+    def step(self, t: float, x: Sequence[float] | np.ndarray) -> CEICStep:
+        """Evaluate the cascade at ``(t, x)`` and return all intermediate quantities."""
+        x = as_vector("x", x, self.robot.nx)
+        tau, w, r, rd, bem = self._cascade(as_scalar("t", t), x, True)
+        return CEICStep(tau, w, r, rd, bem)
+
+    def trace(self, t: Sequence[float] | np.ndarray, X: Sequence[float] | np.ndarray) -> CEICTrace:
+        """Re-evaluate the cascade along a recorded trajectory (e.g. a simulation result).
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+        X : array_like, shape (N, nx)
+
+        Notes
+        -----
+        The BEM warm starts are reset first and then follow the samples in order.
+        """
+        t = np.asarray(t, dtype=float)
+        X = self.robot.check_states(X)
+        if t.shape != (X.shape[0],):
+            raise ShapeError(f"t must have shape ({X.shape[0]},) to match X, got shape {t.shape}")
+        nq, N = self.robot.nq, X.shape[0]
+        out = CEICTrace(t.copy(), np.empty(N), np.empty((N, nq)), np.empty((N, nq)), np.empty((N, nq)),
+                        np.empty((N, nq - 1, nq - 1)))
+        self.reset()
+        for k in range(N):
+            tau, w, r, rd, bem = self._cascade(float(t[k]), X[k], True)
+            out.tau[k], out.w[k], out.targets[k], out.target_rates[k], out.bem[k] = tau, w, r, rd, bem
+        self.reset()
+        return out
+
+    def force(self, t: float, x: Sequence[float] | np.ndarray) -> float:
+        """Cart force [N] at time ``t`` [s] in the state ``x`` (shape (nx,))."""
+        x = as_vector("x", x, self.robot.nx)
+        return self._cascade(float(t), x, False)[0]
+
+    def acceleration(self, t: float, x: Sequence[float] | np.ndarray) -> float:
+        """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model."""
+        x = as_vector("x", x, self.robot.nx)
+        nq = self.robot.nq
+        tau = self._cascade(float(t), x, False)[0]
+        return float(self.robot.forward_dynamics(x[:nq], x[nq:], tau)[0])
+
+
+def linearize_closed_loop(robot: CartPendulum, gains: CEICGains, *, bem_rates: bool = False,
+                          eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Linearisation of the CEIC at the upright equilibrium, from the controller itself.
+
+    Central finite differences of ``force`` (zero reference, BEM tolerance
+    1e-13) give ``K = -d tau / d x``; the plant part is Pinocchio's analytic
+    :meth:`CartPendulum.linearize_force`.
+
+    Returns
+    -------
+    A_cl : ndarray, shape (nx, nx)
+        Closed-loop matrix ``A - B K``.
+    K : ndarray, shape (nx,)
+        Equivalent state feedback ``tau = -K x`` near upright.
+    """
+    ctl = CEIC(robot, _zero_reference, gains, bem_rates=bem_rates, bem_tol=1e-13)
+    nx = robot.nx
+    K = np.empty(nx)
+    for j in range(nx):
+        e = np.zeros(nx)
+        e[j] = eps
+        K[j] = -(ctl.force(0.0, e) - ctl.force(0.0, -e)) / (2.0 * eps)
+    A, B = robot.linearize_force(robot.upright_state(), 0.0)
+    return A - B @ K[None, :], K
+
+
+@dataclass(frozen=True)
+class GainTuning:
+    """Result of :func:`tune_gains`.
+
+    Attributes
+    ----------
+    gains : CEICGains
+    eigenvalues : ndarray, shape (nx,), complex
+        Closed-loop eigenvalues at upright, from :func:`linearize_closed_loop` (sorted by real part).
+    margin : float
+        ``-max Re(eigenvalues)`` [1/s] (positive = asymptotically stable).
+    K_target : ndarray, shape (nx,)
+        The LQR feedback the cascade was made to realise.
+    K : ndarray, shape (nx,)
+        The feedback the cascade realises (equal to ``K_target`` up to finite-difference error).
+    """
+
+    gains: CEICGains
+    eigenvalues: np.ndarray
+    margin: float
+    K_target: np.ndarray
+    K: np.ndarray
+
+
+def tune_gains(robot: CartPendulum, *, q_weight: float = 1.0, v_weight: float = 1.0, r_weight: float = 1.0,
+               alpha: float = 1.0, bem_rates: bool = False) -> GainTuning:
+    """Choose the level gains so that the cascade equals an LQR design at upright.
+
+    1. ``K_target``: LQR for the force-input linearisation at upright with
+       ``Q = diag(q_weight * 1_nq, v_weight * 1_nq)``, ``R = r_weight`` and a prescribed
+       degree of stability ``alpha`` (Riccati equation of ``A + alpha I``), so every
+       closed-loop eigenvalue has real part ``<= -alpha``.
+    2. From the top level down, ``(kp_j, kd_j)`` solve the two affine equations
+       ``K_cascade[q_j] = K_target[q_j]``, ``K_cascade[q_j'] = K_target[q_j']``
+       (slopes and offsets from two finite-difference linearisations of the controller).
+    3. The eigenvalues are recomputed from the finished controller.
+
+    Raises
+    ------
+    ControlError
+        If the Riccati equation fails, a level has no authority (zero slope) or
+        the tuned cascade is not stable.
+    """
+    nq, nx = robot.nq, robot.nx
+    A, B = robot.linearize_force(robot.upright_state(), 0.0)
+    Q = np.diag(np.r_[np.full(nq, float(q_weight)), np.full(nq, float(v_weight))])
+    R = np.array([[float(r_weight)]])
+    try:
+        P = linalg.solve_continuous_are(A + float(alpha) * np.eye(nx), B, Q, R)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ControlError(f"LQR design for the CEIC gains failed: {exc}") from exc
+    K_target = np.linalg.solve(R, B.T @ P).ravel()
+    kp = np.zeros(nq)
+    kd = np.zeros(nq)
+    for j in range(nq - 1, -1, -1):
+        kp[j] = kd[j] = 0.0
+        _, K0 = linearize_closed_loop(robot, CEICGains(tuple(kp), tuple(kd)), bem_rates=bem_rates)
+        kp[j] = kd[j] = 1.0
+        _, K1 = linearize_closed_loop(robot, CEICGains(tuple(kp), tuple(kd)), bem_rates=bem_rates)
+        sp, sd = K1[j] - K0[j], K1[nq + j] - K0[nq + j]
+        if abs(sp) < 1e-9 or abs(sd) < 1e-9:
+            raise ControlError(f"cascade level {j} has no authority on its coordinate (slope {sp:.3g}, {sd:.3g})")
+        kp[j] = (K_target[j] - K0[j]) / sp
+        kd[j] = (K_target[nq + j] - K0[nq + j]) / sd
+    gains = CEICGains(tuple(kp), tuple(kd))
+    A_cl, K = linearize_closed_loop(robot, gains, bem_rates=bem_rates)
+    ev = np.linalg.eigvals(A_cl)
+    ev = ev[np.argsort(ev.real)]
+    margin = float(-np.max(ev.real))
+    if margin <= 0.0:
+        raise ControlError(f"tuned CEIC is not stable at upright: max Re(eig) = {-margin:.3g}")
+    return GainTuning(gains, ev, margin, K_target, K)

@@ -1,0 +1,480 @@
+"""Linear quadratic regulators: balancing LQR and time-varying LQR along a manoeuvre.
+
+Both are designed on the cart-acceleration input ``u`` (eq. 2.12) and follow the
+controller protocol of :mod:`tripend_pin.control`: ``acceleration(t, x)`` is the
+law ``u = u*(t) - K(t) e``, ``e = x - x*(t)`` with the link-angle errors taken on
+the circle (:func:`tripend_pin.state.wrap_angle_error`), and ``force(t, x)``
+turns it into a cart force through the controller's *own* model (partial
+feedback linearisation, eq. 2.4).  ``K = R^-1 B^T X`` (see
+:mod:`tripend_pin.control.riccati` for the sign slip of eqs. 2.20/2.21).
+
+Default weights are :func:`default_weights` (tuned on the report's orbit, see
+docs/control.md); :func:`reference_weights` are those of the reference notebooks
+(parameters-and-results.md), permuted to our state order ``[x_c, theta, x_c', theta']``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from .._validate import as_array, as_scalar, as_vector, positive
+from ..errors import ControlError
+from ..model import CartPendulum
+from ..state import wrap_angle_error
+from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
+
+__all__ = ["default_weights", "reference_weights", "lqr", "LQRSolution", "BalancingLQR", "TVLQR", "tvlqr"]
+
+
+def default_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
+    """Default weights ``(Q (nx, nx), R (1, 1))`` of :func:`tvlqr` and :class:`BalancingLQR`.
+
+    ``Q = diag(1, 1, .., 1, 30, 0.4, 0.1, .., 0.1)`` (cart 1, links 1, top link 30,
+    cart speed 0.4, link rates 0.1) and ``R = 1e-4``: tuned on the report's orbit
+    so that the nonlinear closed loop converges from +-0.05 rad on every link
+    (docs/control.md has the scan).  In SI units: 1 rad of top-link error costs
+    as much as ``sqrt(30 / 1e-4) ~ 550 m/s^2`` of cart acceleration.
+    """
+    if int(n_links) != n_links or n_links < 1:
+        raise ControlError(f"n_links must be a positive integer, got {n_links!r}")
+    n = int(n_links)
+    d = np.full(2 * (n + 1), 0.1)
+    d[:n + 1] = 1.0
+    d[n] = 30.0
+    d[n + 1] = 0.4
+    return np.diag(d), np.full((1, 1), 1e-4)
+
+
+def reference_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
+    """Weights of the reference notebooks ``(Q (nx, nx), R (1, 1))``.
+
+    The reference notebooks use, in their order ``(theta_1..3, theta_1..3', x_c, x_c')``,
+    ``Q = 0.1 diag(0.1, 0.1, 10, 0, 0, 0, 10, 1)`` and ``R = 1``.  In our order
+    that is ``Q = 0.1 diag(10, 0.1, 0.1, 10, 1, 0, 0, 0)``.  For ``n`` links the
+    last link gets 10, the others 0.1, the cart 10 and the cart speed 1.
+    """
+    if int(n_links) != n_links or n_links < 1:
+        raise ControlError(f"n_links must be a positive integer, got {n_links!r}")
+    n = int(n_links)
+    d = np.zeros(2 * (n + 1))
+    d[0] = 10.0
+    d[1:1 + n] = 0.1
+    d[n] = 10.0
+    d[n + 1] = 1.0
+    return 0.1 * np.diag(d), np.eye(1)
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRSolution:
+    """Infinite-horizon LQR.
+
+    Attributes
+    ----------
+    K : ndarray, shape (m, nx)
+        Gain of ``u = -K x``, ``K = R^-1 B^T X``.
+    X : ndarray, shape (nx, nx)
+        Stabilising CARE solution.
+    eigenvalues : ndarray, shape (nx,), complex
+        Eigenvalues of ``A - B K``.
+    """
+
+    K: np.ndarray
+    X: np.ndarray
+    eigenvalues: np.ndarray
+
+
+def lqr(A: Any, B: Any, Q: Any, R: Any) -> LQRSolution:
+    """Continuous-time LQR through scipy's CARE, validated (see :func:`~.riccati.care`).
+
+    Parameters
+    ----------
+    A : array_like, shape (nx, nx)
+    B : array_like, shape (nx, m) or (nx,)
+    Q : array_like, shape (nx, nx) or (nx,), positive semidefinite
+    R : float or array_like, shape (m, m), positive definite
+
+    Raises
+    ------
+    ControlError
+        Bad weights or no stabilising solution.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    if B.ndim == 1:
+        B = B.reshape(-1, 1)
+    X = care(A, B, Q, R)
+    _, Ra = check_weights(Q, R, A.shape[0], B.shape[1])
+    K = np.linalg.solve(Ra, B.T @ X)
+    return LQRSolution(K=K, X=X, eigenvalues=np.linalg.eigvals(A - B @ K))
+
+
+class _Cubic:
+    """Not-a-knot cubic spline on a uniform grid with O(1) scalar evaluation (clamped outside)."""
+
+    def __init__(self, h: float, Y: np.ndarray) -> None:
+        Y = np.asarray(Y, float)
+        cs = CubicSpline(np.arange(Y.shape[0]) * h, Y, axis=0)
+        self._c = np.ascontiguousarray(np.moveaxis(cs.c, 0, 1))  # (M-1, 4, ...)
+        self._h = h
+        self._last = Y.shape[0] - 2
+
+    def __call__(self, tau: float) -> np.ndarray:
+        i = int(tau / self._h)
+        i = 0 if i < 0 else (self._last if i > self._last else i)
+        s = tau - i * self._h
+        c = self._c[i]
+        return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
+
+    def many(self, taus: np.ndarray) -> np.ndarray:
+        """Vectorised evaluation, shape (len(taus), ...)."""
+        i = np.clip((taus / self._h).astype(int), 0, self._last)
+        s = (taus - i * self._h)[:, None]
+        c = self._c[i]
+        return ((c[:, 0] * s + c[:, 1]) * s + c[:, 2]) * s + c[:, 3]
+
+
+_TWO_PI = 2.0 * np.pi
+
+
+def _force_kernel(robot: CartPendulum) -> Callable[[np.ndarray, float], float]:
+    """``(x, u) -> robot.cart_force(x, u)`` without validation (two ABA calls)."""
+    model, data = robot.model, robot.data
+    Tinv, phi, D, nq = robot._Tinv, robot._phi, robot._D_rel, robot.nq
+
+    def force(x: np.ndarray, u: float) -> float:
+        # the cart acceleration is affine in the cart force: a0(tau) = a0(0) + tau (M^-1)_00
+        qr = Tinv @ (x[:nq] - phi)
+        vr = Tinv @ x[nq:]
+        tr = -(D @ vr)
+        a0 = pin.aba(model, data, qr, vr, tr)[0]
+        tr[0] += 1.0
+        return float((u - a0) / (pin.aba(model, data, qr, vr, tr)[0] - a0))
+
+    return force
+
+
+def _weights(robot: CartPendulum, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
+    Q0, R0 = default_weights(robot.n_links)
+    return check_weights(Q0 if Q is None else Q, R0 if R is None else R, robot.nx, 1)
+
+
+class BalancingLQR:
+    """Time-invariant LQR at the upright equilibrium, with an optional cart reference.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Controller model (linearised at the upright state; the cart position
+        does not enter the dynamics).
+    Q : array_like, shape (nx, nx) or (nx,), optional
+        Default :func:`default_weights`.
+    R : float or array_like (1, 1), optional
+    reference : callable, optional
+        ``t -> (x_d, xdot_d, xddot_d)`` cart position, speed and acceleration;
+        ``x*(t) = [x_d, 0, .., xdot_d, 0, ..]``, ``u*(t) = xddot_d``.
+        Default: the cart at rest at ``x_c = 0``.
+
+    Attributes
+    ----------
+    K : ndarray, shape (1, nx)
+    X : ndarray, shape (nx, nx)
+    eigenvalues : ndarray, shape (nx,)
+        Closed-loop eigenvalues of the linearisation.
+    """
+
+    periodic = False
+
+    def __init__(self, robot: CartPendulum, Q: Any = None, R: Any = None,
+                 reference: Callable[[float], tuple[float, float, float]] | None = None) -> None:
+        if not isinstance(robot, CartPendulum):
+            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        if reference is not None and not callable(reference):
+            raise ControlError("reference must be a callable t -> (x_d, xdot_d, xddot_d)")
+        self.robot = robot
+        self.Q, self.R = _weights(robot, Q, R)
+        A, B = robot.linearize(robot.upright_state(), 0.0)
+        sol = lqr(A, B, self.Q, self.R)
+        self.A, self.B = A, B
+        self.K, self.X, self.eigenvalues = sol.K, sol.X, sol.eigenvalues
+        self._k = sol.K[0].copy()
+        self._reference = reference
+        self._force = _force_kernel(robot)
+
+    def _ref(self, t: float) -> tuple[np.ndarray, float]:
+        xs = np.zeros(self.robot.nx)
+        if self._reference is None:
+            return xs, 0.0
+        try:
+            xd, vd, ad = self._reference(t)
+        except (TypeError, ValueError) as exc:
+            raise ControlError(f"reference(t) must return (x_d, xdot_d, xddot_d): {exc}") from exc
+        xs[0] = float(xd)
+        xs[self.robot.nq] = float(vd)
+        return xs, float(ad)
+
+    def reference_state(self, t: float) -> np.ndarray:
+        """``x*(t)``, shape (nx,)."""
+        return self._ref(float(t))[0]
+
+    def gain(self, t: float) -> np.ndarray:
+        """Constant gain, shape (1, nx)."""
+        return self.K.copy()
+
+    def acceleration(self, t: float, x: Any) -> float:
+        """Cart acceleration ``u*(t) - K (x - x*(t))`` [m/s^2], angle errors wrapped."""
+        x = as_vector("x", x, self.robot.nx)
+        xs, us = self._ref(float(t))
+        return float(us - self._k @ wrap_angle_error(x - xs, self.robot.n_links))
+
+    def force(self, t: float, x: Any) -> float:
+        """Cart force [N] realising :meth:`acceleration` on the controller's model."""
+        x = as_vector("x", x, self.robot.nx)
+        return self._force(x, self.acceleration(t, x))
+
+
+class TVLQR:
+    """Time-varying LQR along a manoeuvre (report section 2.2); build it with :func:`tvlqr`.
+
+    Time ``t`` of the controller maps to manoeuvre time ``tau = t - t_start``.
+    Periodic manoeuvres repeat: ``x*(tau + k T) = x*(tau) + k (x*(T) - x*(0))``
+    (the extra turns of the links), gains are T-periodic.  Non-periodic
+    manoeuvres hold their end values outside ``[0, T]``.
+
+    Attributes
+    ----------
+    times : ndarray, shape (N+1,)
+        Riccati grid, manoeuvre time [s].
+    states : ndarray, shape (N+1, nx)
+        ``x*`` on the grid.
+    controls : ndarray, shape (N+1,)
+        ``u*`` on the grid.
+    gains : ndarray, shape (N+1, nx)
+        ``K(t) = R^-1 B^T X`` on the grid.
+    riccati : ndarray, shape (N+1, nx, nx)
+        ``X(t)`` on the grid.
+    riccati_changes : ndarray, shape (n_periods,)
+        Periodic case: relative period-to-period change of ``X`` after each backward pass
+        (first entry NaN); non-periodic: empty.
+    riccati_converged : bool
+    Q, R : ndarray
+    duration : float
+    periodic : bool
+    terminal : str
+        ``"zero"``, ``"care"``, ``"given"`` or (periodic) ``"periodic"``.
+    """
+
+    def __init__(self, robot: CartPendulum, maneuver: Any, Q: np.ndarray, R: np.ndarray, periodic: bool,
+                 terminal: Any, dt: float, t_start: float, periods: int, extra_periods: int, tol: float) -> None:
+        self.robot = robot
+        self.maneuver = maneuver
+        self.Q, self.R = Q, R
+        self.periodic = bool(periodic)
+        self.t_start = t_start
+        T = positive("maneuver.duration", maneuver.duration)
+        N = max(2, int(math.ceil(T / dt - 1e-9)))
+        h = T / N
+        self.duration = T
+        self._h = h
+        nx, nq = robot.nx, robot.nq
+        tj = np.linspace(0.0, T, 2 * N + 1)
+        Xs = as_array("maneuver.states(ts)", maneuver.states(tj), (2 * N + 1, nx))
+        us = as_array("maneuver.controls(ts)", maneuver.controls(tj), (2 * N + 1,))
+        A = np.empty((2 * N + 1, nx, nx))
+        B = np.empty((2 * N + 1, nx, 1))
+        for j in range(2 * N + 1):
+            A[j], B[j] = robot._linearize_acc(Xs[j, :nq], Xs[j, nq:], float(us[j]))
+        self._A, self._B = A, B
+        self.riccati_changes = np.empty(0)
+        self.riccati_converged = True
+        if self.periodic:
+            X_T = None if terminal is None else self._terminal(terminal, A, B)
+            sol = periodic_riccati(A, B, Q, R, h, X_T=X_T, periods=periods, extra_periods=extra_periods, tol=tol)
+            X = sol.X
+            self.riccati_changes = sol.changes
+            self.riccati_converged = sol.converged
+            self.terminal = "periodic"
+            self._offset = Xs[-1] - Xs[0]
+            self._offset[nq:] = 0.0
+        else:
+            X = riccati_backward(A, B, Q, R, h, self._terminal("care" if terminal is None else terminal, A, B))
+            self._offset = np.zeros(nx)
+        Rinv = np.linalg.inv(R)
+        K = (Rinv @ np.swapaxes(B[::2], 1, 2) @ X)[:, 0, :]
+        self.times = tj[::2].copy()
+        self.states = Xs[::2].copy()
+        self.controls = us[::2].copy()
+        self.gains = K
+        self.riccati = X
+        self._gain_spline = _Cubic(h, K)
+        K_half = np.array([self._gain_spline(s) for s in tj])
+        K_half[::2] = K
+        # one table on the half grid: x* (nx), u* (1), K (nx); evaluated once per call
+        self._table = _Cubic(h / 2.0, np.column_stack([Xs, us, K_half]))
+        self._nx = nx
+        self._floquet: dict[str, np.ndarray] = {}
+        self._angles = slice(1, 1 + robot.n_links)
+        self._force = _force_kernel(robot)
+
+    def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        nx = self.robot.nx
+        if isinstance(terminal, str):
+            if terminal == "zero":
+                self.terminal = "zero"
+                return np.zeros((nx, nx))
+            if terminal == "care":
+                self.terminal = "care"
+                return care(A[-1], B[-1], self.Q, self.R)
+            raise ControlError(f"terminal must be 'zero', 'care' or an (nx, nx) matrix, got {terminal!r}")
+        self.terminal = "given"
+        Xt, _ = check_weights(terminal, self.R, nx, 1)
+        return Xt
+
+    # ------------------------------------------------------------------ evaluation
+    def _phase(self, t: float) -> tuple[float, float]:
+        tau = t - self.t_start
+        if self.periodic:
+            k = math.floor(tau / self.duration)
+            return tau - k * self.duration, float(k)
+        return min(max(tau, 0.0), self.duration), 0.0
+
+    def reference_state(self, t: float) -> np.ndarray:
+        """``x*(t)``, shape (nx,)."""
+        tau, k = self._phase(float(t))
+        return self._table(tau)[:self._nx] + k * self._offset
+
+    def reference_states(self, ts: Any) -> np.ndarray:
+        """``x*(t)`` for many times, shape (len(ts), nx)."""
+        ts = np.atleast_1d(np.asarray(ts, dtype=float)) - self.t_start
+        if self.periodic:
+            k = np.floor(ts / self.duration)
+            taus = ts - k * self.duration
+        else:
+            k, taus = np.zeros_like(ts), np.clip(ts, 0.0, self.duration)
+        return self._table.many(taus)[:, :self._nx] + k[:, None] * self._offset
+
+    def reference_control(self, t: float) -> float:
+        """``u*(t)`` [m/s^2]."""
+        return float(self._table(self._phase(float(t))[0])[self._nx])
+
+    def gain(self, t: float) -> np.ndarray:
+        """``K(t)``, shape (1, nx) (state order of :mod:`tripend_pin.state`)."""
+        return self._table(self._phase(float(t))[0])[self._nx + 1:].reshape(1, -1).copy()
+
+    def _u(self, t: float, x: np.ndarray) -> float:
+        tau, k = self._phase(t)
+        r = self._table(tau)
+        nx = self._nx
+        e = x - r[:nx]
+        if k:
+            e -= k * self._offset
+        e[self._angles] = -(np.mod(np.pi - e[self._angles], _TWO_PI) - np.pi)  # = wrap_angle_error
+        return float(r[nx] - r[nx + 1:] @ e)
+
+    def acceleration(self, t: float, x: Any) -> float:
+        """Cart acceleration ``u*(t) - K(t) (x - x*(t))`` [m/s^2], angle errors wrapped.
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+        x : array_like, shape (nx,)
+        """
+        return self._u(float(t), as_vector("x", x, self.robot.nx))
+
+    def force(self, t: float, x: Any) -> float:
+        """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4)."""
+        x = as_vector("x", x, self.robot.nx)
+        return self._force(x, self._u(float(t), x))
+
+    # ------------------------------------------------------------------ stability
+    def _multipliers(self, closed: bool) -> np.ndarray:
+        if not self.periodic:
+            raise ControlError("Floquet multipliers are defined for periodic manoeuvres only")
+        key = "closed" if closed else "open"
+        if key not in self._floquet:
+            A = self._A
+            if closed:
+                K = self._table.many(np.arange(A.shape[0]) * (self._h / 2.0))[:, self._nx + 1:]
+                A = A - self._B @ K[:, None, :]
+            ev = np.linalg.eigvals(monodromy(A, self._h))
+            self._floquet[key] = ev[np.argsort(-np.abs(ev))]
+        return self._floquet[key].copy()
+
+    def floquet_multipliers(self) -> np.ndarray:
+        """Floquet multipliers of the linearised closed loop, shape (nx,), sorted by decreasing modulus.
+
+        Eigenvalues of the monodromy matrix of ``d(dx)/dt = (A(t) - B(t) K(t)) dx``
+        over one period; all inside the unit circle <=> the orbit is locally
+        exponentially stable.
+
+        Raises
+        ------
+        ControlError
+            Non-periodic manoeuvre.
+        """
+        return self._multipliers(True)
+
+    def open_loop_floquet_multipliers(self) -> np.ndarray:
+        """Floquet multipliers of ``d(dx)/dt = A(t) dx`` (feedforward only), shape (nx,), sorted."""
+        return self._multipliers(False)
+
+
+def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, periodic: bool | None = None,
+          terminal: Any = None, *, dt: float = 1e-3, t_start: float = 0.0, periods: int = 10,
+          extra_periods: int = 2, tol: float = 1e-8) -> TVLQR:
+    """Time-varying LQR stabilising ``maneuver`` (report eqs. 2.14-2.21).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Controller model: linearised along ``(x*(t), u*(t))`` with analytic derivatives.
+    maneuver : object
+        Has ``duration``, ``periodic``, ``states(ts) -> (N, nx)``, ``controls(ts) -> (N,)``.
+    Q : array_like, shape (nx, nx) or (nx,), optional
+        State weight, PSD (default :func:`default_weights`).
+    R : float or array_like (1, 1), optional
+        Input weight, PD (default :func:`default_weights`).
+    periodic : bool, optional
+        Default ``maneuver.periodic``.  Periodic: the T-periodic Riccati
+        solution by repeated backward passes (:func:`~.riccati.periodic_riccati`).
+    terminal : {"care", "zero"} or array_like (nx, nx), optional
+        Terminal condition ``X(T)``.  Non-periodic default ``"care"`` (algebraic
+        Riccati solution of the linearisation at the final point, so that the
+        gain does not fade to zero at the junction); periodic default: zero
+        start of the backward iteration.
+    dt : float
+        Riccati step [s] (the grid is adjusted to divide the duration).
+    t_start : float
+        Controller time at which the manoeuvre starts [s].
+    periods, extra_periods, tol :
+        Periodic iteration: at least ``periods`` passes, until the relative
+        change is below ``tol``, then ``extra_periods`` more.
+
+    Returns
+    -------
+    TVLQR
+
+    Raises
+    ------
+    ControlError
+        Bad weights, Riccati failure, bad terminal condition.
+    ShapeError
+        The manoeuvre returned arrays of the wrong shape.
+    """
+    if not isinstance(robot, CartPendulum):
+        raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    for attr in ("duration", "states", "controls"):
+        if not hasattr(maneuver, attr):
+            raise ControlError(f"maneuver must have .{attr} (got {type(maneuver).__name__})")
+    Qa, Ra = _weights(robot, Q, R)
+    per = bool(getattr(maneuver, "periodic", False)) if periodic is None else bool(periodic)
+    dt = positive("dt", dt)
+    t_start = as_scalar("t_start", t_start)
+    tol = positive("tol", tol)
+    return TVLQR(robot, maneuver, Qa, Ra, per, terminal, dt, t_start, int(periods), int(extra_periods), tol)
