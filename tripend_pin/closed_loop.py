@@ -1,0 +1,176 @@
+"""The complete manoeuvre sequence under feedback (report section 2.3).
+
+:func:`stabilize` builds one TV-LQR per phase of a
+:class:`~tripend_pin.maneuvers.ManeuverSequence` (consecutive cycles of the same
+periodic orbit share one periodic controller) and switches between them at the
+junctions; :func:`run_sequence` simulates the result and summarises each phase.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._validate import as_vector
+from .control.lqr import TVLQR, tvlqr
+from .maneuvers import ManeuverSequence
+from .model import CartPendulum
+from .simulate import SimulationResult, simulate
+from .state import wrap_angle_error
+
+__all__ = ["SwitchedController", "stabilize", "run_sequence", "PhaseSummary", "SequenceRun"]
+
+
+class SwitchedController:
+    """Controllers switched by time: ``controllers[i]`` acts on ``[boundaries[i], boundaries[i+1])``.
+
+    Follows the controllers' protocol (``force``, ``acceleration``, ``reference_state(s)``).
+
+    Parameters
+    ----------
+    controllers : sequence of controllers
+    boundaries : array_like, shape (len(controllers) + 1,)
+        Increasing switching times [s]; before the first / after the last the
+        first / last controller acts.
+    names : sequence of str
+    """
+
+    def __init__(self, controllers: Sequence[Any], boundaries: Sequence[float], names: Sequence[str]) -> None:
+        self.controllers = list(controllers)
+        self.boundaries = as_vector("boundaries", boundaries, len(self.controllers) + 1)
+        if np.any(np.diff(self.boundaries) <= 0):
+            raise ValueError(f"boundaries must be increasing, got {self.boundaries}")
+        self.names = list(names)
+
+    def index(self, t: float) -> int:
+        """Index of the controller acting at time ``t``."""
+        return int(np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, len(self.controllers) - 1))
+
+    def force(self, t: float, x: Any) -> float:
+        """Cart force of the active controller [N]."""
+        return self.controllers[self.index(t)].force(t, x)
+
+    def acceleration(self, t: float, x: Any) -> float:
+        """Cart acceleration of the active controller [m/s^2]."""
+        return self.controllers[self.index(t)].acceleration(t, x)
+
+    def reference_state(self, t: float) -> np.ndarray:
+        """Reference state of the active controller, shape (nx,)."""
+        return self.controllers[self.index(t)].reference_state(t)
+
+    def reference_states(self, ts: Any) -> np.ndarray:
+        """Reference states, shape (len(ts), nx)."""
+        ts = np.atleast_1d(np.asarray(ts, float))
+        idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.controllers) - 1)
+        out = np.empty((ts.size, self.controllers[0].robot.nx))
+        for i, c in enumerate(self.controllers):
+            sel = idx == i
+            if np.any(sel):
+                out[sel] = c.reference_states(ts[sel])
+        return out
+
+
+def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R: Any = None) -> SwitchedController:
+    """One TV-LQR per phase of ``sequence`` (designed on ``robot``), switched at the junctions.
+
+    Transition phases use the finite-horizon Riccati solution with the algebraic
+    Riccati solution at their end point as terminal condition; runs of
+    consecutive cycles of one periodic orbit share its periodic Riccati solution.
+    """
+    controllers: list[TVLQR] = []
+    bounds, names = [], []
+    phases = sequence.phases
+    i = 0
+    while i < len(phases):
+        ph = phases[i]
+        j = i + 1
+        if ph.maneuver.periodic:
+            while (j < len(phases) and phases[j].maneuver.periodic
+                   and np.array_equal(phases[j].maneuver.p, ph.maneuver.p)):
+                j += 1
+        controllers.append(tvlqr(robot, ph.maneuver, Q, R, t_start=ph.start))
+        bounds.append(ph.start)
+        names.append(ph.name if j == i + 1 else f"{ph.name}..{phases[j - 1].name}")
+        i = j
+    bounds.append(sequence.duration)
+    return SwitchedController(controllers, bounds, names)
+
+
+@dataclass(frozen=True)
+class PhaseSummary:
+    """Figures of one phase of a closed-loop run (angles in rad, wrapped errors)."""
+
+    name: str
+    start: float
+    duration: float
+    peak_acceleration: float
+    peak_force: float
+    max_tracking_error: float
+    final_state_error: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class SequenceRun:
+    """A simulated sequence: the simulation, the controller and per-phase summaries."""
+
+    sequence: ManeuverSequence
+    controller: SwitchedController
+    result: SimulationResult
+    phases: list[PhaseSummary]
+
+    @property
+    def final_error(self) -> float:
+        """Largest wrapped state error at the end with respect to the sequence's final reference state."""
+        return self.phases[-1].final_state_error
+
+    def summary_table(self) -> str:
+        """Plain-text table of the phases."""
+        head = f"{'phase':<14}{'T [s]':>8}{'max|u|':>10}{'max|F|':>10}{'max err':>11}{'end err':>11}"
+        rows = [head, "-" * len(head)]
+        for p in self.phases:
+            rows.append(f"{p.name:<14}{p.duration:8.3f}{p.peak_acceleration:10.2f}{p.peak_force:10.2f}"
+                        f"{p.max_tracking_error:11.2e}{p.final_state_error:11.2e}")
+        return "\n".join(rows)
+
+
+def _summaries(sequence: ManeuverSequence, res: SimulationResult) -> list[PhaseSummary]:
+    n = sequence.robot.n_links
+    out = []
+    for ph in sequence.phases:
+        sel = (res.t >= ph.start - 1e-12) & (res.t <= ph.end + 1e-12)
+        if not np.any(sel):
+            break
+        err = wrap_angle_error(res.x[sel] - sequence.states(res.t[sel]), n)
+        k_end = int(np.nonzero(sel)[0][-1])
+        end_err = wrap_angle_error(res.x[k_end] - sequence.state(min(res.t[k_end], ph.end)), n)
+        out.append(PhaseSummary(ph.name, ph.start, ph.maneuver.duration, float(np.max(np.abs(res.u[sel]))),
+                                float(np.max(np.abs(res.force[sel]))), float(np.max(np.abs(err))),
+                                float(np.max(np.abs(end_err)))))
+    return out
+
+
+def run_sequence(plant: CartPendulum, sequence: ManeuverSequence, controller: SwitchedController | None = None, *,
+                 rate: float | None = 1000.0, input: str = "force", limits: bool = True,
+                 process_noise: float = 0.0, measurement_noise: float = 0.0, seed: int | None = None,
+                 impulses: Sequence[tuple[float, Sequence[float]]] = ()) -> SequenceRun:
+    """Simulate ``sequence`` under its switched TV-LQR on ``plant`` from the sequence's start state.
+
+    Parameters
+    ----------
+    plant : CartPendulum
+        Simulated robot (may differ from the robot the sequence was designed for).
+    sequence : ManeuverSequence
+    controller : SwitchedController, optional
+        Default ``stabilize(sequence.robot, sequence)``.
+    rate, input, limits, process_noise, measurement_noise, seed, impulses
+        As in :func:`tripend_pin.simulate.simulate`.
+    """
+    ctl = stabilize(sequence.robot, sequence) if controller is None else controller
+    res = simulate(plant, ctl, sequence.state(0.0), sequence.duration, rate=rate, input=input, limits=limits,
+                   process_noise=process_noise, measurement_noise=measurement_noise, seed=seed, impulses=impulses)
+    return SequenceRun(sequence, ctl, res, _summaries(sequence, res))
