@@ -1,15 +1,29 @@
-"""Command line interface: ``tripend <subcommand> --help``."""
+"""Command line interface: ``tripend <subcommand> --help``.
+
+Subcommands: ``info``, ``demo``, ``design``, ``simulate``, ``replay``, ``plot``.
+Errors are printed as one line on stderr with exit code 2 (no traceback).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import time
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
+
+import numpy as np
 
 from .errors import TripendError
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
+
+MANEUVERS = ("periodic", "swing_up", "swing_down", "entry", "defuse", "sequence", "custom")
+
+
+def _say(msg: str) -> None:
+    print(msg, flush=True)
 
 
 def _robot(args: argparse.Namespace):
@@ -27,6 +41,41 @@ def _add_robot_options(p: argparse.ArgumentParser) -> None:
                    help="parameter preset of the bundled robot (default: adjusted)")
 
 
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+
+
+def _impulse(text: str) -> tuple[float, list[float]]:
+    """``T:P0,P1,...`` -> (time, generalised impulse in absolute coordinates)."""
+    try:
+        t, p = text.split(":")
+        return float(t), [float(v) for v in p.split(",")]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"impulse must look like 'TIME:P0,P1,...', got {text!r}") from exc
+
+
+def _json_write(path: Path, data: Any) -> None:
+    from .trajio import atomic_write_bytes
+
+    atomic_write_bytes(path, (json.dumps(data, indent=2, default=_jsonable) + "\n").encode("utf-8"))
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        if np.iscomplexobj(value):
+            return [[float(z.real), float(z.imag)] for z in value]
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+# ---------------------------------------------------------------- info
 def cmd_info(args: argparse.Namespace) -> int:
     from .info import describe
 
@@ -34,36 +83,266 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
-    from .info import describe
+# ---------------------------------------------------------------- design
+def _design(robot, name: str, args: argparse.Namespace):
+    from . import maneuvers
+    from .design import design
 
-    print(describe(_robot(args)))
+    d = args.duration
+    if name == "periodic":
+        return maneuvers.periodic_orbit(robot, period=d or 1.096, guess=args.guess)
+    if name == "swing_up":
+        return maneuvers.swing_up(robot, duration=d or 2.1, directions=args.directions, guess=args.guess)
+    if name == "swing_down":
+        return maneuvers.swing_down(robot, duration=d or 2.1, directions=args.directions, guess=args.guess)
+    if name == "entry":
+        return maneuvers.entry(robot, duration=d or 1.5)
+    if name == "defuse":
+        return maneuvers.defuse(robot, duration=d or 1.6)
+    if name == "sequence":
+        return maneuvers.full_sequence(robot, cycles=args.cycles)
+    missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
+    if missing or d is None:
+        raise TripendError(f"custom design needs --duration and {', '.join('--' + m.replace('_', '-') for m in missing)}")
+    return design(robot, d, args.eta0, args.eta_dot0, args.eta_T, args.eta_dot_T, cart=args.cart, basis=args.basis,
+                  guess=args.guess, name="custom")
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from . import trajio
+
+    robot = _robot(args)
+    t0 = time.perf_counter()
+    _say(f"designing {args.maneuver} for {robot!r} ...")
+    obj = _design(robot, args.maneuver, args)
+    _say(f"done in {time.perf_counter() - t0:.2f} s: {obj!r}")
+    out = Path(args.out or f"{args.maneuver}.npz")
+    settings = {"command": "tripend design " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["design"] else "design"}
+    trajio.save(obj, out, settings=settings)
+    if hasattr(obj, "feasibility"):
+        f = obj.feasibility()
+        _say(f"peak |u| {f.peak_acceleration:.2f} m/s^2, peak |F| {f.peak_force:.1f} N, cart travel "
+             f"[{f.cart_travel[0]:.3f}, {f.cart_travel[1]:.3f}] m, feasible: {f.ok}")
+        _say(f"forward-simulation boundary error {obj.verify().boundary_error:.2e}")
+    _say(f"saved {out}")
     return 0
 
 
+# ---------------------------------------------------------------- simulate
+def _plant(robot, args: argparse.Namespace):
+    from .model import CartPendulum
+    from .parameters import Parameters
+
+    plant = robot if args.plant_preset is None else CartPendulum.from_parameters(Parameters.preset(args.plant_preset))
+    if args.mass_scale != 1.0 or args.length_scale != 1.0:
+        plant = CartPendulum.from_parameters(plant.parameters.scaled(mass=args.mass_scale, length=args.length_scale))
+    return plant
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from . import trajio
+    from .simulate import simulate
+
+    if args.controller == "tvlqr":
+        if args.file is None:
+            raise TripendError("simulate --controller tvlqr needs a trajectory FILE (see 'tripend design')")
+        from .closed_loop import run_sequence, stabilize
+        from .control import tvlqr
+        from .maneuvers import ManeuverSequence
+
+        obj = trajio.load(args.file)
+        robot = obj.robot
+        plant = _plant(robot, args)
+        if isinstance(obj, ManeuverSequence):
+            _say(f"stabilising {len(obj.phases)} phases ...")
+            run = run_sequence(plant, obj, stabilize(robot, obj), rate=args.rate, input=args.input,
+                               process_noise=args.process_noise, measurement_noise=args.measurement_noise,
+                               seed=args.seed, impulses=args.impulse)
+            res = run.result
+            _say(run.summary_table())
+        elif hasattr(obj, "periodic"):
+            ctl = tvlqr(robot, obj)
+            T = obj.duration * (args.periods if obj.periodic else 1)
+            x0 = obj.state(0.0)
+            x0[1:robot.nq] += args.perturb
+            res = simulate(plant, ctl, x0, args.duration or T, rate=args.rate, input=args.input,
+                           process_noise=args.process_noise, measurement_noise=args.measurement_noise,
+                           seed=args.seed, impulses=args.impulse)
+            _say(f"max tracking error {res.max_angle_error:.3e} rad, final error "
+                 f"{np.max(np.abs(res.final_error)):.3e}")
+            if obj.periodic:
+                _say(f"closed-loop Floquet multipliers: largest modulus {np.max(np.abs(ctl.floquet_multipliers())):.4f}")
+        else:
+            raise TripendError(f"{args.file}: a simulation record cannot be simulated again; give a design file")
+    else:
+        from .control import CEIC
+
+        robot = _robot(args)
+        plant = _plant(robot, args)
+        ctl = CEIC(robot)
+        res = simulate(plant, ctl, robot.upright_state(), args.duration or 60.0, rate=args.rate, input="force",
+                       process_noise=args.process_noise, measurement_noise=args.measurement_noise,
+                       seed=args.seed, impulses=args.impulse)
+        nq = robot.nq
+        ref = np.array([ctl.reference_state(t)[0] for t in res.t])
+        _say(f"max |theta| = {np.round(np.max(np.abs(res.x[:, 1:nq]), axis=0), 4).tolist()} rad, "
+             f"max cart error {np.max(np.abs(res.x[:, 0] - ref)):.4f} m")
+        if args.figures:
+            from .figures.ceic import ceic_figures
+
+            for p in ceic_figures(res, ctl, args.figures):
+                _say(f"wrote {p}")
+    _say(f"{'success' if res.success else 'FAILED'}: {res.message}")
+    if args.out:
+        rec = trajio.SimulationRecord(plant, res.t, res.x, res.u, res.force,
+                                      {"controller": args.controller, "success": res.success, "message": res.message,
+                                       "seed": args.seed, "rate": args.rate})
+        trajio.save(rec, args.out)
+        _say(f"saved {args.out}")
+    return 0 if res.success else 1
+
+
+# ---------------------------------------------------------------- replay / plot
+def cmd_replay(args: argparse.Namespace) -> int:
+    from . import trajio, viz
+
+    obj = trajio.load(args.file)
+    if args.html:
+        rep = viz.replay(obj, speed=args.speed, html=args.html, fps=args.fps, trace=not args.no_trace,
+                         show_force=not args.no_force, serve=False)
+        _say(f"wrote {rep.html}")
+        return 0
+    rep = viz.replay(obj, speed=args.speed, fps=args.fps, trace=not args.no_trace, show_force=not args.no_force)
+    if args.no_wait:
+        rep.close()
+        return 0
+    rep.serve_forever()
+    return 0
+
+
+def plot_file(obj: Any, out: Path, name: str) -> list[Path]:
+    """Write the figures of a loaded trajectory file into ``out``; returns the paths."""
+    from .figures import trajectory as ft
+    from .maneuvers import ManeuverSequence
+
+    robot = obj.robot
+    force = obj.forces(obj.t) if hasattr(obj, "forces") else obj.force
+    phases = [(p.name, p.start, p.end) for p in obj.phases] if isinstance(obj, ManeuverSequence) else None
+    paths = list(ft.plot_trajectory(obj.t, obj.x, out, name=name, u=obj.u, force=force, phases=phases,
+                                    limits=robot.parameters))
+    if phases is not None:
+        paths.append(ft.plot_overview(obj.t, obj.x, out / f"{name}_overview.png", u=obj.u, force=force, phases=phases))
+    return paths
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from . import trajio
+
+    obj = trajio.load(args.file)
+    for p in plot_file(obj, Path(args.out), Path(args.file).stem):
+        _say(f"wrote {p}")
+    return 0
+
+
+# ---------------------------------------------------------------- demo
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html, figures=not args.no_figures,
+                    say=_say)
+
+
+# ---------------------------------------------------------------- parser
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2 (as for the package's errors)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tripend", description="Triple pendulum on a cart (Pinocchio).")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="tripend", description="Triple (n-link) pendulum on a cart with Pinocchio.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
     p = sub.add_parser("info", help="print a summary of the model (parameters, equilibria, linearisation)")
     _add_robot_options(p)
     p.set_defaults(func=cmd_info)
-    p = sub.add_parser("demo", help="run the main demonstration on the bundled robot")
+
+    p = sub.add_parser("demo", help="design and simulate the complete sequence, write figures, replay and summary")
     _add_robot_options(p)
+    p.add_argument("--out", default="tripend-out", help="output folder (default: tripend-out)")
+    p.add_argument("--cycles", type=int, default=5, help="periodic cycles (default 5)")
+    p.add_argument("--no-html", action="store_true", help="do not write the standalone replay HTML")
+    p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("design", help="design a manoeuvre by BVP and save it")
+    _add_robot_options(p)
+    p.add_argument("maneuver", choices=MANEUVERS)
+    p.add_argument("-o", "--out", type=Path, help="output file (default: MANEUVER.npz)")
+    p.add_argument("--duration", type=float, help="duration / period [s] (default: the manoeuvre's)")
+    p.add_argument("--guess", type=float, default=0.01, help="initial guess of all series parameters (default 0.01)")
+    p.add_argument("--directions", type=_floats, help="swing manoeuvres: turning direction per link, e.g. -1,-1,-1")
+    p.add_argument("--cycles", type=int, default=5, help="sequence: periodic cycles")
+    p.add_argument("--eta0", type=_floats, help="custom: link angles at t=0 [rad], comma-separated")
+    p.add_argument("--eta-dot0", dest="eta_dot0", type=_floats, help="custom: link rates at t=0 [rad/s]")
+    p.add_argument("--eta-T", dest="eta_T", type=_floats, help="custom: link angles at t=T [rad]")
+    p.add_argument("--eta-dot-T", dest="eta_dot_T", type=_floats, help="custom: link rates at t=T [rad/s]")
+    p.add_argument("--cart", type=_floats, default=[0.0, 0.0, 0.0, 0.0], help="custom: x0,v0,xT,vT of the cart")
+    p.add_argument("--basis", choices=["sine", "cosine"], default="sine", help="custom: cart series basis")
+    p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("simulate", help="closed-loop simulation (TV-LQR along a design file, or CEIC tracking)")
+    _add_robot_options(p)
+    p.add_argument("file", nargs="?", type=Path, help="design file (TV-LQR)")
+    p.add_argument("--controller", choices=["tvlqr", "ceic"], default="tvlqr")
+    p.add_argument("--plant-preset", choices=["adjusted", "experimental"], help="simulate another parameter set (mismatch)")
+    p.add_argument("--mass-scale", type=float, default=1.0, help="scale the plant's link masses (mismatch)")
+    p.add_argument("--length-scale", type=float, default=1.0, help="scale the plant's link lengths (mismatch)")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    p.add_argument("--input", choices=["force", "acceleration"], default="force")
+    p.add_argument("--periods", type=int, default=5, help="periodic design: periods to simulate")
+    p.add_argument("--duration", type=float, help="simulated time [s]")
+    p.add_argument("--perturb", type=float, default=0.0, help="initial offset on every link angle [rad]")
+    p.add_argument("--process-noise", type=float, default=0.0, help="std of generalised force noise")
+    p.add_argument("--measurement-noise", type=float, default=0.0, help="std of state measurement noise")
+    p.add_argument("--seed", type=int, default=None, help="noise seed")
+    p.add_argument("--impulse", type=_impulse, action="append", default=[], help="impulse 'TIME:P0,P1,...' (repeatable)")
+    p.add_argument("--figures", type=Path, help="CEIC: write figures into this folder")
+    p.add_argument("-o", "--out", type=Path, help="save the simulation record here")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("replay", help="replay a trajectory file in meshcat (live server or standalone HTML)")
+    p.add_argument("file", type=Path)
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--html", type=Path, help="write a standalone HTML file instead of serving")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--no-trace", action="store_true", help="hide the trace of the top link's tip")
+    p.add_argument("--no-force", action="store_true", help="hide the cart force arrow")
+    p.add_argument("--no-wait", action="store_true", help="start the server, print the URL and exit (tests)")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("plot", help="write PNG figures of a trajectory file")
+    p.add_argument("file", type=Path)
+    p.add_argument("-o", "--out", type=Path, default=Path("figures"), help="output folder")
+    p.set_defaults(func=cmd_plot)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tripend`` console script; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2), already printed as one line
+        return int(exc.code or 0)
     try:
         return int(args.func(args) or 0)
     except TripendError as exc:
-        print(f"tripend: error: {exc}", file=sys.stderr)
+        print(f"tripend: error: {exc}".splitlines()[0], file=sys.stderr)
         return 2
     except (OSError, ValueError) as exc:
-        print(f"tripend: error: {exc}", file=sys.stderr)
+        print(f"tripend: error: {exc}".splitlines()[0], file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("tripend: interrupted", file=sys.stderr)

@@ -10,8 +10,9 @@ on the default robot; docs/design.md explains the choice and the measured number
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -288,19 +289,26 @@ class ManeuverSequence:
         return f"ManeuverSequence({names}, T={self.duration:.4g} s)"
 
 
-def full_sequence(robot: CartPendulum, cycles: int = 5) -> ManeuverSequence:
+def full_sequence(robot: CartPendulum, cycles: int = 5,
+                  progress: Callable[[str, float], None] | None = None) -> ManeuverSequence:
     """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
 
     Starts at the hanging rest (theta = -pi) and ends at the hanging rest (modulo 2 pi).
-    The periodic orbit is designed once and repeated.
+    The periodic orbit is designed once and repeated.  ``progress(name, seconds)``
+    is called after each design.
     """
     if int(cycles) != cycles or cycles < 0:
         raise DesignError(f"cycles must be a non-negative integer, got {cycles!r}")
-    up, ent, orbit, dfs, down = swing_up(robot), entry(robot), periodic_orbit(robot), defuse(robot), swing_down(robot)
-    hanging = robot.hanging_state()
+    made = {}
+    for name, maker in (("swing_up", swing_up), ("entry", entry), ("periodic", periodic_orbit),
+                        ("defuse", defuse), ("swing_down", swing_down)):
+        t0 = time.perf_counter()
+        made[name] = maker(robot)
+        if progress is not None:
+            progress(name, time.perf_counter() - t0)
+    up = made["swing_up"]
     shift = np.zeros(robot.nq)
-    shift[1:] = hanging[1:robot.nq] - up.state(0.0)[1:robot.nq]
-    up = up.with_offset(shift)
-    parts = [up, ent] + [orbit] * int(cycles) + [dfs, down]
+    shift[1:] = robot.hanging_state()[1:robot.nq] - up.state(0.0)[1:robot.nq]
+    parts = [up.with_offset(shift), made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]
     names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(int(cycles))] + ["defuse", "swing_down"]
     return ManeuverSequence(parts, names)

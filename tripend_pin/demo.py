@@ -1,0 +1,119 @@
+"""``tripend demo``: the complete show on one robot, written to an output folder.
+
+Designs the complete sequence (swing-up, entry, periodic cycles, defuse,
+swing-down), stabilises every phase with its TV-LQR, simulates the closed loop
+at 1 kHz with the cart force as input, and writes
+
+* ``full_sequence.npz`` (the design) and ``closed_loop.npz`` (the simulation),
+* ``summary.json`` (per-phase table, Floquet multipliers, Riccati convergence, timings),
+* PNG figures (closed-loop overview, design, gains and their periodicity error),
+* ``replay.html`` (standalone meshcat animation of the closed loop).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import trajio
+from .closed_loop import run_sequence, stabilize
+from .maneuvers import full_sequence
+from .model import CartPendulum
+
+__all__ = ["run_demo"]
+
+
+def _complex_list(z: np.ndarray) -> list[list[float]]:
+    return [[float(v.real), float(v.imag)] for v in z]
+
+
+def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = True, figures: bool = True,
+             say: Callable[[str], None] = print) -> int:
+    """Run the demonstration; returns 0 on success, 1 when the closed loop failed.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Robot used for design, control and as the simulated plant.
+    out : Path
+        Output folder (created).
+    cycles : int
+        Periodic cycles of the sequence.
+    html, figures : bool
+        Write the replay HTML / the PNG figures.
+    say : callable
+        Where progress lines go.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    say(f"robot: {robot!r}")
+    t0 = time.perf_counter()
+    design_times: dict[str, float] = {}
+
+    def progress(name: str, seconds: float) -> None:
+        design_times[name] = seconds
+        say(f"  designed {name:<11} in {seconds:6.2f} s")
+
+    say("designing the complete sequence (BVP + multiple-shooting polish) ...")
+    seq = full_sequence(robot, cycles=cycles, progress=progress)
+    trajio.save(seq, out / "full_sequence.npz", settings={"command": "tripend demo", "cycles": cycles})
+    t1 = time.perf_counter()
+    say("stabilising each phase with its TV-LQR ...")
+    ctl = stabilize(robot, seq)
+    t2 = time.perf_counter()
+    periodic = [c for c in ctl.controllers if c.periodic]
+    floquet = {}
+    if periodic:
+        c = periodic[0]
+        mu, mu_open = c.floquet_multipliers(), c.open_loop_floquet_multipliers()
+        floquet = {"closed_loop_max_modulus": float(np.max(np.abs(mu))), "open_loop_max_modulus":
+                   float(np.max(np.abs(mu_open))), "closed_loop": _complex_list(mu), "open_loop": _complex_list(mu_open),
+                   "riccati_period_changes": [None if not np.isfinite(v) else float(v) for v in c.riccati_changes]}
+        say(f"  periodic Riccati: {len(c.riccati_changes)} backward passes, last change {c.riccati_changes[-1]:.2e}")
+        say(f"  Floquet multipliers: closed loop max |mu| = {floquet['closed_loop_max_modulus']:.4f}, "
+            f"open loop max |mu| = {floquet['open_loop_max_modulus']:.3g}")
+    say(f"simulating {seq.duration:.2f} s at 1 kHz (cart force input) ...")
+    run = run_sequence(robot, seq, ctl)
+    t3 = time.perf_counter()
+    res = run.result
+    say(run.summary_table())
+    say(f"{'success' if res.success else 'FAILED'}: {res.message}; final state error {run.final_error:.2e}")
+    trajio.save(trajio.SimulationRecord(robot, res.t, res.x, res.u, res.force,
+                                        {"controller": "switched TV-LQR", "success": res.success}),
+                out / "closed_loop.npz")
+    summary = {
+        "robot": robot.parameters.to_dict(), "urdf_hash": robot.urdf_hash, "success": bool(res.success),
+        "message": res.message, "duration": seq.duration, "final_state_error": run.final_error,
+        "phases": [p.as_dict() for p in run.phases], "floquet": floquet,
+        "junction_errors": seq.junction_errors().tolist(),
+        "timings": {"design": t1 - t0, "design_per_phase": design_times, "riccati": t2 - t1, "simulation": t3 - t2,
+                    "real_time_factor": seq.duration / (t3 - t2)},
+    }
+    from .trajio import atomic_write_bytes
+
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    written = [out / "full_sequence.npz", out / "closed_loop.npz", out / "summary.json"]
+    if figures:
+        from .figures import trajectory as ft
+
+        phases = [(p.name, p.start, p.end) for p in seq.phases]
+        written.append(ft.plot_overview(res.t, res.x, out / "closed_loop_overview.png", u=res.u, force=res.force,
+                                        phases=phases, title="complete sequence, closed loop (1 kHz)"))
+        written += list(ft.plot_trajectory(res.t, res.x, out, name="closed_loop", u=res.u, force=res.force,
+                                           phases=phases, reference=(seq.t, seq.x), limits=robot.parameters))
+        written += list(ft.plot_trajectory(seq.t, seq.x, out, name="design", u=seq.u, phases=phases,
+                                           limits=robot.parameters))
+        if periodic:
+            c = periodic[0]
+            written.append(ft.plot_gains(c.times, c.gains, out / "gains_periodic.png", title="periodic TV-LQR gains"))
+    if html:
+        from . import viz
+
+        written.append(viz.write_html(robot, res.t, res.x, out / "replay.html", force=res.force))
+    for p in written:
+        say(f"wrote {p}")
+    return 0 if res.success else 1
