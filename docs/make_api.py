@@ -1,0 +1,49 @@
+"""Regenerate docs/api.md from the docstrings: ``python docs/make_api.py`` (a test checks it is current)."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from pathlib import Path
+
+MODULES = [
+    "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.urdf", "tripend_pin.state",
+    "tripend_pin.errors", "tripend_pin.series", "tripend_pin.design", "tripend_pin.maneuver", "tripend_pin.maneuvers",
+    "tripend_pin.search", "tripend_pin.trajio", "tripend_pin.control", "tripend_pin.control.riccati",
+    "tripend_pin.control.lqr", "tripend_pin.control.cascade", "tripend_pin.control.bem", "tripend_pin.control.ceic",
+    "tripend_pin.simulate", "tripend_pin.closed_loop", "tripend_pin.robustness", "tripend_pin.viz",
+    "tripend_pin.figures.trajectory", "tripend_pin.figures.ceic", "tripend_pin.info", "tripend_pin.demo",
+    "tripend_pin.cli",
+]
+
+
+def _first_line(obj: object) -> str:
+    doc = inspect.getdoc(obj) or ""
+    return doc.strip().splitlines()[0] if doc.strip() else ""
+
+
+def render() -> str:
+    out = ["# API reference", "",
+           "Generated from the docstrings by `python docs/make_api.py`; read the full numpydoc text with",
+           "`help(...)` or `python -m pydoc tripend_pin.<module>`.", ""]
+    for name in MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ImportError:
+            continue
+        out += [f"## `{name}`", "", _first_line(mod), ""]
+        names = getattr(mod, "__all__", None)
+        if name != "tripend_pin" and names:
+            for attr in names:
+                obj = getattr(mod, attr, None)
+                if obj is None or inspect.ismodule(obj):
+                    continue
+                kind = "class" if inspect.isclass(obj) else ("function" if callable(obj) else "constant")
+                line = _first_line(obj) if kind != "constant" else ""
+                out.append(f"- `{attr}` ({kind}){': ' + line if line else ''}")
+            out.append("")
+    return "\n".join(out).rstrip() + "\n"
+
+
+if __name__ == "__main__":
+    Path(__file__).with_name("api.md").write_text(render())

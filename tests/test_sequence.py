@@ -1,0 +1,60 @@
+"""The complete sequence (report section 2.3) from the shipped reference trajectories."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tripend_pin import CartPendulum, trajio
+from tripend_pin.closed_loop import run_sequence, stabilize
+from tripend_pin.maneuvers import ManeuverSequence, periodic_orbit
+
+TRAJ = Path(__file__).resolve().parent.parent / "trajectories"
+NAMES = ["periodic", "swing_up", "swing_down", "entry", "defuse"]
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return trajio.load(TRAJ / "sequence.npz", robot=CartPendulum.default())
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_shipped_maneuvers_verify_and_are_feasible(name):
+    m = trajio.load(TRAJ / f"{name}.npz", robot=CartPendulum.default())
+    assert m.success and m.name == name
+    assert m.verify().boundary_error < 1e-5
+    assert m.feasibility().ok, m.feasibility().violations
+
+
+def test_shipped_orbit_is_what_the_designer_gives_now():
+    shipped = trajio.load(TRAJ / "periodic.npz")
+    fresh = periodic_orbit(shipped.robot)
+    assert np.allclose(fresh.p, shipped.p, atol=1e-9)
+
+
+def test_sequence_is_continuous_from_hanging_to_hanging(sequence):
+    assert isinstance(sequence, ManeuverSequence)
+    assert [p.name for p in sequence.phases] == ["swing_up", "entry"] + [f"periodic_{i}" for i in range(1, 6)] + [
+        "defuse", "swing_down"]
+    assert np.max(sequence.junction_errors()) < 1e-9
+    robot = sequence.robot
+    start, end = sequence.state(0.0), sequence.state(sequence.duration)
+    assert np.allclose(start, robot.hanging_state(), atol=1e-12)
+    assert np.allclose(np.cos(end[1:4]), -1, atol=1e-9) and np.allclose(end[[0, 4, 5, 6, 7]], 0, atol=1e-8)
+    # relative to link 1, the third link turns once in the entry, once per period and once in the defuse
+    assert np.isclose(end[3] - end[1], 2 * np.pi * 7, atol=1e-8)
+
+
+def test_closed_loop_sequence_ends_at_hanging_rest(sequence):
+    robot = sequence.robot
+    run = run_sequence(robot, sequence, stabilize(robot, sequence))
+    res = run.result
+    assert res.success, res.message
+    assert run.final_error < 1e-3
+    end = res.x[-1]
+    err = np.concatenate([[end[0]], np.angle(np.exp(1j * (end[1:4] + np.pi))), end[4:]])
+    assert np.max(np.abs(err)) < 1e-3
+    # every phase stays close to its reference (the orbit phases track to < 0.01 rad)
+    for ph in run.phases:
+        assert ph.max_tracking_error < 0.05, ph
+    assert max(p.peak_force for p in run.phases) < robot.parameters.f_max
