@@ -39,7 +39,7 @@ def test_sequence_is_continuous_from_hanging_to_hanging(sequence):
     assert np.max(sequence.junction_errors()) < 1e-9
     robot = sequence.robot
     start, end = sequence.state(0.0), sequence.state(sequence.duration)
-    assert np.allclose(start, robot.hanging_state(), atol=1e-12)
+    assert np.allclose(np.cos(start[1:4]), -1, atol=1e-12) and np.allclose(start[[0, 4, 5, 6, 7]], 0, atol=1e-12)
     assert np.allclose(np.cos(end[1:4]), -1, atol=1e-9) and np.allclose(end[[0, 4, 5, 6, 7]], 0, atol=1e-8)
     # relative to link 1, the third link turns once in the entry, once per period and once in the defuse
     assert np.isclose(end[3] - end[1], 2 * np.pi * 7, atol=1e-8)

@@ -107,6 +107,15 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
                                            phases=phases, reference=(seq.t, seq.x), limits=robot.parameters))
         written += list(ft.plot_trajectory(seq.t, seq.x, out, name="design", u=seq.u, phases=phases,
                                            limits=robot.parameters))
+        seen = set()
+        for ph in seq.phases:  # each manoeuvre once (report figures 2.2, 2.5-2.8)
+            m = ph.maneuver
+            if m.name in seen:
+                continue
+            seen.add(m.name)
+            m = m.with_offset(np.zeros(robot.nq))  # as designed, without the sequence's 2 pi shifts
+            written += list(ft.plot_trajectory(m.t, m.x, out, name=f"maneuver_{m.name}", u=m.u, force=m.forces(m.t),
+                                               limits=robot.parameters, title=f"{m.name} (designed)"))
         if periodic:
             c = periodic[0]
             written.append(ft.plot_gains(c.times, c.gains, out / "gains_periodic.png", title="periodic TV-LQR gains"))

@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ._validate import as_scalar, as_vector
-from .design import design
+from .design import _continuation_step, design
 from .errors import DesignError
 from .maneuver import Maneuver
 from .model import CartPendulum
@@ -106,19 +106,23 @@ def swing_down(robot: CartPendulum, duration: float = 2.1, directions: Sequence[
     return design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
 
 
-def _continue(robot: CartPendulum, start: Maneuver, steps: Sequence[tuple[float, float]], bcs, name: str,
-              min_step: float = 1.0 / 64) -> Maneuver:
-    """Natural-parameter continuation from ``start`` through ``steps`` of (lambda, duration).
+def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],
+              steps: Sequence[tuple[float, float]], bcs, name: str,
+              min_step: float = 1.0 / 64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Natural-parameter continuation from the mesh solution ``start = (t, y, p)`` through ``steps`` of (lambda, T).
 
     ``bcs(lam)`` returns the four boundary arrays of :func:`design`.  Intermediate
-    solves use a loose tolerance and no polish; a failed step is halved.
+    solves use a loose tolerance, no polish and no dense result (only the
+    collocation mesh is carried to the next step); a failed step is halved.
     """
-    prev, lam_prev, T_prev = start, 0.0, start.duration
+    prev, lam_prev, T_prev = start, 0.0, float(start[0][-1])
     queue = list(steps)
     while queue:
         lam, T = queue[0]
+        eta0, eta_dot0, eta_T, eta_dot_T = bcs(lam)
         try:
-            prev = design(robot, T, *bcs(lam), initial=prev, tol=1e-4, max_nodes=3000, polish=False, name=name)
+            prev = _continuation_step(robot, T, np.concatenate([eta0, eta_dot0]), np.concatenate([eta_T, eta_dot_T]),
+                                      prev, tol=1e-4, max_nodes=3000)
             lam_prev, T_prev = lam, T
             queue.pop(0)
         except DesignError as exc:
@@ -128,7 +132,24 @@ def _continue(robot: CartPendulum, start: Maneuver, steps: Sequence[tuple[float,
     return prev
 
 
-def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | None, kind: str) -> Maneuver:
+def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray) -> Maneuver:
+    """The periodic orbit to continue from: ``orbit`` (checked) or a new :func:`periodic_orbit`."""
+    if orbit is None:
+        return periodic_orbit(robot, theta_dot0=rates)
+    if not isinstance(orbit, Maneuver):
+        raise DesignError(f"orbit must be a Maneuver from periodic_orbit, got {type(orbit).__name__}")
+    if orbit.robot.urdf_hash != robot.urdf_hash or not orbit.periodic or not orbit.success:
+        raise DesignError("orbit must be a converged periodic manoeuvre designed for this robot")
+    n = robot.n_links
+    x0 = orbit.state(0.0)
+    if np.max(np.abs(x0[robot.nq + 1:] - rates)) > 1e-9 or np.max(np.abs(x0[1:robot.nq] - orbit.offset[1:])) > 1e-9:
+        raise DesignError(f"orbit starts at link rates {x0[robot.nq + 1:].tolist()}, expected {rates.tolist()} "
+                          f"(upright, {n} links)")
+    return orbit
+
+
+def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | None, kind: str,
+                orbit: Maneuver | None) -> Maneuver:
     """Entry or defuse by continuation from the periodic orbit (same rates, same period at first).
 
     The rates at the rest end are lowered from ``theta_dot0`` to zero at
@@ -138,41 +159,48 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     n = robot.n_links
     rates = _rates(robot, theta_dot0)
     T = as_scalar("duration", duration)
-    orbit = periodic_orbit(robot, theta_dot0=rates)
+    orbit = _check_orbit(robot, orbit, rates)
     turn = TWO_PI * default_turns(n)
     zero = np.zeros(n)
+    shift = 0.0 if kind == "defuse" else -turn  # entry: the links start one turn back, end at the orbit's start
     if kind == "defuse":
         def bcs(lam: float):
             return zero, rates, turn, rates * (1.0 - lam)
     else:
-        orbit = orbit.with_offset(np.concatenate([[0.0], -turn]))
-
         def bcs(lam: float):
             return -turn, rates * (1.0 - lam), zero, rates
 
     P = orbit.duration
+    t0 = np.linspace(0.0, P, 51)
+    X = orbit.states(t0)
+    y0 = np.vstack([(X[:, 1:n + 1] - orbit.offset[1:] + shift).T, X[:, n + 2:].T])
     steps = [(k / 8, P) for k in range(1, 9)]
     steps += [(1.0, float(t)) for t in np.linspace(P, T, max(int(np.ceil(abs(T - P) / 0.05)), 1) + 1)[1:]]
-    seed = _continue(robot, orbit, steps, bcs, kind)
+    seed = _continue(robot, (t0, y0, orbit.p), steps, bcs, kind)
     return design(robot, T, *bcs(1.0), initial=seed, name=kind)
 
 
-def defuse(robot: CartPendulum, duration: float = 1.6, theta_dot0: Sequence[float] | None = None) -> Maneuver:
+def defuse(robot: CartPendulum, duration: float = 1.6, theta_dot0: Sequence[float] | None = None,
+           orbit: Maneuver | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
-    Designed by continuation from :func:`periodic_orbit` (docs/design.md).  The
-    default duration keeps the peak cart acceleration near the orbit's (about 31 m/s^2).
+    Designed by continuation from :func:`periodic_orbit` (docs/design.md); pass
+    ``orbit`` (a result of :func:`periodic_orbit` with the same rates) to reuse
+    it instead of designing it again.  The default duration keeps the peak cart
+    acceleration near the orbit's (about 31 m/s^2).
     """
-    return _from_orbit(robot, duration, theta_dot0, "defuse")
+    return _from_orbit(robot, duration, theta_dot0, "defuse", orbit)
 
 
-def entry(robot: CartPendulum, duration: float = 1.5, theta_dot0: Sequence[float] | None = None) -> Maneuver:
+def entry(robot: CartPendulum, duration: float = 1.5, theta_dot0: Sequence[float] | None = None,
+          orbit: Maneuver | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
     The links start at ``-2 pi`` turns (the same upright pose) so that the end
-    state is exactly the orbit's start.  Designed by continuation from :func:`periodic_orbit`.
+    state is exactly the orbit's start.  Designed by continuation from
+    :func:`periodic_orbit`; ``orbit`` as in :func:`defuse`.
     """
-    return _from_orbit(robot, duration, theta_dot0, "entry")
+    return _from_orbit(robot, duration, theta_dot0, "entry", orbit)
 
 
 @dataclass(frozen=True)
@@ -293,8 +321,10 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
                   progress: Callable[[str, float], None] | None = None) -> ManeuverSequence:
     """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
 
-    Starts at the hanging rest (theta = -pi) and ends at the hanging rest (modulo 2 pi).
-    The periodic orbit is designed once and repeated.  ``progress(name, seconds)``
+    Starts at the hanging rest where :func:`swing_up` starts (theta = +pi with the default
+    directions: the same pose as ``robot.hanging_state()``, -pi) and ends at the hanging rest
+    (modulo 2 pi), so that links 1 and 2 stay near 0 while upright.  The periodic orbit is
+    designed once and repeated.  ``progress(name, seconds)``
     is called after each design.
     """
     if int(cycles) != cycles or cycles < 0:
@@ -306,9 +336,6 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         made[name] = maker(robot)
         if progress is not None:
             progress(name, time.perf_counter() - t0)
-    up = made["swing_up"]
-    shift = np.zeros(robot.nq)
-    shift[1:] = robot.hanging_state()[1:robot.nq] - up.state(0.0)[1:robot.nq]
-    parts = [up.with_offset(shift), made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]
+    parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]
     names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(int(cycles))] + ["defuse", "swing_down"]
     return ManeuverSequence(parts, names)

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import itertools
 import os
+import threading
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -81,9 +81,17 @@ class SearchOutcome:
         return ranked[0] if ranked else None
 
 
-@lru_cache(maxsize=4)
+_LOCAL = threading.local()
+
+
 def _robot(urdf: str) -> CartPendulum:
-    return CartPendulum.from_urdf_text(urdf, "search worker")
+    """One robot per worker thread (a robot owns Pinocchio scratch data, so it is not shared)."""
+    cache = getattr(_LOCAL, "robots", None)
+    if cache is None:
+        cache = _LOCAL.robots = {}
+    if urdf not in cache:
+        cache[urdf] = CartPendulum.from_urdf_text(urdf, "search worker")
+    return cache[urdf]
 
 
 def _evaluate(urdf: str, kind: str, duration: float, guess: float, directions: tuple[float, ...] | None,
