@@ -87,7 +87,6 @@ def energy(p, q, v):
     U = 0.0
     px, py, vx, vy = x, 0.0, xd, 0.0  # joint position / velocity
     for i in range(n):
-        cx = px - p.a[i] * np.sin(th[i])
         cy = py + p.a[i] * np.cos(th[i])
         cvx = vx - p.a[i] * np.cos(th[i]) * w[i]
         cvy = vy - p.a[i] * np.sin(th[i]) * w[i]

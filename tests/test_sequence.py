@@ -37,7 +37,6 @@ def test_sequence_is_continuous_from_hanging_to_hanging(sequence):
     assert [p.name for p in sequence.phases] == ["swing_up", "entry"] + [f"periodic_{i}" for i in range(1, 6)] + [
         "defuse", "swing_down"]
     assert np.max(sequence.junction_errors()) < 1e-9
-    robot = sequence.robot
     start, end = sequence.state(0.0), sequence.state(sequence.duration)
     assert np.allclose(np.cos(start[1:4]), -1, atol=1e-12) and np.allclose(start[[0, 4, 5, 6, 7]], 0, atol=1e-12)
     assert np.allclose(np.cos(end[1:4]), -1, atol=1e-9) and np.allclose(end[[0, 4, 5, 6, 7]], 0, atol=1e-8)

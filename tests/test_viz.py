@@ -15,7 +15,6 @@ from scipy.integrate import solve_ivp
 
 from tripend_pin import CartPendulum, ParameterError, ShapeError
 from tripend_pin import viz
-from tripend_pin.urdf import generate_urdf
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",

@@ -1,6 +1,6 @@
 """Command line interface: ``tripend <subcommand> --help``.
 
-Subcommands: ``info``, ``demo``, ``design``, ``simulate``, ``replay``, ``plot``.
+Subcommands: ``info``, ``demo``, ``design``, ``simulate``, ``robustness``, ``replay``, ``plot``.
 Errors are printed as one line on stderr with exit code 2 (no traceback).
 """
 
@@ -58,7 +58,7 @@ def _impulse(text: str) -> tuple[float, list[float]]:
 
 
 def _json_write(path: Path, data: Any) -> None:
-    from .trajio import atomic_write_bytes
+    from ._io import atomic_write_bytes
 
     atomic_write_bytes(path, (json.dumps(data, indent=2, default=_jsonable) + "\n").encode("utf-8"))
 
@@ -244,6 +244,21 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- robustness
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from . import robustness
+
+    study = robustness.run(controller=args.controller, robot=_robot(args), sigmas=args.sigma, plants=args.plants,
+                           seed=args.seed, process_noise=args.process_noise,
+                           measurement_noise=args.measurement_noise, impulse=args.impulse, input=args.input,
+                           horizon=args.horizon, impulse_limit=not args.no_impulse_limit,
+                           max_workers=args.workers, progress=True, out=args.out)
+    print(study.table())
+    if args.out:
+        _say(f"wrote results to {args.out}")
+    return 0
+
+
 # ---------------------------------------------------------------- demo
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
@@ -311,6 +326,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--figures", type=Path, help="CEIC: write figures into this folder")
     p.add_argument("-o", "--out", type=Path, help="save the simulation record here")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("robustness", help="Monte-Carlo robustness study (parameter spread, noise, impulses)")
+    _add_robot_options(p)
+    p.add_argument("--controller", choices=["tvlqr", "ceic"], default="tvlqr",
+                   help="periodic orbit under TV-LQR, or CEIC tracking (default tvlqr)")
+    p.add_argument("--sigma", type=float, nargs="+", default=[0.0, 0.01, 0.02, 0.05],
+                   help="relative parameter standard deviations (default 0 0.01 0.02 0.05)")
+    p.add_argument("--plants", type=int, default=50, help="plants per sigma (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--process-noise", type=float, default=0.0)
+    p.add_argument("--measurement-noise", type=float, default=0.0)
+    p.add_argument("--impulse", type=float, default=0.0, help="one random impulse of this magnitude per plant")
+    p.add_argument("--input", choices=["force", "acceleration"], default="force")
+    p.add_argument("--horizon", type=float, default=15.0, help="CEIC: simulated time [s]")
+    p.add_argument("--no-impulse-limit", action="store_true", help="skip the largest-impulse bisection")
+    p.add_argument("--workers", type=int, help="process-pool workers (default: one per core)")
+    p.add_argument("-o", "--out", type=Path, help="folder for robustness_<controller>.json/.md/.png")
+    p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser("replay", help="replay a trajectory file in meshcat (live server or standalone HTML)")
     p.add_argument("file", type=Path)

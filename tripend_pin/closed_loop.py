@@ -8,6 +8,7 @@ junctions; :func:`run_sequence` simulates the result and summarises each phase.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -43,10 +44,11 @@ class SwitchedController:
         if np.any(np.diff(self.boundaries) <= 0):
             raise ValueError(f"boundaries must be increasing, got {self.boundaries}")
         self.names = list(names)
+        self._inner = [float(b) for b in self.boundaries[1:-1]]  # plain floats: bisect is ~20x cheaper than numpy
 
     def index(self, t: float) -> int:
         """Index of the controller acting at time ``t``."""
-        return int(np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, len(self.controllers) - 1))
+        return bisect.bisect_right(self._inner, t)
 
     def force(self, t: float, x: Any) -> float:
         """Cart force of the active controller [N]."""

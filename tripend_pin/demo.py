@@ -93,7 +93,7 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         "timings": {"design": t1 - t0, "design_per_phase": design_times, "riccati": t2 - t1, "simulation": t3 - t2,
                     "real_time_factor": seq.duration / (t3 - t2)},
     }
-    from .trajio import atomic_write_bytes
+    from ._io import atomic_write_bytes
 
     atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     written = [out / "full_sequence.npz", out / "closed_loop.npz", out / "summary.json"]

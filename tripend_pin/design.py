@@ -28,26 +28,24 @@ __all__ = ["design", "Maneuver"]
 
 
 def _node_terms(robot: CartPendulum, y: np.ndarray, u: np.ndarray, jac: bool):
-    """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,)."""
+    """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,).
+
+    Returns ``acc (n, m)``, ``dy (n, 2n, m)`` and ``du (n, m)`` (None without ``jac``);
+    one Pinocchio pass per node (:meth:`CartPendulum._internal_batch`), the rest vectorised.
+    """
     n, nq = robot.n_links, robot.nq
     m = y.shape[1]
-    acc = np.empty((n, m))
-    dy = np.empty((n, 2 * n, m)) if jac else None
-    du = np.empty((n, m)) if jac else None
-    q = np.zeros(nq)
-    v = np.zeros(nq)
-    L = robot._T[1:, 1:]
-    for j in range(m):
-        q[1:] = y[:n, j]
-        v[1:] = y[n:, j]
-        if jac:
-            acc[:, j], dq, dv, du[:, j] = robot._internal_jac(q, v, float(u[j]))
-            dy[:, :n, j] = dq[:, 1:]
-            dy[:, n:, j] = dv[:, 1:]
-        else:
-            ar, _ = robot._internal(robot._pin_q(q), robot._Tinv @ v, float(u[j]), False)
-            acc[:, j] = L @ ar
-    return acc, dy, du
+    Q = np.zeros((m, nq))
+    V = np.zeros((m, nq))
+    Q[:, 1:] = y[:n].T
+    V[:, 1:] = y[n:].T
+    acc, dq, dv, du = robot._internal_batch(Q, V, np.asarray(u, float), jac)
+    if not jac:
+        return acc.T, None, None
+    dy = np.empty((n, 2 * n, m))
+    dy[:, :n] = np.moveaxis(dq[:, :, 1:], 0, 2)
+    dy[:, n:] = np.moveaxis(dv[:, :, 1:], 0, 2)
+    return acc.T, dy, du.T
 
 
 class _Problem:
@@ -82,30 +80,56 @@ class _Problem:
         I, Z = np.eye(N), np.zeros((N, N))
         return np.vstack([I, Z]), np.vstack([Z, I]), np.zeros((2 * N, len(p)))
 
+    # ---- scalar right-hand sides for the integrators (one point per call)
+    def rhs(self, p: np.ndarray):
+        """``(t, y) -> dy/dt`` for fixed ``p`` (y of shape (2n,)), for :func:`scipy.integrate.solve_ivp`."""
+        w, a, _, sine = self.series.acceleration_kernel(p)
+        robot, n = self.robot, self.n
+        trig = np.sin if sine else np.cos
+
+        def f(t: float, y: np.ndarray) -> np.ndarray:
+            return np.concatenate((y[n:], robot._link_acc(y[:n], y[n:], float(a.dot(trig(w * t))))))
+
+        return f
+
     # ---- shooting with variational equations (polish)
     def flow(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12):
         """State at t1 from y0 at t0, with sensitivities d/dy0 (2n, 2n) and d/dp (2n, k)."""
         N, k = 2 * self.n, len(p)
-        z0 = np.concatenate([y0, np.eye(N).ravel(), np.zeros(N * k)])
-        sol = solve_ivp(self._augmented_full, (t0, t1), z0, method="DOP853", args=(p,), rtol=rtol, atol=rtol)
+        W0 = np.zeros((N, N + k))
+        W0[:, :N] = np.eye(N)
+        z0 = np.concatenate([y0, W0.ravel()])
+        sol = solve_ivp(self._augmented(p), (t0, t1), z0, method="DOP853", rtol=rtol, atol=rtol)
         if not sol.success:
             raise DesignError(f"shooting integration failed: {sol.message}")
         z = sol.y[:, -1]
-        return z[:N], z[N:N + N * N].reshape(N, N), z[N + N * N:].reshape(N, k)
+        W = z[N:].reshape(N, N + k)
+        return z[:N], W[:, :N].copy(), W[:, N:].copy()
 
-    def _augmented_full(self, t: float, z: np.ndarray, p: np.ndarray) -> np.ndarray:
-        n, N, k = self.n, 2 * self.n, len(p)
-        y = z[:N].reshape(N, 1)
-        u = self.series.evaluate(t, p, 2)
-        acc, dy, du = _node_terms(self.robot, y, u, True)
-        Fy = np.zeros((N, N))
-        Fy[:n, n:] = np.eye(n)
-        Fy[n:] = dy[:, :, 0]
-        Fp = np.zeros((N, k))
-        Fp[n:] = du[:, 0][:, None] * self.series.acceleration_jacobian(np.array([t]))
-        Phi = z[N:N + N * N].reshape(N, N)
-        Psi = z[N + N * N:].reshape(N, k)
-        return np.concatenate([y[n:, 0], acc[:, 0], (Fy @ Phi).ravel(), (Fy @ Psi + Fp).ravel()])
+    def _augmented(self, p: np.ndarray):
+        """Right-hand side of the state and its variational equations ``W' = F_y W + [0 | F_p]``.
+
+        ``z = [y (N); W (N, N + k) row-major]``, ``W = [dy/dy0 | dy/dp]``.
+        """
+        w, a, G, sine = self.series.acceleration_kernel(p)
+        robot, n, N, k = self.robot, self.n, 2 * self.n, len(p)
+        trig = np.sin if sine else np.cos
+
+        def f(t: float, z: np.ndarray) -> np.ndarray:
+            s = trig(w * t)
+            J, acc, du = robot._link_jac(z[:n], z[n:N], float(a.dot(s)))
+            W = z[N:].reshape(N, N + k)
+            dW = np.empty((N, N + k))
+            dW[:n] = W[n:]
+            dW[n:] = J.dot(W)
+            dW[n:, N:] += np.outer(du, s.dot(G))
+            out = np.empty(z.size)
+            out[:n] = z[n:N]
+            out[n:N] = acc
+            out[N:] = dW.ravel()
+            return out
+
+        return f
 
 
 def _polish(prob: _Problem, p: np.ndarray, sol, max_iter: int = 8, segment: float = 0.25) -> tuple[np.ndarray, float, int]:
@@ -154,10 +178,7 @@ def _polish(prob: _Problem, p: np.ndarray, sol, max_iter: int = 8, segment: floa
 def _two_sided(prob: _Problem, p: np.ndarray, t_grid: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, float]:
     """Blend forward (from ya) and backward (from yb) integrations with a smoothstep weight."""
     T = prob.series.duration
-
-    def rhs(t, y):
-        return prob.fun(np.array([t]), y[:, None], p)[:, 0]
-
+    rhs = prob.rhs(p)
     fwd = solve_ivp(rhs, (0.0, T), prob.ya, method="DOP853", t_eval=t_grid, rtol=1e-12, atol=1e-12)
     bwd = solve_ivp(rhs, (T, 0.0), prob.yb, method="DOP853", t_eval=t_grid[::-1], rtol=1e-12, atol=1e-12)
     if not (fwd.success and bwd.success and fwd.y.shape == fallback.shape and bwd.y.shape == fallback.shape):
@@ -172,6 +193,43 @@ def _initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple
     t = np.linspace(0.0, T, nodes)
     s = t / T
     return t, ya[:, None] * (1 - s) + yb[:, None] * s
+
+
+def _rescaled(t: np.ndarray, y: np.ndarray, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """A link trajectory on ``[0, t[-1]]`` stretched in time to ``[0, duration]`` (rates scaled)."""
+    n = y.shape[0] // 2
+    scale = t[-1] / duration
+    y = y.copy()
+    y[n:] *= scale
+    t = t / scale
+    t[-1] = duration  # exactly: solve_bvp imposes the boundary conditions at the mesh ends
+    return t, y
+
+
+def _continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: np.ndarray,
+                       initial: tuple[np.ndarray, np.ndarray, np.ndarray], *, tol: float, max_nodes: int,
+                       nodes: int = 51, basis: str = "sine") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One BVP solve of a continuation (no polish, no dense result).
+
+    ``initial = (t, y, p)`` is a previous solution sampled on any duration
+    (stretched to ``duration``); cart at rest at 0 at both ends.  Returns the
+    solution sampled on ``nodes`` equally spaced times (the next step's
+    initial guess: the mesh is rebuilt by ``solve_bvp`` at every step, as with
+    a :class:`Maneuver` initial guess).  Raises :class:`DesignError` when it does not converge.
+    """
+    t0, y0 = _rescaled(np.asarray(initial[0], float), np.asarray(initial[1], float), duration)
+    series = CartSeries(basis, duration, len(initial[2]))
+    prob = _Problem(robot, series, ya, yb)
+    try:
+        with np.errstate(all="ignore"):
+            res = solve_bvp(prob.fun, prob.bc, t0, y0, p=np.asarray(initial[2], float), fun_jac=prob.fun_jac,
+                            bc_jac=prob.bc_jac, tol=tol, max_nodes=max_nodes)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"solve_bvp failed: {exc}") from exc
+    if not (res.success and np.all(np.isfinite(res.p))):
+        raise DesignError(f"continuation step did not converge: {res.message}")
+    t = np.linspace(0.0, duration, nodes)
+    return t, res.sol(t), np.asarray(res.p, float)
 
 
 def design(

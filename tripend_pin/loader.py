@@ -134,7 +134,12 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
         inertia = model.inertias[i + 2]
         R = data.oMi[i + 2].rotation
         l.append(length)
-        a.append(float(u @ r))
+        a_i = float(u @ r)
+        if abs(a_i) <= 1e-12 * length or abs(a_i - length) <= 1e-12 * length:
+            # a CoM at the joint or at the tip: snap the round-off of the frame products, so that
+            # 0 <= a <= l holds exactly when the URDF says so (Parameters checks it)
+            a_i = 0.0 if abs(a_i) <= 1e-12 * length else length
+        a.append(a_i)
         m.append(float(inertia.mass))
         J.append(float(ref @ R @ inertia.inertia @ R.T @ ref))
         phi.append(float(np.arctan2(-u[0], u[1])))

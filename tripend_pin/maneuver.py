@@ -127,11 +127,13 @@ class Maneuver:
         self._y = np.asarray(y_grid, float).copy()  # (N, 2n): eta, eta_dot (without offset)
         u = series.evaluate(self._t, self.p, 2)
         acc = np.full((self._t.size, n), np.nan)
-        q, v = np.zeros(robot.nq), np.zeros(robot.nq)
-        for i, (y, ui) in enumerate(zip(self._y, u)):
-            if np.all(np.isfinite(y)):  # an unconverged design may hold NaN
-                q[1:], v[1:] = y[:n], y[n:]
-                acc[i] = robot._T[1:, 1:] @ robot._internal(robot._pin_q(q), robot._Tinv @ v, float(ui), False)[0]
+        ok = np.all(np.isfinite(self._y), axis=1) & np.isfinite(u)  # an unconverged design may hold NaN
+        if np.any(ok):
+            Q = np.zeros((int(ok.sum()), robot.nq))
+            V = np.zeros_like(Q)
+            Q[:, 1:], V[:, 1:] = self._y[ok, :n], self._y[ok, n:]
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverged design may overflow: kept inspectable
+                acc[ok] = robot._internal_batch(Q, V, u[ok], False)[0]
         # Splines need finite data; an unconverged design (success False) is kept inspectable.
         y, acc = np.nan_to_num(self._y), np.nan_to_num(acc)
         self._eta = CubicHermiteSpline(self._t, y[:, :n], y[:, n:], axis=0)
@@ -177,7 +179,9 @@ class Maneuver:
         """Cart force along the reference by inverse dynamics [N], shape (len(ts),)."""
         X = self.states(ts)
         U = self.controls(ts)
-        return np.array([self.robot.cart_force(x, u) for x, u in zip(X, U)])
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):  # let cart_force name the bad value
+            return np.array([self.robot.cart_force(x, u) for x, u in zip(X, U)])
+        return self.robot._cart_force_batch(X, U)
 
     def force(self, t: float) -> float:
         """Cart force along the reference at time ``t`` [N]."""
@@ -219,8 +223,16 @@ class Maneuver:
         in the design, on the full state with the cart-acceleration input.
         """
         x0 = self.state(0.0)
-        sol = solve_ivp(lambda t, x: self.robot.dynamics(x, self.control(t)), (0.0, self.duration), x0,
-                        method="Radau", rtol=rtol, atol=rtol, t_eval=self._t)
+        # u*(t) evaluated with the very operations of controls(), without its per-call overhead
+        c, w = self.series.coefficients(self.p), self.series.omegas
+        w2, trig, T, dynamics = w ** 2, (np.sin if self.series.basis == "sine" else np.cos), self.duration, \
+            self.robot.dynamics
+
+        def rhs(t: float, x: np.ndarray) -> np.ndarray:
+            b = -trig(w * min(max(t, 0.0), T)) * w2
+            return dynamics(x, float((b[None, :] @ c)[0]))
+
+        sol = solve_ivp(rhs, (0.0, self.duration), x0, method="Radau", rtol=rtol, atol=rtol, t_eval=self._t)
         X = sol.y.T
         ref = self.x
         nq = self.robot.nq

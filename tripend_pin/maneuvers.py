@@ -122,7 +122,7 @@ def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarr
         eta0, eta_dot0, eta_T, eta_dot_T = bcs(lam)
         try:
             prev = _continuation_step(robot, T, np.concatenate([eta0, eta_dot0]), np.concatenate([eta_T, eta_dot_T]),
-                                      prev, tol=1e-4, max_nodes=3000)
+                                      prev, tol=2e-3, max_nodes=3000)
             lam_prev, T_prev = lam, T
             queue.pop(0)
         except DesignError as exc:
@@ -329,11 +329,15 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     """
     if int(cycles) != cycles or cycles < 0:
         raise DesignError(f"cycles must be a non-negative integer, got {cycles!r}")
-    made = {}
-    for name, maker in (("swing_up", swing_up), ("entry", entry), ("periodic", periodic_orbit),
-                        ("defuse", defuse), ("swing_down", swing_down)):
+    made: dict[str, Maneuver] = {}
+    # the orbit first: entry and defuse are continued from it instead of designing it twice more
+    makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
+        ("periodic", lambda: periodic_orbit(robot)), ("swing_up", lambda: swing_up(robot)),
+        ("entry", lambda: entry(robot, orbit=made["periodic"])),
+        ("defuse", lambda: defuse(robot, orbit=made["periodic"])), ("swing_down", lambda: swing_down(robot)))
+    for name, maker in makers:
         t0 = time.perf_counter()
-        made[name] = maker(robot)
+        made[name] = maker()
         if progress is not None:
             progress(name, time.perf_counter() - t0)
     parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]

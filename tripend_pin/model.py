@@ -15,6 +15,7 @@ component in both coordinate sets.  docs/conventions.md derives all of this.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -32,6 +33,27 @@ __all__ = ["CartPendulum", "DEFAULT_URDF"]
 
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "triple_pendulum_cart.urdf"
 _KINDS = ("position", "velocity", "acceleration", "force")
+_ND = np.ndarray
+_F64 = np.dtype(np.float64)
+_WORLD = pin.Convention.WORLD
+
+
+def _vec(name: str, value: Any, n: int) -> np.ndarray:
+    """:func:`as_vector` with a fast path for a finite float64 ndarray of shape (n,) (returned as is).
+
+    The finiteness test sums the entries (NaN and inf propagate); a sum that
+    overflows only sends the call to the full check.
+    """
+    if type(value) is _ND and value.dtype is _F64 and value.shape == (n,) and math.isfinite(sum(value.tolist())):
+        return value
+    return as_vector(name, value, n)
+
+
+def _num(name: str, value: Any) -> float:
+    """:func:`as_scalar` with a fast path for a finite Python float."""
+    if type(value) is float and math.isfinite(value):
+        return value
+    return as_scalar(name, value)
 
 
 class CartPendulum:
@@ -73,10 +95,32 @@ class CartPendulum:
         self._T = T
         self._Tinv = np.linalg.inv(T)
         self._TinvT = np.ascontiguousarray(self._Tinv.T)
+        self._TT = np.ascontiguousarray(T.T)
+        self._L = np.ascontiguousarray(T[1:, 1:])
         self._phi = np.concatenate([[0.0], chain.phi])
+        self._phi_zero = not np.any(self._phi)
         self._D_rel = np.diag(np.asarray(chain.model.damping, float))
+        self._negd = -np.asarray(chain.model.damping, float)  # D_rel is diagonal: -D_rel v = negd * v
         self._D_abs = self._TinvT @ self._D_rel @ self._Tinv
         self._zeros_nq = np.zeros(self.nq)
+        # templates of the hot kernels (cart-acceleration input)
+        self._P0 = np.hstack([np.zeros((n, 1)), np.eye(n)])
+        self._LP0 = np.hstack([np.zeros((n, 1)), self._L])
+        self._Tinv2 = np.kron(np.eye(2), self._Tinv)
+        self._negdTinv = np.diag(self._negd) @ self._Tinv
+        self._Kmass = np.kron(self._TinvT, self._TinvT)  # vec_row(T^-T M T^-1) = K vec_row(M)
+        links = np.r_[1:self.nq, self.nq + 1:self.nx]
+        self._Tinv2_links = np.ascontiguousarray(self._Tinv2[:, links])
+        self._Ti_links = np.ascontiguousarray(self._Tinv[:, 1:])
+        self._q_off = self._Tinv.dot(self._phi)
+        nq = self.nq
+        # right factors of the ABA-derivative products [dq | dv | M^-1] (all state columns / link columns only)
+        self._right_all = np.vstack([self._Tinv2, np.diag(self._negd) @ self._Tinv2[nq:]])
+        self._right_links = np.vstack([self._Tinv2_links, np.diag(self._negd) @ self._Tinv2_links[nq:]])
+        self._A0 = np.zeros((self.nx, self.nx))
+        self._A0[:self.nq, self.nq:] = np.eye(self.nq)
+        self._B0 = np.zeros((self.nx, 1))
+        self._B0[self.nq, 0] = 1.0
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -156,7 +200,7 @@ class CartPendulum:
 
     # ------------------------------------------------------------------ conversions
     def _pin_q(self, q: np.ndarray) -> np.ndarray:
-        return self._Tinv @ (q - self._phi)
+        return self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
 
     def to_relative(self, value: Sequence[float] | np.ndarray, kind: str = "position") -> np.ndarray:
         """Map a vector from the report's absolute convention to URDF joint coordinates.
@@ -190,13 +234,15 @@ class CartPendulum:
         raise ValueError(f"kind must be one of {_KINDS}, got {kind!r}")
 
     def _qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
-        return self._pin_q(as_vector("q", q, self.nq)), self._Tinv @ as_vector("v", v, self.nq)
+        return self._pin_q(_vec("q", q, self.nq)), self._Tinv.dot(_vec("v", v, self.nq))
 
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
-        qr = self._pin_q(as_vector("q", q, self.nq))
-        return self._TinvT @ pin.crba(self.model, self.data, qr) @ self._Tinv
+        q = _vec("q", q, self.nq)
+        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
+        # T^-T M T^-1 as one product with the Kronecker matrix (T^-T x T^-T) on the row-major M
+        return self._Kmass.dot(pin.crba(self.model, self.data, qr).reshape(-1)).reshape(self.nq, self.nq)
 
     def coriolis_matrix(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """Coriolis matrix ``C(q, v)`` in Christoffel form, shape (nq, nq) (eq. 1.8).
@@ -208,8 +254,8 @@ class CartPendulum:
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        qr = self._pin_q(as_vector("q", q, self.nq))
-        return self._TinvT @ pin.computeGeneralizedGravity(self.model, self.data, qr)
+        qr = self._pin_q(_vec("q", q, self.nq))
+        return self._TinvT.dot(pin.computeGeneralizedGravity(self.model, self.data, qr))
 
     def damping_matrix(self) -> np.ndarray:
         """Viscous damping matrix ``D``, shape (nq, nq) (eq. 1.9 for n = 3)."""
@@ -218,7 +264,7 @@ class CartPendulum:
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
         qr, vr = self._qv(q, v)
-        return self._TinvT @ (pin.nonLinearEffects(self.model, self.data, qr, vr) + self._D_rel @ vr)
+        return self._TinvT.dot(pin.nonLinearEffects(self.model, self.data, qr, vr) - self._negd * vr)
 
     def forward_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray, tau: float,
                          tau_ext: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
@@ -232,12 +278,15 @@ class CartPendulum:
         tau_ext : array_like, shape (nq,), optional
             Additional generalised forces in absolute coordinates (disturbances).
         """
-        qr, vr = self._qv(q, v)
-        tr = -self._D_rel @ vr
-        tr[0] += as_scalar("tau", tau)
+        nq = self.nq
+        q = _vec("q", q, nq)
+        v = _vec("v", v, nq)
+        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
+        tr = self._negdTinv.dot(v)  # -D v_rel
+        tr[0] += _num("tau", tau)
         if tau_ext is not None:
-            tr += self._T.T @ as_vector("tau_ext", tau_ext, self.nq)
-        return self._T @ pin.aba(self.model, self.data, qr, vr, tr)
+            tr += self._TT.dot(_vec("tau_ext", tau_ext, nq))
+        return self._T.dot(pin.aba(self.model, self.data, qr, self._Tinv.dot(v), tr, _WORLD))
 
     def inverse_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
                          a: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -247,8 +296,8 @@ class CartPendulum:
         torques that would be needed (zero along a feasible motion).
         """
         qr, vr = self._qv(q, v)
-        ar = self._Tinv @ as_vector("a", a, self.nq)
-        return self._TinvT @ (pin.rnea(self.model, self.data, qr, vr, ar) + self._D_rel @ vr)
+        ar = self._Tinv.dot(_vec("a", a, self.nq))
+        return self._TinvT.dot(pin.rnea(self.model, self.data, qr, vr, ar) - self._negd * vr)
 
     def energy(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential, zero height at the cart axis) [J]."""
@@ -259,20 +308,85 @@ class CartPendulum:
 
     # ------------------------------------------------------------------ cart-acceleration input
     def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float, derivatives: bool):
-        """Link accelerations (relative coordinates) for cart acceleration u; optional derivatives."""
-        a = self._zeros_nq.copy()
-        a[0] = u
-        M = pin.crba(self.model, self.data, qr)
-        h = pin.rnea(self.model, self.data, qr, vr, a) + self._D_rel @ vr
-        Muu = M[1:, 1:]
-        ar = -np.linalg.solve(Muu, h[1:])
+        """Link accelerations (relative coordinates) for cart acceleration u; optional derivatives.
+
+        The accelerations are affine in the cart force ``f``: ``a(f) = a(0) + f M^-1 e_0``,
+        so ``f = (u - a_0(0)) / (M^-1)_00`` and no linear system is solved.  With
+        ``derivatives`` the Jacobian ``d a_links / d(q_rel, v_rel, u)`` of shape
+        (n_links, 2 nq + 1) follows from Pinocchio's ABA derivatives at that force
+        and the implicit-function rule for the constraint ``a_0 = u``.
+        """
+        model, data = self.model, self.data
+        tr = vr * self._negd
+        a = pin.aba(model, data, qr, vr, tr, _WORLD)
+        m0 = pin.computeMinverse(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
+        f = (u - a[0]) / m0[0]
+        ar = a[1:] + f * m0[1:]
         if not derivatives:
             return ar, None
-        a[1:] = ar
-        dq, dv, _ = pin.computeRNEADerivatives(self.model, self.data, qr, vr, a)
-        dv = dv + self._D_rel
-        rhs = np.column_stack([dq[1:], dv[1:], M[1:, 0]])
-        return ar, -np.linalg.solve(Muu, rhs)
+        nq = self.nq
+        tr[0] += f
+        dq, dv, Minv = pin.computeABADerivatives(model, data, qr, vr, tr)
+        c = Minv[1:, 0] / Minv[0, 0]
+        P = self._P0.copy()  # [-c | I]: eliminates the cart row (constraint a_0 = u)
+        P[:, 0] = -c
+        d = np.empty((self.n_links, 2 * nq + 1))
+        d[:, :nq] = P.dot(dq)
+        d[:, nq:2 * nq] = P.dot(dv + Minv * self._negd)  # damping: d(-D v)/dv = -D
+        d[:, 2 * nq] = c
+        return ar, d
+
+    def _internal_batch(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray, derivatives: bool):
+        """Vectorised :meth:`_internal_jac` over m points, absolute coordinates (no validation).
+
+        Parameters
+        ----------
+        Q, V : ndarray, shape (m, nq)
+            Absolute positions and velocities (the cart position does not enter).
+        U : ndarray, shape (m,)
+            Cart accelerations.
+
+        Returns
+        -------
+        eta_dd : ndarray, shape (m, n_links)
+        d_dq, d_dv : ndarray, shape (m, n_links, nq), or None without ``derivatives``
+        d_du : ndarray, shape (m, n_links), or None
+        """
+        model, data, nq = self.model, self.data, self.nq
+        m = Q.shape[0]
+        Qr = (Q if self._phi_zero else Q - self._phi).dot(self._TinvT)
+        Vr = V.dot(self._TinvT)
+        Tr = Vr * self._negd
+        A = np.empty((m, nq))
+        M0 = np.empty((m, nq))
+        aba, minv = pin.aba, pin.computeMinverse
+        if not derivatives:
+            for j in range(m):
+                A[j] = aba(model, data, Qr[j], Vr[j], Tr[j], _WORLD)
+                M0[j] = minv(model, data)[0]
+            F = (U - A[:, 0]) / M0[:, 0]
+            return (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(self._L.T), None, None, None
+        Dq = np.empty((m, nq, nq))
+        Dv = np.empty((m, nq, nq))
+        Mi = np.empty((m, nq, nq))
+        abad = pin.computeABADerivatives
+        for j in range(m):
+            qj, vj, tj = Qr[j], Vr[j], Tr[j]
+            a = aba(model, data, qj, vj, tj, _WORLD)
+            m0 = minv(model, data)[0]
+            f = (U[j] - a[0]) / m0[0]
+            A[j] = a
+            M0[j] = m0
+            tj[0] += f
+            Dq[j], Dv[j], Mi[j] = abad(model, data, qj, vj, tj)
+        F = (U - A[:, 0]) / M0[:, 0]
+        L = self._L
+        acc = (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(L.T)
+        Dv += Mi * self._negd
+        c = Mi[:, 1:, 0] / Mi[:, :1, 0]  # (m, n)
+        dq = Dq[:, 1:] - c[:, :, None] * Dq[:, :1]
+        dv = Dv[:, 1:] - c[:, :, None] * Dv[:, :1]
+        return acc, L @ dq @ self._Tinv, L @ dv @ self._Tinv, c.dot(L.T)
 
     def internal_dynamics(self, eta: Sequence[float] | np.ndarray, eta_dot: Sequence[float] | np.ndarray,
                           u: float) -> np.ndarray:
@@ -281,59 +395,111 @@ class CartPendulum:
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
         n = self.n_links
-        q = np.zeros(self.nq)
-        v = np.zeros(self.nq)
-        q[1:] = as_vector("eta", eta, n)
-        v[1:] = as_vector("eta_dot", eta_dot, n)
-        ar, _ = self._internal(self._pin_q(q), self._Tinv @ v, as_scalar("u", u), False)
-        return self._T[1:, 1:] @ ar
+        return self._link_acc(_vec("eta", eta, n), _vec("eta_dot", eta_dot, n), _num("u", u))
 
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
-        q, v = split_state(as_vector("x", x, self.nx))
-        ar, _ = self._internal(self._pin_q(q), self._Tinv @ v, as_scalar("u", u), False)
-        acc = np.empty(self.nq)
+        nq = self.nq
+        q, v = split_state(_vec("x", x, self.nx))
+        u = _num("u", u)
+        ar, _ = self._internal(self._pin_q(q), self._Tinv.dot(v), u, False)
+        acc = np.empty(nq)
         acc[0] = u
-        acc[1:] = self._T[1:, 1:] @ ar
+        acc[1:] = self._L.dot(ar)
         return join_state(v, acc)
 
     def linearize(self, x: Sequence[float] | np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
-        """Jacobians of :meth:`dynamics` from Pinocchio's analytic RNEA derivatives (eqs. 2.14-2.16).
+        """Jacobians of :meth:`dynamics` from Pinocchio's analytic ABA derivatives (eqs. 2.14-2.16).
 
         Returns
         -------
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        q, v = split_state(as_vector("x", x, self.nx))
-        return self._linearize_acc(q, v, as_scalar("u", u))
+        q, v = split_state(_vec("x", x, self.nx))
+        return self._linearize_acc(q, v, _num("u", u))
 
     def _internal_jac(self, q: np.ndarray, v: np.ndarray, u: float):
         """Link accelerations and their Jacobians in absolute coordinates (no validation).
 
-        Returns ``(eta_dd (n,), d/dq (n, nq), d/dv (n, nq), d/du (n,))``.
+        Returns ``(eta_dd (n,), d/dq (n, nq), d/dv (n, nq), d/du (n,))``; see :meth:`_internal`.
         """
-        ar, d = self._internal(self._pin_q(q), self._Tinv @ v, u, True)
-        L = self._T[1:, 1:]
+        J, acc, du = self._internal_jac_stacked(q, v, u)
         nq = self.nq
-        return L @ ar, L @ d[:, :nq] @ self._Tinv, L @ d[:, nq:2 * nq] @ self._Tinv, L @ d[:, 2 * nq]
+        return acc, J[:, :nq], J[:, nq:], du
+
+    def _internal_jac_stacked(self, q: np.ndarray, v: np.ndarray, u: float, with_acc: bool = True):
+        """``(d eta_dd / d[q, v] (n, nx), eta_dd (n,) or None, d eta_dd / du (n,))`` in absolute coordinates."""
+        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
+        return self._jac_core(qr, self._Tinv.dot(v), u, self._right_all, with_acc)
+
+    def _jac_core(self, qr: np.ndarray, vr: np.ndarray, u: float, right: np.ndarray, with_acc: bool = True):
+        """Kernel of :meth:`_internal_jac_stacked`; ``right`` is ``_right_all`` or ``_right_links``.
+
+        Returns ``(J, eta_dd, d eta_dd / du)``; ``eta_dd`` is None unless ``with_acc``.
+
+        With ``w = M^-1 e_0 / (M^-1)_00`` (so ``w_0 = 1``), the accelerations at the
+        force realising ``a_0 = u`` are ``a + (u - a_0) w`` and, eliminating the
+        cart row, ``d a_links = (H - w H_0)[1:]`` for the ABA derivatives ``H``.
+        """
+        model, data, LP0 = self.model, self.data, self._LP0
+        tr = vr * self._negd
+        a = pin.aba(model, data, qr, vr, tr, _WORLD)
+        m0 = pin.computeMinverse(model, data)[0]
+        du = u - a[0]
+        w = m0 / m0[0]
+        acc = LP0.dot(a + du * w) if with_acc else None  # [0 | L] drops the cart entry
+        tr[0] += du / m0[0]
+        # [dq | dv - M^-1 D] right  =  [dq | dv | M^-1] [right; -D right_v]  (damping folded into one product)
+        G = np.concatenate(pin.computeABADerivatives(model, data, qr, vr, tr), axis=1).dot(right)
+        Lw = LP0.dot(w)  # = L c, c = w[1:]
+        return LP0.dot(G) - Lw[:, None] * G[0], acc, Lw
+
+    def _link_acc(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
+        """Link accelerations (absolute) for link angles/rates ``eta, eta_dot`` (n,) and cart acceleration u."""
+        qr = self._Ti_links.dot(eta)
+        if not self._phi_zero:
+            qr -= self._q_off
+        ar, _ = self._internal(qr, self._Ti_links.dot(eta_dot), u, False)
+        return self._L.dot(ar)
+
+    def _link_jac(self, eta: np.ndarray, eta_dot: np.ndarray, u: float):
+        """``(J (n, 2n), eta_dd (n,), d eta_dd/du (n,))``, J the Jacobian with respect to ``[eta, eta_dot]``."""
+        qr = self._Ti_links.dot(eta)
+        if not self._phi_zero:
+            qr -= self._q_off
+        return self._jac_core(qr, self._Ti_links.dot(eta_dot), u, self._right_links)
 
     def _linearize_acc(self, q: np.ndarray, v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         nq = self.nq
-        _, dq, dv, du = self._internal_jac(q, v, u)
-        A = np.zeros((self.nx, self.nx))
-        A[:nq, nq:] = np.eye(nq)
-        A[nq + 1:, :nq] = dq
-        A[nq + 1:, nq:] = dv
-        B = np.zeros((self.nx, 1))
-        B[nq, 0] = 1.0
+        J, _, du = self._internal_jac_stacked(q, v, u, False)
+        A = self._A0.copy()
+        A[nq + 1:] = J
+        B = self._B0.copy()
         B[nq + 1:, 0] = du
+        return A, B
+
+    def _linearize_acc_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_linearize_acc` at m points: X (m, nx), U (m,) -> A (m, nx, nx), B (m, nx, 1) (no validation)."""
+        nq, nx = self.nq, self.nx
+        m = X.shape[0]
+        _, dq, dv, du = self._internal_batch(X[:, :nq], X[:, nq:], U, True)
+        A = np.zeros((m, nx, nx))
+        A[:, :nq, nq:] = np.eye(nq)
+        A[:, nq + 1:, :nq] = dq
+        A[:, nq + 1:, nq:] = dv
+        B = np.zeros((m, nx, 1))
+        B[:, nq, 0] = 1.0
+        B[:, nq + 1:, 0] = du
         return A, B
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
-        q, v = split_state(as_vector("x", x, self.nx))
-        return join_state(v, self.forward_dynamics(q, v, tau))
+        q, v = split_state(_vec("x", x, self.nx))
+        vr = self._Tinv.dot(v)
+        tr = vr * self._negd
+        tr[0] += _num("tau", tau)
+        return join_state(v, self._T.dot(pin.aba(self.model, self.data, self._pin_q(q), vr, tr, _WORLD)))
 
     def linearize_force(self, x: Sequence[float] | np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Jacobians of :meth:`dynamics_force` from Pinocchio's analytic ABA derivatives.
@@ -343,28 +509,41 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        q, v = split_state(as_vector("x", x, self.nx))
-        qr, vr = self._pin_q(q), self._Tinv @ v
-        tr = -self._D_rel @ vr
-        tr[0] += as_scalar("tau", tau)
-        ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(self.model, self.data, qr, vr, tr)
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
         nq = self.nq
-        A = np.zeros((self.nx, self.nx))
-        A[:nq, nq:] = np.eye(nq)
-        A[nq:, :nq] = self._T @ ddq_dq @ self._Tinv
-        A[nq:, nq:] = self._T @ (ddq_dv - Minv @ self._D_rel) @ self._Tinv
+        q, v = split_state(_vec("x", x, self.nx))
+        qr, vr = self._pin_q(q), self._Tinv.dot(v)
+        tr = vr * self._negd
+        tr[0] += _num("tau", tau)
+        ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(self.model, self.data, qr, vr, tr)
+        # Pinocchio's binding returns M^-1 symmetrised (tests/test_model.py checks A, B by finite differences)
+        A = self._A0.copy()
+        A[nq:] = self._T.dot(np.concatenate((ddq_dq, ddq_dv + Minv * self._negd), axis=1)).dot(self._Tinv2)
         B = np.zeros((self.nx, 1))
-        B[nq:, 0] = self._T @ Minv[:, 0]
+        B[nq:, 0] = self._T.dot(Minv[0])
         return A, B
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        q, v = split_state(as_vector("x", x, self.nx))
-        qr, vr = self._pin_q(q), self._Tinv @ v
-        ar, _ = self._internal(qr, vr, as_scalar("u", u), False)
-        a = np.concatenate([[u], ar])
-        return float(pin.rnea(self.model, self.data, qr, vr, a)[0] + self._D_rel[0] @ vr)
+        q, v = split_state(_vec("x", x, self.nx))
+        u = _num("u", u)
+        qr, vr = self._pin_q(q), self._Tinv.dot(v)
+        a = pin.aba(self.model, self.data, qr, vr, vr * self._negd, _WORLD)
+        m00 = pin.computeMinverse(self.model, self.data)[0, 0]
+        return float((u - a[0]) / m00)
+
+    def _cart_force_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """:meth:`cart_force` at m states X (m, nx) and accelerations U (m,) (no validation), shape (m,)."""
+        model, data, nq = self.model, self.data, self.nq
+        Qr = (X[:, :nq] if self._phi_zero else X[:, :nq] - self._phi).dot(self._TinvT)
+        Vr = X[:, nq:].dot(self._TinvT)
+        Tr = Vr * self._negd
+        a0 = np.empty(X.shape[0])
+        m00 = np.empty(X.shape[0])
+        aba, minv = pin.aba, pin.computeMinverse
+        for j, (q, v, t) in enumerate(zip(Qr, Vr, Tr)):
+            a0[j] = aba(model, data, q, v, t, _WORLD)[0]
+            m00[j] = minv(model, data)[0, 0]
+        return (np.asarray(U, float) - a0) / m00
 
     # ------------------------------------------------------------------ equilibria
     def upright_state(self, x_c: float = 0.0) -> np.ndarray:

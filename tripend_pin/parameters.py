@@ -101,6 +101,8 @@ class Parameters:
     name: str = field(default="custom", compare=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ParameterError(f"parameter set name must be a string, got {self.name!r:.60}")
         lengths = set()
         for key in _LINK_FIELDS:
             value = getattr(self, key)
@@ -200,10 +202,15 @@ class Parameters:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "Parameters":
         """Inverse of :meth:`to_dict` (validated)."""
+        if not isinstance(data, dict):
+            raise ParameterError(f"a parameter dictionary is required, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = set(data) - names
         if unknown:
-            raise ParameterError(f"unknown parameter(s) {sorted(unknown)} in parameter dictionary")
+            raise ParameterError(f"unknown parameter(s) {sorted(map(str, unknown))} in parameter dictionary")
+        missing = [k for k in _LINK_FIELDS if k not in data]
+        if missing:
+            raise ParameterError(f"parameter dictionary lacks the per-link field(s) {missing}")
         return cls(**data)
 
     def allclose(self, other: "Parameters", rtol: float = 1e-12, atol: float = 1e-15) -> bool:

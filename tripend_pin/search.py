@@ -16,7 +16,6 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Sequence
 
-import numpy as np
 from tqdm.auto import tqdm
 
 from ._validate import as_scalar

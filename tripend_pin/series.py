@@ -55,6 +55,8 @@ class CartSeries:
     vT: float = 0.0
     _F: np.ndarray = field(init=False, repr=False, compare=False)
     _f: np.ndarray = field(init=False, repr=False, compare=False)
+    _w: np.ndarray = field(init=False, repr=False, compare=False)
+    _Cj: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.basis not in BASES:
@@ -81,6 +83,8 @@ class CartSeries:
         Ainv = np.linalg.inv(A)
         object.__setattr__(self, "_F", -Ainv @ P)  # c_fixed = F p + f
         object.__setattr__(self, "_f", Ainv @ b)
+        object.__setattr__(self, "_w", w)
+        object.__setattr__(self, "_Cj", np.vstack([self._F, np.eye(self.n_params)]))
 
     @property
     def omegas(self) -> np.ndarray:
@@ -96,7 +100,18 @@ class CartSeries:
 
     def coefficient_jacobian(self) -> np.ndarray:
         """d c / d p, shape (n_params + 2, n_params) (constant: c is affine in p)."""
-        return np.vstack([self._F, np.eye(self.n_params)])
+        return self._Cj.copy()
+
+    def acceleration_kernel(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Constants of a fast scalar evaluation of the cart acceleration for fixed ``p``.
+
+        Returns ``(w, a, G, sine)`` such that at a time ``t`` (a float), with
+        ``s = sin(w t)`` if ``sine`` else ``cos(w t)``: ``u(t) = a . s`` and
+        ``du/dp(t) = s @ G``; ``a`` has shape (n_params + 2,), ``G`` shape
+        (n_params + 2, n_params).  Used by the integrators' right-hand sides.
+        """
+        w2 = -self._w ** 2
+        return self._w, w2 * self.coefficients(p), w2[:, None] * self._Cj, self.basis == "sine"
 
     def _basis(self, t: np.ndarray, order: int) -> np.ndarray:
         """Basis function derivatives of ``order`` at times t: shape (len(t), K)."""

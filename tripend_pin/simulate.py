@@ -59,9 +59,11 @@ from .errors import SimulationError
 from .model import CartPendulum
 from .state import wrap_angle_error
 
-__all__ = ["simulate", "SimulationResult", "SimulationEvent", "TERMINAL_EVENTS"]
+__all__ = ["simulate", "SimulationResult", "SimulationEvent", "TERMINAL_EVENTS", "MAX_SAMPLES"]
 
 TERMINAL_EVENTS = ("nonfinite", "runaway", "track_end")
+#: Largest number of hold intervals a run may have (memory guard: the result keeps every sample).
+MAX_SAMPLES = 20_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,8 +305,8 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         Std of the generalised-force noise [N, N m].
     measurement_noise : float or array_like, shape (nx,)
         Std of the additive state measurement noise.
-    seed : int or None
-        Seed of ``np.random.default_rng`` for both noises.
+    seed : int, numpy.random.SeedSequence or None
+        Seed of ``np.random.default_rng`` for both noises (a non-negative integer).
     impulses : sequence of (float, array_like (nq,))
         Impulse disturbances (time [s], generalised impulse [N s, N m s]).
     t0 : float
@@ -322,7 +324,11 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     Raises
     ------
     SimulationError
-        Bad settings (unknown input, controller without the needed method, ...).
+        Bad settings (unknown input, controller without the needed method, an
+        invalid seed, more than :data:`MAX_SAMPLES` hold intervals, a controller
+        that returns something other than a real number, ...).
+    ParameterError
+        ``duration``, ``rate``, ``max_step`` or ``runaway_speed`` not > 0.
     ShapeError, NonFiniteError
         ``x0`` or an impulse of the wrong shape.
     """
@@ -348,10 +354,16 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         h_hold = 1.0 / rate
         sub = max(1, int(math.ceil(h_hold / max_step - 1e-9)))
         n_int = int(math.ceil(duration / h_hold - 1e-9))
+    if n_int > MAX_SAMPLES:
+        raise SimulationError(f"duration = {duration:.6g} s at a hold interval of {h_hold:.3g} s needs {n_int} samples "
+                              f"(more than MAX_SAMPLES = {MAX_SAMPLES}); shorten the run or lower the rate")
     t_end = t0 + duration
     w_std = _noise_std("process_noise", process_noise, nq)
     v_std = _noise_std("measurement_noise", measurement_noise, nx)
     use_w, use_v = bool(np.any(w_std > 0)), bool(np.any(v_std > 0))
+    if seed is not None and not isinstance(seed, np.random.SeedSequence):
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise SimulationError(f"seed must be None or a non-negative integer, got {seed!r:.80}")
     rng = np.random.default_rng(seed)
     kicks = _impulses(impulses, nq, t0, t_end)
     ref_fn = getattr(controller, "reference_state", None)
@@ -371,7 +383,11 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     k_kick = 0
 
     def command(t: float, xm: np.ndarray) -> tuple[float, bool]:
-        c = float(method(t, xm))
+        raw = method(t, xm)
+        try:
+            c = float(raw)
+        except (TypeError, ValueError) as exc:
+            raise SimulationError(f"controller.{input}(t, x) must return a real number, got {raw!r:.80}") from exc
         if not math.isfinite(c):
             return c, False
         if abs(c) > lim:

@@ -19,14 +19,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
 
 import numpy as np
 
+from ._io import atomic_write_bytes
 from .errors import TrajectoryFileError, TripendError
 from .maneuver import Maneuver
 from .maneuvers import ManeuverSequence
@@ -65,25 +64,6 @@ class SimulationRecord:
 
 
 Saveable = Union[Maneuver, ManeuverSequence, SimulationRecord]
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, then rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def _checksum(meta: str, arrays: dict[str, np.ndarray]) -> str:
@@ -197,7 +177,8 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a corrupted archive or .npy header fails in many ways
+        # (BadZipFile, zlib.error, NotImplementedError, tokenize.TokenError, SyntaxError, ValueError, ...)
         raise TrajectoryFileError(f"{path}: not a readable trajectory file (truncated or corrupted?): {exc}") from exc
     if "meta" not in arrays or "checksum" not in arrays:
         raise TrajectoryFileError(f"{path}: not a tripend-pin trajectory file (no meta/checksum)")

@@ -17,10 +17,11 @@ from __future__ import annotations
 import hashlib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from .errors import URDFError
+from .errors import ParameterError, URDFError
 from .parameters import Parameters
 
 __all__ = ["generate_urdf", "normalize_urdf", "urdf_hash", "ChainTopology", "example_robot_data_urdf"]
@@ -54,6 +55,8 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
         force); the acceleration limit and g go to a ``<tripend>`` element that
         other URDF tools ignore.  The rail is a massless visual fixed to the world.
     """
+    if not isinstance(params, Parameters):
+        raise ParameterError(f"params must be a Parameters instance, got {type(params).__name__}")
     p = params
     rail = 2.0 * p.x_max + 0.3
     out = [
@@ -330,7 +333,7 @@ def _link_mass(el: ET.Element, source: str) -> float:
     return mass
 
 
-def example_robot_data_urdf(relative: str) -> "Path":
+def example_robot_data_urdf(relative: str) -> Path:
     """Path of a URDF shipped by the ``example-robot-data`` package (6.x).
 
     That package installs its robots under ``cmeel.prefix/share/example-robot-data/robots``
@@ -348,7 +351,6 @@ def example_robot_data_urdf(relative: str) -> "Path":
         If the package is not installed or the file does not exist.
     """
     from importlib import metadata
-    from pathlib import Path
 
     try:
         dist = metadata.distribution("example-robot-data")

@@ -24,9 +24,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import io
-import os
 import re
-import tempfile
 import time
 import webbrowser
 from dataclasses import dataclass, field
@@ -36,6 +34,7 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
+from ._io import atomic_write_text
 from ._validate import as_array, positive
 from .errors import ShapeError, URDFError
 from .model import CartPendulum
@@ -478,22 +477,6 @@ def _html(commands: list, t0: float, speed: float, title: str = "tripend-pin rep
                             speed=float(speed))
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
 def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Sequence[float]] | np.ndarray,
                path: str | Path, *, force: Sequence[float] | np.ndarray | None = None, trace: bool = True,
                fps: float = 30.0, speed: float = 1.0,
@@ -511,7 +494,7 @@ def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence
     """
     anim = animate(robot, t, X, force=force, trace=trace, fps=fps, speed=speed, package_dirs=package_dirs)
     out = Path(path)
-    _atomic_write(out, anim.html())
+    atomic_write_text(out, anim.html())
     return out
 
 
@@ -576,7 +559,7 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
     out = None
     if html is not None:
         out = Path(html)
-        _atomic_write(out, anim.html())
+        atomic_write_text(out, anim.html())
     result = Replay(animation=anim, url=None, html=out)
     if serve if serve is not None else html is None:
         import meshcat

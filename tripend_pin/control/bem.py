@@ -100,7 +100,7 @@ class BEMSolver:
 
     def __init__(self, robot: CartPendulum, tol: float = 1e-10, max_iter: int = 12) -> None:
         if not isinstance(robot, CartPendulum):
-            raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
         self.robot = robot
         self.tol = positive("tol", tol)
         self.max_iter = int(max_iter)

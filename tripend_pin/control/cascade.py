@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from .._validate import as_scalar, as_vector
+from ..errors import ControlError
 from ..model import CartPendulum
 
 __all__ = ["CascadeLevel", "cascade", "cascade_arrays"]
@@ -111,16 +112,13 @@ class CascadeLevel:
 
         Zero (to round-off) when ``a`` is what the plant does under the force ``tau``.
         """
-        a = np.asarray(a, dtype=float)
-        nq = self.index + self.size
-        if a.shape != (nq,):
-            raise ValueError(f"a must have shape ({nq},), got shape {a.shape}")
+        a = as_vector("a", a, self.index + self.size)
         return self.D @ a[self.index:] + self.H - self.B * as_scalar("tau", tau)
 
     def next(self) -> "CascadeLevel":
         """The level ``index + 1`` obtained by eliminating the actuated acceleration (eq. 3.21)."""
         if self.size < 2:
-            raise ValueError(f"level {self.index} is the last (fully actuated) level of the cascade")
+            raise ControlError(f"level {self.index} is the last (fully actuated) level of the cascade")
         k = self.D[1:, 0] / self.D[0, 0]
         return CascadeLevel(
             index=self.index + 1,

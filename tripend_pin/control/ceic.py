@@ -178,15 +178,15 @@ class CEIC:
     def __init__(self, robot: CartPendulum, reference: Reference | None = None, gains: CEICGains | None = None,
                  *, bem_rates: bool = False, bem_tol: float = 1e-10) -> None:
         if not isinstance(robot, CartPendulum):
-            raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
         self.robot = robot
         if reference is not None and not callable(reference):
-            raise TypeError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
+            raise ControlError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
         self.reference: Reference = default_reference if reference is None else reference
         if gains is None:
             gains = DEFAULT_GAINS if robot.n_links == 3 else tune_gains(robot, bem_rates=bem_rates).gains
         if not isinstance(gains, CEICGains):
-            raise TypeError(f"gains must be a CEICGains, got {type(gains).__name__}")
+            raise ControlError(f"gains must be a CEICGains, got {type(gains).__name__}")
         if gains.n_levels != robot.nq:
             raise ControlError(f"gains have {gains.n_levels} levels, the robot needs n_links + 1 = {robot.nq}")
         self.gains = gains

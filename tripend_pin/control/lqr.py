@@ -25,7 +25,7 @@ from scipy.interpolate import CubicSpline
 
 from .._validate import as_array, as_scalar, as_vector, positive
 from ..errors import ControlError
-from ..model import CartPendulum
+from ..model import CartPendulum, _vec
 from ..state import wrap_angle_error
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 
@@ -128,8 +128,7 @@ class _Cubic:
         i = int(tau / self._h)
         i = 0 if i < 0 else (self._last if i > self._last else i)
         s = tau - i * self._h
-        c = self._c[i]
-        return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
+        return np.dot((s * s * s, s * s, s, 1.0), self._c[i])  # Horner's terms in one product
 
     def many(self, taus: np.ndarray) -> np.ndarray:
         """Vectorised evaluation, shape (len(taus), ...)."""
@@ -145,16 +144,15 @@ _TWO_PI = 2.0 * np.pi
 def _force_kernel(robot: CartPendulum) -> Callable[[np.ndarray, float], float]:
     """``(x, u) -> robot.cart_force(x, u)`` without validation (two ABA calls)."""
     model, data = robot.model, robot.data
-    Tinv, phi, D, nq = robot._Tinv, robot._phi, robot._D_rel, robot.nq
+    Tinv, phi, negd, nq = robot._Tinv, robot._phi, robot._negd, robot.nq
+    aba, minv, world = pin.aba, pin.computeMinverse, pin.Convention.WORLD
 
     def force(x: np.ndarray, u: float) -> float:
         # the cart acceleration is affine in the cart force: a0(tau) = a0(0) + tau (M^-1)_00
-        qr = Tinv @ (x[:nq] - phi)
-        vr = Tinv @ x[nq:]
-        tr = -(D @ vr)
-        a0 = pin.aba(model, data, qr, vr, tr)[0]
-        tr[0] += 1.0
-        return float((u - a0) / (pin.aba(model, data, qr, vr, tr)[0] - a0))
+        qr = Tinv.dot(x[:nq] - phi)
+        vr = Tinv.dot(x[nq:])
+        a0 = aba(model, data, qr, vr, vr * negd, world)[0]
+        return float((u - a0) / minv(model, data)[0, 0])  # M^-1 from the same ABA pass
 
     return force
 
@@ -285,10 +283,7 @@ class TVLQR:
         tj = np.linspace(0.0, T, 2 * N + 1)
         Xs = as_array("maneuver.states(ts)", maneuver.states(tj), (2 * N + 1, nx))
         us = as_array("maneuver.controls(ts)", maneuver.controls(tj), (2 * N + 1,))
-        A = np.empty((2 * N + 1, nx, nx))
-        B = np.empty((2 * N + 1, nx, 1))
-        for j in range(2 * N + 1):
-            A[j], B[j] = robot._linearize_acc(Xs[j, :nq], Xs[j, nq:], float(us[j]))
+        A, B = robot._linearize_acc_batch(Xs, us)
         self._A, self._B = A, B
         self.riccati_changes = np.empty(0)
         self.riccati_converged = True
@@ -312,13 +307,14 @@ class TVLQR:
         self.gains = K
         self.riccati = X
         self._gain_spline = _Cubic(h, K)
-        K_half = np.array([self._gain_spline(s) for s in tj])
+        K_half = self._gain_spline.many(tj)
         K_half[::2] = K
         # one table on the half grid: x* (nx), u* (1), K (nx); evaluated once per call
         self._table = _Cubic(h / 2.0, np.column_stack([Xs, us, K_half]))
         self._nx = nx
         self._floquet: dict[str, np.ndarray] = {}
         self._angles = slice(1, 1 + robot.n_links)
+        self._angle_idx = tuple(range(1, 1 + robot.n_links))
         self._force = _force_kernel(robot)
 
     def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -373,8 +369,10 @@ class TVLQR:
         e = x - r[:nx]
         if k:
             e -= k * self._offset
-        e[self._angles] = -(np.mod(np.pi - e[self._angles], _TWO_PI) - np.pi)  # = wrap_angle_error
-        return float(r[nx] - r[nx + 1:] @ e)
+        el = e.tolist()
+        for i in self._angle_idx:  # = wrap_angle_error (Python's float % is numpy's mod)
+            el[i] = -((math.pi - el[i]) % _TWO_PI - math.pi)
+        return float(r[nx] - r[nx + 1:].dot(el))
 
     def acceleration(self, t: float, x: Any) -> float:
         """Cart acceleration ``u*(t) - K(t) (x - x*(t))`` [m/s^2], angle errors wrapped.
@@ -385,11 +383,11 @@ class TVLQR:
             Controller time [s].
         x : array_like, shape (nx,)
         """
-        return self._u(float(t), as_vector("x", x, self.robot.nx))
+        return self._u(float(t), _vec("x", x, self._nx))
 
     def force(self, t: float, x: Any) -> float:
         """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4)."""
-        x = as_vector("x", x, self.robot.nx)
+        x = _vec("x", x, self._nx)
         return self._force(x, self._u(float(t), x))
 
     # ------------------------------------------------------------------ stability

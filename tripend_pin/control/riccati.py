@@ -57,11 +57,16 @@ def check_weights(Q: Any, R: Any, nx: int, m: int = 1) -> tuple[np.ndarray, np.n
         Wrong shape, non-finite, asymmetric, ``Q`` not PSD or ``R`` not PD.
     """
     try:
-        Qa = np.asarray(Q, dtype=float)
+        arrays = []
+        for name, W in (("Q", Q), ("R", R)):
+            try:
+                arrays.append(np.asarray(W, dtype=float))
+            except (TypeError, ValueError) as exc:
+                raise ControlError(f"{name} must be a numeric array, got {W!r:.60}") from exc
+        Qa, Ra = arrays
         if Qa.shape == (nx,):
             Qa = np.diag(Qa)
         Qa = as_array("Q", Qa, (nx, nx))
-        Ra = np.asarray(R, dtype=float)
         if Ra.ndim == 0:
             Ra = Ra.reshape(1, 1)
         Ra = as_array("R", Ra, (m, m))
@@ -141,8 +146,8 @@ def _check_grid(A: np.ndarray, B: np.ndarray) -> tuple[int, int, int]:
 
 
 def _rhs(X: np.ndarray, A: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    XA = X @ A
-    return XA + XA.T - X @ S @ X + Q
+    XA = X.dot(A)  # ndarray.dot: far less call overhead than @ for these small matrices
+    return XA + XA.T - X.dot(S).dot(X) + Q
 
 
 def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, h: float,
@@ -177,14 +182,15 @@ def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     out = np.empty((N + 1, nx, nx))
     X = np.array(X_T, dtype=float)
     out[N] = X
+    h2, h6 = 0.5 * h, h / 6.0
     for i in range(N - 1, -1, -1):
         j = 2 * i
         # backward in time: dX/ds = F(X, t), s = t_f - t
         k1 = _rhs(X, A[j + 2], S[j + 2], Q)
-        k2 = _rhs(X + 0.5 * h * k1, A[j + 1], S[j + 1], Q)
-        k3 = _rhs(X + 0.5 * h * k2, A[j + 1], S[j + 1], Q)
+        k2 = _rhs(X + h2 * k1, A[j + 1], S[j + 1], Q)
+        k3 = _rhs(X + h2 * k2, A[j + 1], S[j + 1], Q)
         k4 = _rhs(X + h * k3, A[j], S[j], Q)
-        X = X + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        X = X + h6 * (k1 + 2.0 * (k2 + k3) + k4)
         X = 0.5 * (X + X.T)
         out[i] = X
     if not np.all(np.isfinite(out)):
@@ -296,9 +302,9 @@ def monodromy(A: np.ndarray, h: float) -> np.ndarray:
     P = np.eye(nx)
     for i in range(N):
         j = 2 * i
-        k1 = A[j] @ P
-        k2 = A[j + 1] @ (P + 0.5 * h * k1)
-        k3 = A[j + 1] @ (P + 0.5 * h * k2)
-        k4 = A[j + 2] @ (P + h * k3)
+        k1 = A[j].dot(P)
+        k2 = A[j + 1].dot(P + 0.5 * h * k1)
+        k3 = A[j + 1].dot(P + 0.5 * h * k2)
+        k4 = A[j + 2].dot(P + h * k3)
         P = P + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return P

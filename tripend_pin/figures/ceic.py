@@ -10,15 +10,13 @@ touched) and written atomically.
 
 from __future__ import annotations
 
-import io
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from .._io import save_figure
 from ..control.ceic import CEIC, CEICTrace
 from ..errors import ShapeError
 
@@ -27,22 +25,8 @@ __all__ = ["ceic_figures", "plot_bem_tracking", "plot_bem_errors", "plot_phase_p
 _DPI = 110
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_DPI)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+def _save(fig: Figure, path: str | Path) -> Path:
+    return save_figure(fig, path, _DPI)
 
 
 def _axes(n: int, title: str) -> tuple[Figure, list[Any]]:

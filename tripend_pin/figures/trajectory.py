@@ -12,15 +12,13 @@ canvas directly, so importing this module never changes pyplot's backend.
 
 from __future__ import annotations
 
-import io
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from .._io import save_figure
 from .._validate import as_array, positive
 from ..errors import NonFiniteError, ShapeError
 from ..parameters import Parameters
@@ -106,25 +104,7 @@ def _plot_signal(ax: Any, t: np.ndarray, y: np.ndarray, **kw: Any) -> None:
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_DPI)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(buf.getvalue())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return out
+    return save_figure(fig, path, _DPI)
 
 
 def _limit(ax: Any, value: float | None) -> None:
