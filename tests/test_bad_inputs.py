@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from tripend_pin import (CartPendulum, ControlError, DesignError, NonFiniteError, Parameters, ParameterError,
+from tripend_pin import (ArgumentError, CartPendulum, ControlError, DesignError, NonFiniteError, Parameters, ParameterError,
                          ShapeError, SimulationError, TrajectoryFileError, TripendError, URDFError, generate_urdf)
 from tripend_pin import cli, robustness, trajio
 from tripend_pin.control import BalancingLQR, tvlqr
@@ -187,6 +187,62 @@ def test_bad_arrays_in_model_calls(robot):
         robot.check_states(np.zeros(8))
     with pytest.raises(ShapeError, match="u must be a real number"):
         robot.cart_force(np.zeros(8), [1.0, 2.0])
+
+
+def test_bad_options_and_types_in_model_calls(robot):
+    with pytest.raises(ArgumentError, match=re.escape("kind must be one of ('position', 'velocity', 'acceleration', "
+                                                      "'force'), got 'jerk'")):
+        robot.to_relative(np.zeros(4), "jerk")
+    with pytest.raises(ArgumentError, match="kind must be one of .*got 'torque'"):
+        robot.to_absolute(np.zeros(4), kind="torque")
+    with pytest.raises(ArgumentError, match="params must be a Parameters instance, got dict"):
+        CartPendulum.from_parameters({"l": (0.3,)})
+    with pytest.raises(TypeError):  # still a TypeError for code that does not know the package
+        CartPendulum.from_parameters([0.3])
+
+
+@pytest.fixture(scope="module")
+def orbit(robot):
+    return periodic_orbit(robot)
+
+
+def test_bad_times_in_maneuvers(robot, orbit):
+    from tripend_pin.maneuvers import ManeuverSequence
+
+    sequence = ManeuverSequence([orbit, orbit])
+    for obj in (orbit, sequence):
+        for method in (obj.states, obj.controls):
+            with pytest.raises(NonFiniteError, match="ts contains NaN or inf"):
+                method([0.1, np.nan])
+            with pytest.raises(NonFiniteError, match="ts contains NaN or inf"):
+                method(np.inf)
+            with pytest.raises(ShapeError, match=re.escape("ts must have shape (N,) (one dimension), got shape (2, 3)")):
+                method(np.zeros((2, 3)))
+            with pytest.raises(ShapeError, match="ts must be numeric with shape \\(N,\\)"):
+                method("soon")
+    with pytest.raises(NonFiniteError, match="t must be finite"):
+        orbit.state(np.nan)
+
+
+def test_bad_tvlqr_arguments_and_times(robot, orbit):
+    with pytest.raises(ControlError, match="periods must be an integer >= 1, got 'many'"):
+        tvlqr(robot, orbit, periods="many")
+    with pytest.raises(ControlError, match="periods must be an integer >= 1, got 1.5"):
+        tvlqr(robot, orbit, periods=1.5)
+    with pytest.raises(ControlError, match="extra_periods must be an integer >= 0, got -1"):
+        tvlqr(robot, orbit, extra_periods=-1)
+    ctl = tvlqr(robot, orbit)
+    x = orbit.state(0.0)
+    for method in (ctl.acceleration, ctl.force):
+        for t in (np.nan, np.inf, -np.inf):
+            with pytest.raises(NonFiniteError, match=f"t must be finite, got {t}"):
+                method(t, x)
+        with pytest.raises(ShapeError, match="t must be a real number"):
+            method("now", x)
+    with pytest.raises(NonFiniteError, match="t must be finite"):
+        ctl.gain(np.nan)
+    with pytest.raises(NonFiniteError, match="t must be finite"):
+        BalancingLQR(robot).acceleration(np.nan, robot.upright_state())
 
 
 # ---------------------------------------------------------------- simulate
@@ -445,8 +501,9 @@ def test_cli_bad_arguments(case, capsys, tmp_path, record_file):
 
 def test_every_error_is_a_tripend_error():
     for exc in (ParameterError, URDFError, ShapeError, NonFiniteError, DesignError, ControlError, SimulationError,
-                TrajectoryFileError):
+                TrajectoryFileError, ArgumentError):
         assert issubclass(exc, TripendError)
     assert issubclass(DesignError, RuntimeError) and issubclass(SimulationError, RuntimeError)
     assert all(issubclass(e, ValueError) for e in (ParameterError, URDFError, ShapeError, NonFiniteError,
-                                                   ControlError, TrajectoryFileError))
+                                                   ControlError, TrajectoryFileError, ArgumentError))
+    assert issubclass(ArgumentError, TypeError)

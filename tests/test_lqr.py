@@ -239,6 +239,27 @@ def test_orbit_floquet_certificate(orbit_controller):
                                atol=1e-9)
 
 
+def test_orbit_periodicity_error(robot, orbit_controller):
+    """Fig. 2.3b: one more Riccati period changes the converged gains by nothing, unconverged ones by a lot."""
+    orbit, ctl = orbit_controller
+    times, err = ctl.periodicity_error()
+    assert times.shape == (ctl.times.size,) and err.shape == ctl.gains.shape
+    np.testing.assert_array_equal(times, ctl.times)
+    assert np.max(np.abs(err)) < 1e-6 * np.max(np.abs(ctl.gains))  # measured 3.7e-11
+    # two passes from X(T) = 0 only (the second change, 0.77, is below tol = 1): far from periodic
+    rough = tvlqr(robot, orbit, periods=1, extra_periods=0, tol=1.0)
+    assert rough.riccati_changes.size == 2 and not np.isnan(rough.riccati_changes[-1])
+    _, rough_err = rough.periodicity_error()
+    assert np.max(np.abs(rough_err)) > 1e-2 * np.max(np.abs(rough.gains))  # measured 0.095
+    # the error is the gain change of a controller iterated one pass further (built independently)
+    further = tvlqr(robot, orbit, periods=3, extra_periods=0, tol=1.0)
+    assert further.riccati_changes.size == 3
+    np.testing.assert_allclose(rough_err, further.gains - rough.gains, rtol=0, atol=1e-9 * np.max(np.abs(rough.gains)))
+    # non-periodic manoeuvres have no periodicity error
+    with pytest.raises(ControlError, match="periodicity_error is defined for periodic manoeuvres only"):
+        tvlqr(robot, orbit, periodic=False).periodicity_error()
+
+
 @pytest.mark.parametrize("delta", [0.05, -0.05])
 def test_orbit_nonlinear_closed_loop_converges(robot, orbit_controller, delta):
     from tripend_pin.simulate import simulate

@@ -7,6 +7,7 @@ See ``docs/conventions.md``.
 """
 
 from .errors import (
+    ArgumentError,
     ControlError,
     DesignError,
     NonFiniteError,
@@ -36,5 +37,6 @@ __all__ = [
     "ControlError",
     "SimulationError",
     "TrajectoryFileError",
+    "ArgumentError",
     "__version__",
 ]

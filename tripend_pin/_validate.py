@@ -39,6 +39,27 @@ def as_vector(name: str, value: Any, n: int) -> np.ndarray:
     return as_array(name, value, (n,))
 
 
+def as_times(name: str, value: Any) -> np.ndarray:
+    """Return ``value`` as a finite float64 vector of times, shape (N,) (a scalar gives N = 1).
+
+    Raises
+    ------
+    ShapeError
+        Non-numeric, or more than one dimension (the message names ``name``).
+    NonFiniteError
+        Any entry is NaN or infinite.
+    """
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be numeric with shape (N,), got {value!r:.80}") from exc
+    if arr.ndim != 1:
+        raise ShapeError(f"{name} must have shape (N,) (one dimension), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} contains NaN or inf: {arr!r:.120}")
+    return arr
+
+
 def as_scalar(name: str, value: Any) -> float:
     """Return ``value`` as a finite Python float."""
     try:

@@ -119,6 +119,9 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         if periodic:
             c = periodic[0]
             written.append(ft.plot_gains(c.times, c.gains, out / "gains_periodic.png", title="periodic TV-LQR gains"))
+            te, err = c.periodicity_error()  # one more backward Riccati period (report fig. 2.3b)
+            written.append(ft.plot_periodicity_error(te, err, out / "gains_periodicity_error.png",
+                                                     title="gain change over one more Riccati period"))
     if html:
         from . import viz
 

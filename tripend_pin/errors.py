@@ -19,6 +19,8 @@ class                      raised for                                   builtin 
 ``SimulationError``        a simulation that cannot be run              ``RuntimeError``
 ``TrajectoryFileError``    corrupted, truncated or foreign trajectory   ``ValueError``
                            files
+``ArgumentError``          an option outside its allowed values, or an  ``ValueError``,
+                           argument of the wrong kind of object         ``TypeError``
 =========================  ===========================================  ==================
 """
 
@@ -34,6 +36,7 @@ __all__ = [
     "ControlError",
     "SimulationError",
     "TrajectoryFileError",
+    "ArgumentError",
 ]
 
 
@@ -82,3 +85,14 @@ class SimulationError(TripendError, RuntimeError):
 
 class TrajectoryFileError(TripendError, ValueError):
     """A trajectory file is corrupted, truncated, of another version or another robot."""
+
+
+class ArgumentError(TripendError, ValueError, TypeError):
+    """An argument outside its set of allowed values, or of the wrong kind of object.
+
+    Raised for an unknown option name (e.g. ``kind`` of
+    :meth:`tripend_pin.CartPendulum.to_relative`) and for an object of the wrong
+    type (e.g. a ``dict`` given to :meth:`tripend_pin.CartPendulum.from_parameters`).
+    Derives from both ``ValueError`` and ``TypeError`` so that code catching the
+    builtin exception a plain Python function would raise keeps working.
+    """

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from ._validate import as_scalar, as_vector
+from ._validate import as_scalar, as_times, as_vector
 from .model import CartPendulum
 from .series import CartSeries
 from .state import join_state
@@ -136,8 +136,9 @@ class Maneuver:
                 acc[ok] = robot._internal_batch(Q, V, u[ok], False)[0]
         # Splines need finite data; an unconverged design (success False) is kept inspectable.
         y, acc = np.nan_to_num(self._y), np.nan_to_num(acc)
-        self._eta = CubicHermiteSpline(self._t, y[:, :n], y[:, n:], axis=0)
-        self._eta_dot = CubicHermiteSpline(self._t, y[:, n:], acc, axis=0)
+        with np.errstate(over="ignore", invalid="ignore"):  # diverged iterates may hold huge values
+            self._eta = CubicHermiteSpline(self._t, y[:, :n], y[:, n:], axis=0)
+            self._eta_dot = CubicHermiteSpline(self._t, y[:, n:], acc, axis=0)
 
     # --------------------------------------------------------------- evaluation
     @property
@@ -151,8 +152,16 @@ class Maneuver:
         return self.series.coefficients(self.p)
 
     def states(self, ts: np.ndarray) -> np.ndarray:
-        """Reference states at times ``ts`` (clipped to [0, T]), shape (len(ts), nx)."""
-        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        """Reference states at times ``ts`` (clipped to [0, T]), shape (len(ts), nx).
+
+        Raises
+        ------
+        ShapeError
+            ``ts`` has more than one dimension.
+        NonFiniteError
+            ``ts`` holds NaN or inf.
+        """
+        ts = np.clip(as_times("ts", ts), 0.0, self.duration)
         n = self.robot.n_links
         q = np.empty((ts.size, n + 1))
         v = np.empty((ts.size, n + 1))
@@ -167,8 +176,8 @@ class Maneuver:
         return self.states(np.array([as_scalar("t", t)]))[0]
 
     def controls(self, ts: np.ndarray) -> np.ndarray:
-        """Feedforward cart acceleration u*(t) [m/s^2], shape (len(ts),)."""
-        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        """Feedforward cart acceleration u*(t) [m/s^2], shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        ts = np.clip(as_times("ts", ts), 0.0, self.duration)
         return self.series.evaluate(ts, self.p, 2)
 
     def control(self, t: float) -> float:

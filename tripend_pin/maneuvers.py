@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ._validate import as_scalar, as_vector
+from ._validate import as_scalar, as_times, as_vector
 from .design import _continuation_step, design
 from .errors import DesignError
 from .maneuver import Maneuver
@@ -260,12 +260,20 @@ class ManeuverSequence:
         return self.phases[i]
 
     def _split(self, ts: np.ndarray):
-        ts = np.clip(np.atleast_1d(np.asarray(ts, float)), 0.0, self.duration)
+        ts = np.clip(as_times("ts", ts), 0.0, self.duration)
         idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.phases) - 1)
         return ts, idx
 
     def states(self, ts: np.ndarray) -> np.ndarray:
-        """Reference states, shape (len(ts), nx)."""
+        """Reference states, shape (len(ts), nx).
+
+        Raises
+        ------
+        ShapeError
+            ``ts`` has more than one dimension.
+        NonFiniteError
+            ``ts`` holds NaN or inf.
+        """
         ts, idx = self._split(ts)
         out = np.empty((ts.size, self.robot.nx))
         for i, ph in enumerate(self.phases):
@@ -275,7 +283,7 @@ class ManeuverSequence:
         return out
 
     def controls(self, ts: np.ndarray) -> np.ndarray:
-        """Feedforward cart accelerations, shape (len(ts),)."""
+        """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`)."""
         ts, idx = self._split(ts)
         out = np.empty(ts.size)
         for i, ph in enumerate(self.phases):

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._validate import as_array, as_scalar, as_vector
-from .errors import ShapeError, URDFError
+from .errors import ArgumentError, ShapeError, URDFError
 from .loader import PlanarChain, load_chain
 from .parameters import Parameters
 from .state import join_state, split_state
@@ -130,9 +130,15 @@ class CartPendulum:
 
     @classmethod
     def from_parameters(cls, params: Parameters, name: str = "triple_pendulum_cart") -> "CartPendulum":
-        """Generate the URDF of ``params`` (any ``n >= 1``) and load it."""
+        """Generate the URDF of ``params`` (any ``n >= 1``) and load it.
+
+        Raises
+        ------
+        ArgumentError
+            ``params`` is not a :class:`Parameters` (also a ``TypeError``).
+        """
         if not isinstance(params, Parameters):
-            raise TypeError(f"params must be a Parameters instance, got {type(params).__name__}")
+            raise ArgumentError(f"params must be a Parameters instance, got {type(params).__name__}")
         text = generate_urdf(params, name=name)
         chain = load_chain(text, f"generated URDF ({params.name})")
         # Parameters are read back from the model; only the preset's name is carried over.
@@ -212,6 +218,15 @@ class CartPendulum:
         kind : {"position", "velocity", "acceleration", "force"}
             Positions subtract ``phi`` then apply ``T^-1``; rates apply ``T^-1``;
             forces apply ``T^T`` (power is invariant: ``tau_rel . v_rel = tau_abs . v_abs``).
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+
+        Raises
+        ------
+        ArgumentError
+            Unknown ``kind``.
         """
         x = as_vector("value", value, self.nq)
         if kind == "position":
@@ -220,7 +235,7 @@ class CartPendulum:
             return self._Tinv @ x
         if kind == "force":
             return self._T.T @ x
-        raise ValueError(f"kind must be one of {_KINDS}, got {kind!r}")
+        raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
 
     def to_absolute(self, value: Sequence[float] | np.ndarray, kind: str = "position") -> np.ndarray:
         """Inverse of :meth:`to_relative` (URDF joint coordinates -> report convention)."""
@@ -231,7 +246,7 @@ class CartPendulum:
             return self._T @ x
         if kind == "force":
             return self._TinvT @ x
-        raise ValueError(f"kind must be one of {_KINDS}, got {kind!r}")
+        raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
 
     def _qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
         return self._pin_q(_vec("q", q, self.nq)), self._Tinv.dot(_vec("v", v, self.nq))

@@ -59,6 +59,8 @@ from .errors import SimulationError
 from .model import CartPendulum
 from .state import wrap_angle_error
 
+_WORLD = pin.Convention.WORLD  # the faster ABA convention, as in CartPendulum.forward_dynamics
+
 __all__ = ["simulate", "SimulationResult", "SimulationEvent", "TERMINAL_EVENTS", "MAX_SAMPLES"]
 
 TERMINAL_EVENTS = ("nonfinite", "runaway", "track_end")
@@ -188,6 +190,7 @@ class _Kernels:
         self.TT = np.ascontiguousarray(plant._T.T)
         self.phi = plant._phi
         self.D = plant._D_rel
+        self.negd = plant._negd  # D is diagonal: -D v = negd * v (same floats, no matrix product)
 
     def to_rel(self, x: np.ndarray) -> np.ndarray:
         nq = self.nq
@@ -200,25 +203,25 @@ class _Kernels:
     def rhs_force(self, y: np.ndarray, tau: float, ext: np.ndarray | None) -> np.ndarray:
         nq = self.nq
         vr = y[nq:]
-        tr = -(self.D @ vr)
+        tr = vr * self.negd
         tr[0] += tau
         if ext is not None:
             tr += ext
         out = np.empty(self.nx)
         out[:nq] = vr
-        out[nq:] = pin.aba(self.model, self.data, y[:nq], vr, tr)
+        out[nq:] = pin.aba(self.model, self.data, y[:nq], vr, tr, _WORLD)
         return out
 
     def _free_and_column(self, y: np.ndarray, ext: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Accelerations at zero cart force and ``M^-1 e_0``; ``a(tau) = a_free + tau col`` is affine."""
         nq = self.nq
         qr, vr = y[:nq], y[nq:]
-        tr = -(self.D @ vr)
+        tr = vr * self.negd
         if ext is not None:
             tr += ext
-        a_free = pin.aba(self.model, self.data, qr, vr, tr).copy()
+        a_free = pin.aba(self.model, self.data, qr, vr, tr, _WORLD).copy()
         tr[0] += 1.0
-        col = pin.aba(self.model, self.data, qr, vr, tr) - a_free
+        col = pin.aba(self.model, self.data, qr, vr, tr, _WORLD) - a_free
         return a_free, col
 
     def rhs_acc(self, y: np.ndarray, u: float, ext: np.ndarray | None) -> np.ndarray:

@@ -47,6 +47,68 @@ from ..model import CartPendulum
 __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
 
 
+
+def _max_abs(values: list[float]) -> float:
+    """``max |values|`` of a plain list; NaN if any entry is NaN (as ``np.max(np.abs(.))``)."""
+    out = 0.0
+    for value in values:
+        a = abs(value)
+        if a > out:
+            out = a
+        elif a != a:
+            return math.nan
+    return out
+
+
+def _newton_step(J: np.ndarray, F: list[float], level: int) -> np.ndarray | None:
+    """Solve ``J s = F`` for the BEM Jacobian, whose column ``level`` is ``-e_0``; None if singular.
+
+    Rows ``1..nq-1`` do not involve ``s[level]``: they form an ``(nq-1)``-square system in the
+    other unknowns, solved in closed form for sizes 1, 2 and 3 (the 1-, 2- and 3-link
+    pendulums: cofactors on plain floats, no LAPACK call overhead) and by
+    ``np.linalg.solve`` otherwise; row 0 then gives ``s[level]``.
+    """
+    rows = J.tolist()
+    cols = [j for j in range(len(F)) if j != level]
+    m = len(cols)
+    A = [[rows[r][j] for j in cols] for r in range(1, m + 1)]
+    b = F[1:]
+    if m == 1:
+        det = A[0][0]
+        if det == 0.0:
+            return None
+        x = [b[0] / det]
+    elif m == 2:
+        (a, bb), (c, d) = A
+        det = a * d - bb * c
+        if det == 0.0:
+            return None
+        x = [(d * b[0] - bb * b[1]) / det, (a * b[1] - c * b[0]) / det]
+    elif m == 3:
+        (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = A
+        c11 = a22 * a33 - a23 * a32
+        c12 = a23 * a31 - a21 * a33
+        c13 = a21 * a32 - a22 * a31
+        det = a11 * c11 + a12 * c12 + a13 * c13
+        if det == 0.0:
+            return None
+        b1, b2, b3 = b
+        x = [(b1 * c11 + b2 * (a13 * a32 - a12 * a33) + b3 * (a12 * a23 - a13 * a22)) / det,
+             (b1 * c12 + b2 * (a11 * a33 - a13 * a31) + b3 * (a13 * a21 - a11 * a23)) / det,
+             (b1 * c13 + b2 * (a12 * a31 - a11 * a32) + b3 * (a11 * a22 - a12 * a21)) / det]
+    else:
+        try:
+            x = np.linalg.solve(np.array(A), np.array(b)).tolist()
+        except np.linalg.LinAlgError:
+            return None
+    step = [0.0] * len(F)
+    top = -F[0]
+    for j, xj in zip(cols, x):
+        step[j] = xj
+        top += rows[0][j] * xj
+    step[level] = top  # row 0: sum_j J[0, j] s_j - s[level] = F[0]
+    return np.array(step)
+
 @dataclass(frozen=True)
 class BEMSolution:
     """One balance equilibrium of level ``level``.
@@ -213,16 +275,15 @@ class BEMSolver:
     def _newton(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
         for it in range(1, self.max_iter + 1):
             F, J = self._fj(level, y, q, v, w)
-            res = float(np.max(np.abs(F)))
+            Fl = F.tolist()
+            res = _max_abs(Fl)
             if res <= self.tol:
                 return y, res, it - 1
-            try:
-                step = np.linalg.solve(J, F)
-            except np.linalg.LinAlgError:
+            step = _newton_step(J, Fl, level)
+            if step is None:
                 return y, res, -1
             y = y - step
-        F = self._fj(level, y, q, v, w)[0]
-        res = float(np.max(np.abs(F)))
+        res = _max_abs(self._fj(level, y, q, v, w)[0].tolist())
         return y, res, (self.max_iter if res <= self.tol else -1)
 
     def _fallback(self, level: int, y0: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):

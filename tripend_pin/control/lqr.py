@@ -24,7 +24,7 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from .._validate import as_array, as_scalar, as_vector, positive
-from ..errors import ControlError
+from ..errors import ControlError, NonFiniteError
 from ..model import CartPendulum, _vec
 from ..state import wrap_angle_error
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
@@ -141,6 +141,29 @@ class _Cubic:
 _TWO_PI = 2.0 * np.pi
 
 
+def _time(t: Any) -> float:
+    """``t`` as a finite float (controller time), else ShapeError / NonFiniteError naming ``t``."""
+    try:
+        out = float(t)
+    except (TypeError, ValueError):
+        return as_scalar("t", t)  # raises the package error naming t
+    if not math.isfinite(out):
+        raise NonFiniteError(f"t must be finite, got {out}")
+    return out
+
+
+def _count(name: str, value: Any, minimum: int) -> int:
+    """``value`` as an integer >= ``minimum``, else ControlError naming ``name``."""
+    try:
+        out = int(value)
+        ok = out == value and out >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ControlError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return out
+
+
 def _force_kernel(robot: CartPendulum) -> Callable[[np.ndarray, float], float]:
     """``(x, u) -> robot.cart_force(x, u)`` without validation (two ABA calls)."""
     model, data = robot.model, robot.data
@@ -218,7 +241,7 @@ class BalancingLQR:
 
     def reference_state(self, t: float) -> np.ndarray:
         """``x*(t)``, shape (nx,)."""
-        return self._ref(float(t))[0]
+        return self._ref(_time(t))[0]
 
     def gain(self, t: float) -> np.ndarray:
         """Constant gain, shape (1, nx)."""
@@ -227,7 +250,7 @@ class BalancingLQR:
     def acceleration(self, t: float, x: Any) -> float:
         """Cart acceleration ``u*(t) - K (x - x*(t))`` [m/s^2], angle errors wrapped."""
         x = as_vector("x", x, self.robot.nx)
-        xs, us = self._ref(float(t))
+        xs, us = self._ref(_time(t))
         return float(us - self._k @ wrap_angle_error(x - xs, self.robot.n_links))
 
     def force(self, t: float, x: Any) -> float:
@@ -341,7 +364,7 @@ class TVLQR:
 
     def reference_state(self, t: float) -> np.ndarray:
         """``x*(t)``, shape (nx,)."""
-        tau, k = self._phase(float(t))
+        tau, k = self._phase(_time(t))
         return self._table(tau)[:self._nx] + k * self._offset
 
     def reference_states(self, ts: Any) -> np.ndarray:
@@ -356,11 +379,11 @@ class TVLQR:
 
     def reference_control(self, t: float) -> float:
         """``u*(t)`` [m/s^2]."""
-        return float(self._table(self._phase(float(t))[0])[self._nx])
+        return float(self._table(self._phase(_time(t))[0])[self._nx])
 
     def gain(self, t: float) -> np.ndarray:
         """``K(t)``, shape (1, nx) (state order of :mod:`tripend_pin.state`)."""
-        return self._table(self._phase(float(t))[0])[self._nx + 1:].reshape(1, -1).copy()
+        return self._table(self._phase(_time(t))[0])[self._nx + 1:].reshape(1, -1).copy()
 
     def _u(self, t: float, x: np.ndarray) -> float:
         tau, k = self._phase(t)
@@ -382,13 +405,20 @@ class TVLQR:
         t : float
             Controller time [s].
         x : array_like, shape (nx,)
+
+        Raises
+        ------
+        NonFiniteError
+            ``t`` or ``x`` holds NaN or inf.
+        ShapeError
+            ``x`` has the wrong shape or ``t`` is not a number.
         """
-        return self._u(float(t), _vec("x", x, self._nx))
+        return self._u(_time(t), _vec("x", x, self._nx))
 
     def force(self, t: float, x: Any) -> float:
         """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4)."""
         x = _vec("x", x, self._nx)
-        return self._force(x, self._u(float(t), x))
+        return self._force(x, self._u(_time(t), x))
 
     # ------------------------------------------------------------------ stability
     def _multipliers(self, closed: bool) -> np.ndarray:
@@ -417,6 +447,31 @@ class TVLQR:
             Non-periodic manoeuvre.
         """
         return self._multipliers(True)
+
+    def periodicity_error(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gain change over one more period of the periodic Riccati iteration (report fig. 2.3b).
+
+        One more backward pass of eq. 2.18 over one period, started from the
+        converged ``X(0)`` at ``t = T``, gives ``K_next(t)``; for a T-periodic
+        solution ``K_next == K``.
+
+        Returns
+        -------
+        times : ndarray, shape (N+1,)
+            The Riccati grid :attr:`times` [s].
+        errors : ndarray, shape (N+1, nx)
+            ``K_next(t) - K(t)`` on the grid.
+
+        Raises
+        ------
+        ControlError
+            Non-periodic manoeuvre (its gains are not a periodic solution).
+        """
+        if not self.periodic:
+            raise ControlError("periodicity_error is defined for periodic manoeuvres only")
+        X_next = riccati_backward(self._A, self._B, self.Q, self.R, self._h, self.riccati[0])
+        K_next = (np.linalg.inv(self.R) @ np.swapaxes(self._B[::2], 1, 2) @ X_next)[:, 0, :]
+        return self.times.copy(), K_next - self.gains
 
     def open_loop_floquet_multipliers(self) -> np.ndarray:
         """Floquet multipliers of ``d(dx)/dt = A(t) dx`` (feedforward only), shape (nx,), sorted."""
@@ -475,4 +530,6 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
     dt = positive("dt", dt)
     t_start = as_scalar("t_start", t_start)
     tol = positive("tol", tol)
-    return TVLQR(robot, maneuver, Qa, Ra, per, terminal, dt, t_start, int(periods), int(extra_periods), tol)
+    periods = _count("periods", periods, 1)
+    extra_periods = _count("extra_periods", extra_periods, 0)
+    return TVLQR(robot, maneuver, Qa, Ra, per, terminal, dt, t_start, periods, extra_periods, tol)
