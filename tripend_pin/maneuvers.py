@@ -264,6 +264,17 @@ class ManeuverSequence:
         idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.phases) - 1)
         return ts, idx
 
+    def _per_phase(self, ts: np.ndarray, evaluate: Callable[[Maneuver, np.ndarray], np.ndarray],
+                   width: int | None) -> np.ndarray:
+        """Evaluate ``evaluate(maneuver, local_times)`` phase by phase into one array."""
+        ts, idx = self._split(ts)
+        out = np.empty((ts.size,) if width is None else (ts.size, width))
+        for i, ph in enumerate(self.phases):
+            sel = idx == i
+            if np.any(sel):
+                out[sel] = evaluate(ph.maneuver, ts[sel] - ph.start)
+        return out
+
     def states(self, ts: np.ndarray) -> np.ndarray:
         """Reference states, shape (len(ts), nx).
 
@@ -274,23 +285,11 @@ class ManeuverSequence:
         NonFiniteError
             ``ts`` holds NaN or inf.
         """
-        ts, idx = self._split(ts)
-        out = np.empty((ts.size, self.robot.nx))
-        for i, ph in enumerate(self.phases):
-            sel = idx == i
-            if np.any(sel):
-                out[sel] = ph.maneuver.states(ts[sel] - ph.start)
-        return out
+        return self._per_phase(ts, Maneuver.states, self.robot.nx)
 
     def controls(self, ts: np.ndarray) -> np.ndarray:
         """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`)."""
-        ts, idx = self._split(ts)
-        out = np.empty(ts.size)
-        for i, ph in enumerate(self.phases):
-            sel = idx == i
-            if np.any(sel):
-                out[sel] = ph.maneuver.controls(ts[sel] - ph.start)
-        return out
+        return self._per_phase(ts, Maneuver.controls, None)
 
     def state(self, t: float) -> np.ndarray:
         """Reference state at time ``t``, shape (nx,)."""
