@@ -178,7 +178,7 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except Exception as exc:  # noqa: BLE001 - a corrupted archive or .npy header fails in many ways
-        # (BadZipFile, zlib.error, NotImplementedError, tokenize.TokenError, SyntaxError, ValueError, ...)
+        # (BadZipFile, zlib.error, an unsupported compression method, tokenize.TokenError, SyntaxError, ...)
         raise TrajectoryFileError(f"{path}: not a readable trajectory file (truncated or corrupted?): {exc}") from exc
     if "meta" not in arrays or "checksum" not in arrays:
         raise TrajectoryFileError(f"{path}: not a tripend-pin trajectory file (no meta/checksum)")
