@@ -182,3 +182,14 @@ def test_short_closed_loop_run_tracks_and_balances(robot, tmp_path):
     assert len(paths) == 4
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_other_robots_get_their_own_stable_gains(experimental):
+    from tripend_pin.control.ceic import linearize_closed_loop
+
+    shipped = np.linalg.eigvals(linearize_closed_loop(experimental, DEFAULT_GAINS)[0]).real.max()
+    assert shipped > 0  # the bundled robot's gains do not suit the rig
+    ctl = CEIC(experimental)
+    assert ctl.gains != DEFAULT_GAINS
+    assert np.linalg.eigvals(linearize_closed_loop(experimental, ctl.gains)[0]).real.max() < -1.0
+

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from tripend_pin import CartPendulum, Parameters, TrajectoryFileError, generate_urdf, trajio
 
-SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 KINDS = ("position", "velocity", "acceleration", "force")
 
 finite = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)

@@ -161,6 +161,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             res = run.result
             _say(run.summary_table())
         elif hasattr(obj, "periodic"):
+            if args.periods < 1:
+                raise TripendError(f"--periods must be >= 1, got {args.periods}")
             ctl = tvlqr(robot, obj)
             T = obj.duration * (args.periods if obj.periodic else 1)
             x0 = obj.state(0.0)
@@ -209,10 +211,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     obj = trajio.load(args.file)
     if args.html:
         rep = viz.replay(obj, speed=args.speed, html=args.html, fps=args.fps, trace=not args.no_trace,
-                         show_force=not args.no_force, serve=False)
+                         show_force=not args.no_force, serve=False, open_browser=args.open)
         _say(f"wrote {rep.html}")
         return 0
-    rep = viz.replay(obj, speed=args.speed, fps=args.fps, trace=not args.no_trace, show_force=not args.no_force)
+    rep = viz.replay(obj, speed=args.speed, fps=args.fps, trace=not args.no_trace, show_force=not args.no_force,
+                     open_browser=args.open)
     if args.no_wait:
         rep.close()
         return 0
@@ -321,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perturb", type=float, default=0.0, help="initial offset on every link angle [rad]")
     p.add_argument("--process-noise", type=float, default=0.0, help="std of generalised force noise")
     p.add_argument("--measurement-noise", type=float, default=0.0, help="std of state measurement noise")
-    p.add_argument("--seed", type=int, default=None, help="noise seed")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0: runs are reproducible)")
     p.add_argument("--impulse", type=_impulse, action="append", default=[], help="impulse 'TIME:P0,P1,...' (repeatable)")
     p.add_argument("--figures", type=Path, help="CEIC: write figures into this folder")
     p.add_argument("-o", "--out", type=Path, help="save the simulation record here")
@@ -353,11 +356,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-trace", action="store_true", help="hide the trace of the top link's tip")
     p.add_argument("--no-force", action="store_true", help="hide the cart force arrow")
     p.add_argument("--no-wait", action="store_true", help="start the server, print the URL and exit (tests)")
+    p.add_argument("--open", action="store_true", help="open the page (or the HTML file) in the default browser")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("plot", help="write PNG figures of a trajectory file")
     p.add_argument("file", type=Path)
-    p.add_argument("-o", "--out", type=Path, default=Path("figures"), help="output folder")
+    p.add_argument("-o", "--out", type=Path, default=Path("figures"), help="output folder (default: ./figures)")
     p.set_defaults(func=cmd_plot)
     return parser
 

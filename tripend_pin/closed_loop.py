@@ -15,6 +15,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._validate import as_vector
+from .errors import ArgumentError
 from .control.lqr import TVLQR, tvlqr
 from .maneuvers import ManeuverSequence
 from .model import CartPendulum
@@ -42,8 +43,10 @@ class SwitchedController:
         self.controllers = list(controllers)
         self.boundaries = as_vector("boundaries", boundaries, len(self.controllers) + 1)
         if np.any(np.diff(self.boundaries) <= 0):
-            raise ValueError(f"boundaries must be increasing, got {self.boundaries}")
+            raise ArgumentError(f"boundaries must be increasing, got {self.boundaries}")
         self.names = list(names)
+        if len(self.names) != len(self.controllers):
+            raise ArgumentError(f"got {len(self.names)} names for {len(self.controllers)} controllers")
         self._inner = [float(b) for b in self.boundaries[1:-1]]  # plain floats: bisect is ~20x cheaper than numpy
 
     def index(self, t: float) -> int:

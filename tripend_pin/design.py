@@ -19,7 +19,7 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
 from ._validate import as_array, as_scalar, as_vector
-from .errors import DesignError
+from .errors import ArgumentError, DesignError
 from .maneuver import Maneuver
 from .model import CartPendulum
 from .series import CartSeries
@@ -305,7 +305,7 @@ def design(
         If the BVP does not converge (``.result`` holds the unconverged manoeuvre).
     """
     if not isinstance(robot, CartPendulum):
-        raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        raise ArgumentError(f"robot must be a CartPendulum, got {type(robot).__name__}")
     n = robot.n_links
     T = as_scalar("duration", duration)
     if not T > 0:

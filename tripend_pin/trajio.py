@@ -26,7 +26,7 @@ from typing import Any, Union
 import numpy as np
 
 from ._io import atomic_write_bytes
-from .errors import TrajectoryFileError, TripendError
+from .errors import ArgumentError, TrajectoryFileError, TripendError
 from .maneuver import Maneuver
 from .maneuvers import ManeuverSequence
 from .model import CartPendulum
@@ -125,7 +125,7 @@ def save(obj: Saveable, path: str | os.PathLike, settings: dict[str, Any] | None
             val = getattr(obj, key, None)
             arrays[key] = np.full(n, np.nan) if val is None else np.asarray(val, dtype=float)
     else:
-        raise TypeError(f"cannot save a {type(obj).__name__}: expected Maneuver, ManeuverSequence or a record with robot, t, x")
+        raise ArgumentError(f"cannot save a {type(obj).__name__}: expected Maneuver, ManeuverSequence or a record with robot, t, x")
     info = dict(getattr(obj, "info", {}) or {})
     info.update(settings or {})
     meta = json.dumps({"format": FORMAT, "version": FORMAT_VERSION, "kind": kind, "package_version": __version__,
@@ -143,7 +143,7 @@ def _json_default(value: Any) -> Any:
         return value.tolist()
     if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
-    raise TypeError(f"cannot store {type(value).__name__} in a trajectory file")
+    raise ArgumentError(f"cannot store {type(value).__name__} in a trajectory file")
 
 
 def _array(arrays: dict[str, np.ndarray], key: str, ndim: int, path: Path) -> np.ndarray:
@@ -179,7 +179,9 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
             arrays = {k: z[k] for k in z.files}
     except Exception as exc:  # noqa: BLE001 - a corrupted archive or .npy header fails in many ways
         # (BadZipFile, zlib.error, an unsupported compression method, tokenize.TokenError, SyntaxError, ...)
-        raise TrajectoryFileError(f"{path}: not a readable trajectory file (truncated or corrupted?): {exc}") from exc
+        reason = str(exc).split(". ")[0][:160]  # first sentence only: numpy's advice to unpickle is not ours to give
+        raise TrajectoryFileError(f"{path}: not a readable trajectory file (truncated or corrupted?): "
+                                  f"{type(exc).__name__}: {reason}") from exc
     if "meta" not in arrays or "checksum" not in arrays:
         raise TrajectoryFileError(f"{path}: not a tripend-pin trajectory file (no meta/checksum)")
     meta_text = str(arrays.pop("meta"))

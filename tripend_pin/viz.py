@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from ._io import atomic_write_text
 from ._validate import as_array, positive
-from .errors import ShapeError, URDFError
+from .errors import ArgumentError, ShapeError, URDFError
 from .model import CartPendulum
 from .state import split_state
 
@@ -281,7 +281,7 @@ class _Kinematics:
 # ---------------------------------------------------------------------------------------- scene
 def _validate(robot: CartPendulum, t: Any, X: Any, force: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     if not isinstance(robot, CartPendulum):
-        raise TypeError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        raise ArgumentError(f"robot must be a CartPendulum, got {type(robot).__name__}")
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 1:
         raise ShapeError(f"t must have shape (N,) with N >= 1, got shape {t.shape}")
@@ -501,10 +501,10 @@ def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence
 def _unpack(obj: Any, robot: CartPendulum | None) -> tuple[CartPendulum, np.ndarray, np.ndarray, np.ndarray | None]:
     for name in ("t", "x"):
         if not hasattr(obj, name):
-            raise TypeError(f"replay needs an object with attributes .t and .x; {type(obj).__name__} has no .{name}")
+            raise ArgumentError(f"replay needs an object with attributes .t and .x; {type(obj).__name__} has no .{name}")
     robot = robot if robot is not None else getattr(obj, "robot", None)
     if robot is None:
-        raise TypeError(f"{type(obj).__name__} has no .robot; pass robot=...")
+        raise ArgumentError(f"{type(obj).__name__} has no .robot; pass robot=...")
     t = np.asarray(obj.t, dtype=float)
     X = np.asarray(obj.x, dtype=float)
 

@@ -41,7 +41,7 @@ import pinocchio as pin
 from scipy import optimize
 
 from .._validate import as_scalar, as_vector, positive
-from ..errors import ControlError
+from ..errors import ArgumentError, ControlError
 from ..model import CartPendulum
 
 __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
@@ -167,7 +167,7 @@ class BEMSolver:
         self.tol = positive("tol", tol)
         self.max_iter = int(max_iter)
         if self.max_iter < 1:
-            raise ValueError(f"max_iter must be >= 1, got {max_iter}")
+            raise ArgumentError(f"max_iter must be >= 1, got {max_iter}")
         self._data = robot.model.createData()
         self._warm: dict[int, np.ndarray] = {}
         nq = robot.nq
@@ -312,7 +312,7 @@ class BEMSolver:
         nq = self.robot.nq
         level = int(level)
         if not 0 <= level < nq - 1:
-            raise ValueError(f"level must be in 0..{nq - 2} (level {nq - 1} is fully actuated), got {level}")
+            raise ArgumentError(f"level must be in 0..{nq - 2} (level {nq - 1} is fully actuated), got {level}")
         q = as_vector("q", q, nq)
         v = as_vector("v", v, nq)
         w = as_scalar("w", w)

@@ -26,6 +26,8 @@ the higher levels are fixed, with the common slope ``-d tau / d w_j``.
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -89,6 +91,11 @@ class CEICGains:
 
 #: Gains shipped for the bundled triple pendulum ("adjusted" set): ``tune_gains(CartPendulum.default())``
 #: (LQR with Q = I, R = 1, degree of stability alpha = 1 1/s), rounded to 6 significant digits.
+@functools.lru_cache(maxsize=1)
+def _default_urdf_hash() -> str:
+    return CartPendulum.default().urdf_hash
+
+
 DEFAULT_GAINS = CEICGains(
     kp=(0.736844, 1895.45, -109.462, -11.7032),
     kd=(1.30109, 167.056, 52.6161, 4.27753),
@@ -155,7 +162,8 @@ class CEIC:
     reference : callable, optional
         ``t -> (x_d, xd_d, xdd_d)`` [m, m/s, m/s^2]; default :func:`default_reference`.
     gains : CEICGains, optional
-        Default: :data:`DEFAULT_GAINS` for a triple pendulum, else ``tune_gains(robot).gains``.
+        Default: :data:`DEFAULT_GAINS` for the bundled robot without BEM rates, else
+        ``tune_gains(robot, bem_rates=bem_rates).gains`` (a tuning of its own, about 30 ms).
     bem_rates : bool
         Use the implicit-function-theorem BEM rates (True) or zero (False, the report).
     bem_tol : float
@@ -184,7 +192,10 @@ class CEIC:
             raise ControlError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
         self.reference: Reference = default_reference if reference is None else reference
         if gains is None:
-            gains = DEFAULT_GAINS if robot.n_links == 3 else tune_gains(robot, bem_rates=bem_rates).gains
+            # the shipped gains were tuned for the bundled robot without BEM rates; any other robot (or the
+            # BEM-rate variant) gets its own tuning, so that the upright closed loop is always stable
+            shipped = not bem_rates and robot.urdf_hash == _default_urdf_hash()
+            gains = DEFAULT_GAINS if shipped else tune_gains(robot, bem_rates=bem_rates).gains
         if not isinstance(gains, CEICGains):
             raise ControlError(f"gains must be a CEICGains, got {type(gains).__name__}")
         if gains.n_levels != robot.nq:

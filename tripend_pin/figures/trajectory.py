@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from .._io import save_figure
 from .._validate import as_array, positive
-from ..errors import NonFiniteError, ShapeError
+from ..errors import ArgumentError, NonFiniteError, ShapeError
 from ..parameters import Parameters
 from ..state import split_state
 
@@ -207,7 +207,7 @@ def plot_cart(t: Sequence[float] | np.ndarray, X: Any, path: str | Path, *, u: A
     ref = _reference(reference, X.shape[1])
     ph = _phases(phases)
     if limits is not None and not isinstance(limits, Parameters):
-        raise TypeError(f"limits must be a Parameters instance, got {type(limits).__name__}")
+        raise ArgumentError(f"limits must be a Parameters instance, got {type(limits).__name__}")
     q, v = split_state(X)
     rows = [("position [m]", q[:, 0], "x_max"), ("velocity [m/s]", v[:, 0], "v_max")]
     if u is not None:
