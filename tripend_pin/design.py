@@ -328,7 +328,7 @@ def design(
         y_init = as_array("initial y", initial[1], (2 * n, t_init.size))
         p0 = as_vector("initial p", initial[2], k)
     else:
-        p0 = np.full(k, float(guess)) if np.ndim(guess) == 0 else as_vector("guess", guess, k)
+        p0 = as_vector("guess", np.full(k, as_scalar("guess", guess)) if np.ndim(guess) == 0 else guess, k)
     series = CartSeries(basis, T, k, *map(float, cart))
     if int(nodes) < 3:
         raise DesignError(f"nodes must be >= 3, got {nodes}")
