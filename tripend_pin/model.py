@@ -68,6 +68,23 @@ class CartPendulum:
     The object owns one Pinocchio ``Data`` as scratch space: use one robot per
     thread (process pools are fine).
 
+    Arguments shared by the methods below (each validated on entry):
+
+    q : array_like, shape (nq,)
+        ``[x_c, theta_1, ..., theta_n]``: cart position [m], absolute link angles [rad].
+    v, a : array_like, shape (nq,)
+        Velocities [m/s, rad/s] and accelerations [m/s^2, rad/s^2] of ``q``.
+    x : array_like, shape (nx,)
+        State ``[q; v]`` (:mod:`tripend_pin.state`).
+    u : float
+        Cart acceleration [m/s^2] (input of the partially linearised model, eq. 2.4).
+    tau : float
+        Cart force [N] (input of eq. 1.6).
+
+    Every method returns new float64 arrays of the documented shape and raises
+    :class:`~tripend_pin.errors.ShapeError` for a wrong shape and
+    :class:`~tripend_pin.errors.NonFiniteError` for NaN or inf in an argument.
+
     Examples
     --------
     >>> robot = CartPendulum.default()
