@@ -78,3 +78,21 @@ def positive(name: str, value: Any, *, strict: bool = True) -> float:
         bound = "> 0" if strict else ">= 0"
         raise ParameterError(f"{name} must be {bound}, got {out}")
     return out
+
+
+def as_count(name: str, value: Any, minimum: int, error: type[Exception] = ParameterError) -> int:
+    """Return ``value`` as an ``int`` >= ``minimum`` (bools and non-integral numbers refused).
+
+    Raises ``error`` (a package exception class) naming ``name`` otherwise.
+    """
+    ok = False
+    if not isinstance(value, bool):
+        try:
+            out = int(value)
+            ok = out == value and out >= minimum
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+    if not ok:
+        raise error(f"{name} must be an integer >= {minimum}, got {value!r:.60}")
+    return out
+

@@ -556,26 +556,28 @@ class CartPendulum:
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        q, v = split_state(_vec("x", x, self.nx))
-        u = _num("u", u)
-        qr, vr = self._pin_q(q), self._Tinv.dot(v)
-        a = pin.aba(self.model, self.data, qr, vr, vr * self._negd, _WORLD)
-        m00 = pin.computeMinverse(self.model, self.data)[0, 0]
-        return float((u - a[0]) / m00)
+        return self._cart_force_fast(_vec("x", x, self.nx), _num("u", u))
+
+    def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, u: float) -> float:
+        """Cart force for cart acceleration ``u`` in URDF coordinates (no validation).
+
+        The cart acceleration is affine in the cart force, ``a0(f) = a0(0) + f (M^-1)_00``;
+        ``M^-1`` comes from the same ABA pass.
+        """
+        a0 = pin.aba(self.model, self.data, qr, vr, vr * self._negd, _WORLD)[0]
+        return float((u - a0) / pin.computeMinverse(self.model, self.data)[0, 0])
+
+    def _cart_force_fast(self, x: np.ndarray, u: float) -> float:
+        """:meth:`cart_force` without validation (``x`` a float array of shape (nx,))."""
+        nq = self.nq
+        return self._cart_force_rel(self._pin_q(x[:nq]), self._Tinv.dot(x[nq:]), u)
 
     def _cart_force_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`cart_force` at m states X (m, nx) and accelerations U (m,) (no validation), shape (m,)."""
-        model, data, nq = self.model, self.data, self.nq
+        nq = self.nq
         Qr = (X[:, :nq] if self._phi_zero else X[:, :nq] - self._phi).dot(self._TinvT)
         Vr = X[:, nq:].dot(self._TinvT)
-        Tr = Vr * self._negd
-        a0 = np.empty(X.shape[0])
-        m00 = np.empty(X.shape[0])
-        aba, minv = pin.aba, pin.computeMinverse
-        for j, (q, v, t) in enumerate(zip(Qr, Vr, Tr)):
-            a0[j] = aba(model, data, q, v, t, _WORLD)[0]
-            m00[j] = minv(model, data)[0, 0]
-        return (np.asarray(U, float) - a0) / m00
+        return np.array([self._cart_force_rel(q, v, float(u)) for q, v, u in zip(Qr, Vr, np.asarray(U, float))])
 
     # ------------------------------------------------------------------ equilibria
     def upright_state(self, x_c: float = 0.0) -> np.ndarray:

@@ -62,7 +62,7 @@ from typing import Any, Sequence
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._validate import as_scalar, positive
+from ._validate import as_count, as_scalar, positive
 from .errors import ParameterError, TripendError
 from .model import CartPendulum
 from .parameters import Parameters
@@ -379,10 +379,10 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
         raise ParameterError(f"sigmas must be a sequence of numbers, got {sigmas!r:.60}") from exc
     if not sig or any(not 0.0 <= s <= _SIGMA_MAX for s in sig) or len(set(sig)) != len(sig):
         raise ParameterError(f"sigmas must be distinct values in [0, {_SIGMA_MAX}], got {sig}")
-    plants = _count("plants", plants, 1)
-    seed = _count("seed", seed, 0)
-    periods = _count("periods", periods, 2)
-    bisection_steps = _count("bisection_steps", bisection_steps, 0)
+    plants = as_count("plants", plants, 1)
+    seed = as_count("seed", seed, 0)
+    periods = as_count("periods", periods, 2)
+    bisection_steps = as_count("bisection_steps", bisection_steps, 0)
     horizon = positive("horizon", horizon)
     rate = positive("rate", rate)
     process_noise = positive("process_noise", process_noise, strict=False)
@@ -445,12 +445,6 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
     if out is not None:
         study.save(out)
     return study
-
-
-def _count(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r:.60}")
-    return int(value)
 
 
 def _nominal_period(robot: CartPendulum) -> float:

@@ -20,10 +20,9 @@ import math
 from typing import Any, Callable
 
 import numpy as np
-import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from .._validate import as_array, as_scalar, as_vector, positive
+from .._validate import as_array, as_count, as_scalar, as_vector, positive
 from ..errors import ControlError, NonFiniteError
 from ..model import CartPendulum, _vec
 from ..state import wrap_angle_error
@@ -152,32 +151,9 @@ def _time(t: Any) -> float:
     return out
 
 
-def _count(name: str, value: Any, minimum: int) -> int:
-    """``value`` as an integer >= ``minimum``, else ControlError naming ``name``."""
-    try:
-        out = int(value)
-        ok = out == value and out >= minimum
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise ControlError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return out
-
-
 def _force_kernel(robot: CartPendulum) -> Callable[[np.ndarray, float], float]:
-    """``(x, u) -> robot.cart_force(x, u)`` without validation (two ABA calls)."""
-    model, data = robot.model, robot.data
-    Tinv, phi, negd, nq = robot._Tinv, robot._phi, robot._negd, robot.nq
-    aba, minv, world = pin.aba, pin.computeMinverse, pin.Convention.WORLD
-
-    def force(x: np.ndarray, u: float) -> float:
-        # the cart acceleration is affine in the cart force: a0(tau) = a0(0) + tau (M^-1)_00
-        qr = Tinv.dot(x[:nq] - phi)
-        vr = Tinv.dot(x[nq:])
-        a0 = aba(model, data, qr, vr, vr * negd, world)[0]
-        return float((u - a0) / minv(model, data)[0, 0])  # M^-1 from the same ABA pass
-
-    return force
+    """``(x, u) -> robot.cart_force(x, u)`` without validation (the model's own kernel)."""
+    return robot._cart_force_fast
 
 
 def _weights(robot: CartPendulum, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -530,6 +506,6 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
     dt = positive("dt", dt)
     t_start = as_scalar("t_start", t_start)
     tol = positive("tol", tol)
-    periods = _count("periods", periods, 1)
-    extra_periods = _count("extra_periods", extra_periods, 0)
+    periods = as_count("periods", periods, 1, ControlError)
+    extra_periods = as_count("extra_periods", extra_periods, 0, ControlError)
     return TVLQR(robot, maneuver, Qa, Ra, per, terminal, dt, t_start, periods, extra_periods, tol)
