@@ -34,12 +34,15 @@ def test_kernels_match_the_model(robot, rng):
     for _ in range(5):
         x = np.concatenate([rng.uniform(-0.5, 0.5, 1), rng.uniform(-np.pi, np.pi, 3), rng.uniform(-3, 3, 4)])
         u = rng.uniform(-20, 20)
-        y = ker.to_rel(x)
-        np.testing.assert_allclose(ker.to_abs(y), x, atol=1e-14)
-        T = np.kron(np.eye(2), robot._T)
-        np.testing.assert_allclose(T @ ker.rhs_acc(y, u, None), robot.dynamics(x, u), rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(T @ ker.rhs_force(y, u, None), robot.dynamics_force(x, u), rtol=1e-10, atol=1e-10)
-        assert ker.force_for(y, u) == pytest.approx(robot.cart_force(x, u), rel=1e-9, abs=1e-9)
+        q, v = ker.to_rel(x)
+        np.testing.assert_allclose(ker.to_abs(q, v), x, atol=1e-14)
+        np.testing.assert_allclose(robot._T @ ker.acc_force(q, v, u, None), robot.dynamics_force(x, u)[4:],
+                                   rtol=1e-10, atol=1e-10)
+        a, f = ker.acc_acc(q, v, u, None)
+        np.testing.assert_allclose(robot._T @ a, robot.dynamics(x, u)[4:], rtol=1e-9, atol=1e-9)
+        assert f == pytest.approx(robot.cart_force(x, u), rel=1e-9, abs=1e-9)
+        # the force found for u reproduces u through the force path
+        assert ker.acc_force(q, v, f, None)[0] == pytest.approx(u, rel=1e-10, abs=1e-10)
 
 
 def test_free_motion_matches_an_adaptive_integrator(robot):

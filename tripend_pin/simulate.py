@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -176,11 +176,12 @@ class SimulationResult:
 
 # ---------------------------------------------------------------------------- plant kernels
 class _Kernels:
-    """Fast plant functions in Pinocchio (relative) coordinates ``y = [q_rel; v_rel]`` (no validation).
+    """Fast plant functions in Pinocchio (relative) coordinates ``q_rel, v_rel`` (no validation).
 
-    RK4 is affine-invariant, so integrating ``y`` is the same as integrating
-    the absolute state, and saves two coordinate maps per stage.
+    RK4 is affine-invariant, so integrating the relative state is the same as
+    integrating the absolute state, and saves two coordinate maps per stage.
     ``ext`` is a generalised force in relative coordinates (``T^T tau_abs``) or None.
+    Accelerations are returned as new arrays (``pin.aba`` allocates its result).
     """
 
     def __init__(self, plant: CartPendulum) -> None:
@@ -189,67 +190,76 @@ class _Kernels:
         self.T, self.Tinv = plant._T, plant._Tinv
         self.TT = np.ascontiguousarray(plant._T.T)
         self.phi = plant._phi
-        self.D = plant._D_rel
+        self.phi_zero = plant._phi_zero
         self.negd = plant._negd  # D is diagonal: -D v = negd * v (same floats, no matrix product)
 
-    def to_rel(self, x: np.ndarray) -> np.ndarray:
+    def to_rel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,)."""
         nq = self.nq
-        return np.concatenate([self.Tinv @ (x[:nq] - self.phi), self.Tinv @ x[nq:]])
+        return self.Tinv.dot(x[:nq] - self.phi), self.Tinv.dot(x[nq:])
 
-    def to_abs(self, y: np.ndarray) -> np.ndarray:
+    def to_abs(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``(q_rel, v_rel)`` -> absolute state, shape (nx,)."""
         nq = self.nq
-        return np.concatenate([self.T @ y[:nq] + self.phi, self.T @ y[nq:]])
+        x = np.empty(self.nx)
+        np.dot(self.T, q, out=x[:nq])
+        if not self.phi_zero:
+            x[:nq] += self.phi
+        np.dot(self.T, v, out=x[nq:])
+        return x
 
-    def rhs_force(self, y: np.ndarray, tau: float, ext: np.ndarray | None) -> np.ndarray:
-        nq = self.nq
-        vr = y[nq:]
-        tr = vr * self.negd
+    def acc_force(self, q: np.ndarray, v: np.ndarray, tau: float, ext: np.ndarray | None) -> np.ndarray:
+        """Relative accelerations for cart force ``tau``, shape (nq,)."""
+        tr = v * self.negd
         tr[0] += tau
         if ext is not None:
             tr += ext
-        out = np.empty(self.nx)
-        out[:nq] = vr
-        out[nq:] = pin.aba(self.model, self.data, y[:nq], vr, tr, _WORLD)
-        return out
+        return pin.aba(self.model, self.data, q, v, tr, _WORLD)
 
-    def _free_and_column(self, y: np.ndarray, ext: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Accelerations at zero cart force and ``M^-1 e_0``; ``a(tau) = a_free + tau col`` is affine."""
-        nq = self.nq
-        qr, vr = y[:nq], y[nq:]
-        tr = vr * self.negd
+    def acc_acc(self, q: np.ndarray, v: np.ndarray, u: float, ext: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """Relative accelerations for cart acceleration ``u`` and the cart force that produces it.
+
+        The accelerations are affine in the cart force, ``a(tau) = a(0) + tau M^-1 e_0``;
+        ``M^-1`` comes from the same ABA pass.
+        """
+        tr = v * self.negd
         if ext is not None:
             tr += ext
-        a_free = pin.aba(self.model, self.data, qr, vr, tr, _WORLD).copy()
-        tr[0] += 1.0
-        col = pin.aba(self.model, self.data, qr, vr, tr, _WORLD) - a_free
-        return a_free, col
+        a = pin.aba(self.model, self.data, q, v, tr, _WORLD)
+        m0 = pin.computeMinverse(self.model, self.data)[0]  # first row = first column of M^-1
+        tau = (u - a[0]) / m0[0]
+        a += tau * m0
+        a[0] = u
+        return a, float(tau)
 
-    def rhs_acc(self, y: np.ndarray, u: float, ext: np.ndarray | None) -> np.ndarray:
-        return self.rhs_acc_force(y, u, ext)[0]
+    def velocity_jump(self, q: np.ndarray, v: np.ndarray, p_abs: np.ndarray) -> np.ndarray:
+        """Relative velocity after a generalised impulse ``p_abs`` (absolute coordinates): ``v + M^-1 p``."""
+        return v + np.linalg.solve(pin.crba(self.model, self.data, q), self.TT @ p_abs)
 
-    def rhs_acc_force(self, y: np.ndarray, u: float, ext: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """State derivative for cart acceleration ``u`` and the cart force that produces it."""
-        nq = self.nq
-        a_free, col = self._free_and_column(y, ext)
-        tau = (u - a_free[0]) / col[0]
-        out = np.empty(self.nx)
-        out[:nq] = y[nq:]
-        out[nq:] = a_free + tau * col
-        out[nq] = u
-        return out, float(tau)
 
-    def force_for(self, y: np.ndarray, u: float) -> float:
-        """Cart force giving cart acceleration ``u`` (relative coordinates leave the cart alone)."""
-        a_free, col = self._free_and_column(y, None)
-        return float((u - a_free[0]) / col[0])
+def _rk4_weights(h: float) -> np.ndarray:
+    """Weights ``W`` (2, 4) of :func:`_rk4`: ``[dq; dv] = W [a1; a2; a3; a4]``."""
+    return np.array([[h * h / 6.0, h * h / 6.0, h * h / 6.0, 0.0], [h / 6.0, h / 3.0, h / 3.0, h / 6.0]])
 
-    def velocity_jump(self, y: np.ndarray, p_abs: np.ndarray) -> np.ndarray:
-        """``y`` after a generalised impulse ``p_abs`` (absolute coordinates): ``dv = M^-1 p``."""
-        nq = self.nq
-        M = pin.crba(self.model, self.data, y[:nq])
-        out = y.copy()
-        out[nq:] += np.linalg.solve(M, self.TT @ p_abs)
-        return out
+
+def _rk4(accel: Callable[[float, np.ndarray, np.ndarray], np.ndarray], t: float, q: np.ndarray, v: np.ndarray,
+         h: float, a1: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One classical RK4 step of ``q' = v, v' = accel(t, q, v)`` from ``(q, v)`` with ``a1 = accel(t, q, v)``.
+
+    Written for the second-order form: the stage velocities are substituted into the
+    position updates, ``q_{k+1} = q + h v + h^2/6 (a1 + a2 + a3)`` and
+    ``v_{k+1} = v + h/6 (a1 + 2 a2 + 2 a3 + a4)`` (``W = _rk4_weights(h)``), which is the
+    same method as RK4 on the first-order state with fewer vector operations.
+    """
+    h2 = 0.5 * h
+    hv2 = h2 * v
+    q2 = q + hv2
+    a2 = accel(t + h2, q2, v + h2 * a1)
+    a3 = accel(t + h2, q2 + (h2 * h2) * a1, v + h2 * a2)
+    qh = q2 + hv2
+    a4 = accel(t + h, qh + (h * h2) * a2, v + h * a3)
+    d = W.dot((a1, a2, a3, a4))
+    return qh + d[0], v + d[1]
 
 
 def _noise_std(name: str, value: Any, n: int) -> np.ndarray:
@@ -377,13 +387,16 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     prm = plant.parameters
     lim = (prm.f_max if input == "force" else prm.u_max) if limits else math.inf
     ker = _Kernels(plant)
-    rhs = ker.rhs_force if input == "force" else ker.rhs_acc
+    acc_force, acc_acc = ker.acc_force, ker.acc_acc
 
     events: list[SimulationEvent] = []
     ts, xs, us, fs, sats = [], [], [], [], []
     was_saturated = speed_flagged = False
     continuous = rate is None
     k_kick = 0
+    c_hold, ext = 0.0, None  # command and process noise held over the current interval
+    h_step = h_hold / sub
+    W_step = _rk4_weights(h_step)
 
     def command(t: float, xm: np.ndarray) -> tuple[float, bool]:
         raw = method(t, xm)
@@ -401,41 +414,44 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         return xt + v_std * rng.standard_normal(nx) if use_v else xt
 
     def check(t: float, xt: np.ndarray) -> SimulationEvent | None:
-        if not math.isfinite(float(xt @ xt)):  # NaN and inf propagate into the sum of squares
+        vals = xt.tolist()
+        if not math.isfinite(sum(vals)) and not all(map(math.isfinite, vals)):  # NaN and inf propagate
             return SimulationEvent(t, "nonfinite", "state contains NaN or inf")
-        vmax = float(np.max(np.abs(xt[nq:])))
+        vmax = max(map(abs, vals[nq:]))
         if vmax > runaway_speed:
             return SimulationEvent(t, "runaway", f"velocity {vmax:.3g} > {runaway_speed:.3g}")
-        if limits and abs(xt[0]) > prm.x_max:
-            return SimulationEvent(t, "track_end", f"|x_c| = {abs(xt[0]):.4g} m > x_max = {prm.x_max:.4g} m")
+        if limits and abs(vals[0]) > prm.x_max:
+            return SimulationEvent(t, "track_end", f"|x_c| = {abs(vals[0]):.4g} m > x_max = {prm.x_max:.4g} m")
         return None
 
-    def stage(t: float, yt: np.ndarray, c_hold: float, ext: np.ndarray | None) -> np.ndarray:
-        if continuous:
-            c_hold = command(t, measure(ker.to_abs(yt)))[0]
-        return rhs(yt, c_hold, ext)
+    # accelerations at an RK4 stage: the held command, or (rate=None) the controller at that stage
+    if input == "force":
+        def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
+            c = command(t, measure(ker.to_abs(qt, vt)))[0] if continuous else c_hold
+            return acc_force(qt, vt, c, ext)
+    else:
+        def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
+            c = command(t, measure(ker.to_abs(qt, vt)))[0] if continuous else c_hold
+            return acc_acc(qt, vt, c, ext)[0]
 
-    def integrate(ta: float, tb: float, ya: np.ndarray, c: float, ext: np.ndarray | None, steps: int,
-                  k1: np.ndarray | None = None) -> np.ndarray:
+    def integrate(ta: float, tb: float, qa: np.ndarray, va: np.ndarray, steps: int,
+                  a1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         h = (tb - ta) / steps
-        yt = ya
+        W = W_step if h == h_step else _rk4_weights(h)
         for i in range(steps):
             t = ta + i * h
-            if k1 is None or i > 0:
-                k1 = stage(t, yt, c, ext)
-            k2 = stage(t + 0.5 * h, yt + 0.5 * h * k1, c, ext)
-            k3 = stage(t + 0.5 * h, yt + 0.5 * h * k2, c, ext)
-            k4 = stage(t + h, yt + h * k3, c, ext)
-            yt = yt + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return yt
+            if a1 is None or i > 0:
+                a1 = accel(t, qa, va)
+            qa, va = _rk4(accel, t, qa, va, h, a1, W)
+        return qa, va
 
-    y = ker.to_rel(x)
+    q, v = ker.to_rel(x)
     # impulses at the very start act before the first sample
     while k_kick < len(kicks) and kicks[k_kick][0] <= t0:
-        y = ker.velocity_jump(y, kicks[k_kick][1])
+        v = ker.velocity_jump(q, v, kicks[k_kick][1])
         events.append(SimulationEvent(t0, "impulse", f"p = {np.round(kicks[k_kick][1], 6).tolist()}"))
         k_kick += 1
-    x = ker.to_abs(y)
+    x = ker.to_abs(q, v)
 
     stop: SimulationEvent | None = check(t0, x)
     t = t0
@@ -446,11 +462,12 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
             stop = SimulationEvent(t, "nonfinite", f"controller returned {c}")
             break
         ext = ker.TT @ (w_std * rng.standard_normal(nq)) if use_w else None
+        c_hold = c
         if input == "force":
-            ydot = rhs(y, c, ext)
-            u_rec, f_rec = float(ydot[nq]), c
+            a_now = acc_force(q, v, c, ext)
+            u_rec, f_rec = a_now.item(0), c  # the cart coordinate is the same in both conventions
         else:
-            ydot, f_rec = ker.rhs_acc_force(y, c, ext)
+            a_now, f_rec = acc_acc(q, v, c, ext)
             u_rec = c
         ts.append(t)
         xs.append(x)
@@ -466,23 +483,23 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         if k >= n_int:
             break
         tb = t0 + (k + 1) * h_hold if k + 1 < n_int else t_end
-        ta, ya, k1 = t, y, (None if continuous else ydot)
+        ta, qa, va, a1 = t, q, v, (None if continuous else a_now)
         while k_kick < len(kicks) and kicks[k_kick][0] <= tb:
             ti, p = kicks[k_kick]
             if ti > ta:
-                ya = integrate(ta, ti, ya, c, ext, sub, k1)
+                qa, va = integrate(ta, ti, qa, va, sub, a1)
                 ta = ti
-            k1 = None
-            ya = ker.velocity_jump(ya, p)
+            a1 = None
+            va = ker.velocity_jump(qa, va, p)
             events.append(SimulationEvent(ti, "impulse", f"p = {np.round(p, 6).tolist()}"))
             k_kick += 1
         if tb > ta:
-            ya = integrate(ta, tb, ya, c, ext, sub, k1)
+            qa, va = integrate(ta, tb, qa, va, sub, a1)
         k += 1
-        xa = ker.to_abs(ya)
+        xa = ker.to_abs(qa, va)
         stop = check(tb, xa)
         if stop is None:
-            x, y, t = xa, ya, tb
+            x, q, v, t = xa, qa, va, tb
     if stop is not None:
         events.append(stop)
     if not ts:  # the initial state itself failed a guard
