@@ -6,6 +6,7 @@ every error names the argument and gives the expected and actual shapes.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -96,3 +97,49 @@ def as_count(name: str, value: Any, minimum: int, error: type[Exception] = Param
         raise error(f"{name} must be an integer >= {minimum}, got {value!r:.60}")
     return out
 
+
+# ---------------------------------------------------------------------------- fast paths of the hot kernels
+_ND = np.ndarray
+_F64 = np.dtype(np.float64)
+_isfinite = math.isfinite
+
+
+def fast_vector(name: str, value: Any, n: int) -> np.ndarray:
+    """:func:`as_vector` with a fast path for a finite float64 ndarray of shape (n,) (returned as is).
+
+    The finiteness test sums the entries (NaN and inf propagate); a sum that
+    overflows only sends the call to the full check.
+    """
+    if type(value) is _ND and value.dtype is _F64 and value.shape == (n,) and _isfinite(sum(value.tolist())):
+        return value
+    return as_vector(name, value, n)
+
+
+def mapped_vector(name: str, value: Any, n: int, T: np.ndarray, out: np.ndarray,
+                  off: np.ndarray | None) -> np.ndarray:
+    """``out = T (value - off)`` (``off`` None: 0) into a float64 ``out``, validated like :func:`as_vector`.
+
+    ``T`` has shape (m, n) and its last row is all ones.  ``T.dot`` accepts only a
+    numeric vector of length ``n``; anything else goes to :func:`as_vector` (which
+    raises the package error).  The last entry of ``out`` is the sum of the
+    entries: finite unless one is NaN or inf (or it overflowed, which also sends
+    the call to the full check), so no separate finiteness pass.  With an offset
+    the argument is checked first (``value - off`` would broadcast a wrong shape).
+    """
+    if off is not None:
+        value = fast_vector(name, value, n) - off
+    try:
+        T.dot(value, out)
+    except (TypeError, ValueError):
+        value = as_vector(name, value, n)
+        T.dot(value, out)
+    if not _isfinite(out.item(-1)):
+        as_vector(name, value, n)
+    return out
+
+
+def fast_number(name: str, value: Any) -> float:
+    """:func:`as_scalar` with a fast path for a finite Python float."""
+    if type(value) is float and _isfinite(value):
+        return value
+    return as_scalar(name, value)

@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ._validate import as_array, as_scalar, as_vector
+from ._validate import as_array, as_scalar, as_vector, fast_number as _num, fast_vector as _vec, mapped_vector as _rel
 from .errors import ArgumentError, ShapeError, URDFError
 from .loader import PlanarChain, load_chain
 from .parameters import Parameters
@@ -33,27 +33,10 @@ __all__ = ["CartPendulum", "DEFAULT_URDF"]
 
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "triple_pendulum_cart.urdf"
 _KINDS = ("position", "velocity", "acceleration", "force")
-_ND = np.ndarray
-_F64 = np.dtype(np.float64)
 _WORLD = pin.Convention.WORLD
-
-
-def _vec(name: str, value: Any, n: int) -> np.ndarray:
-    """:func:`as_vector` with a fast path for a finite float64 ndarray of shape (n,) (returned as is).
-
-    The finiteness test sums the entries (NaN and inf propagate); a sum that
-    overflows only sends the call to the full check.
-    """
-    if type(value) is _ND and value.dtype is _F64 and value.shape == (n,) and math.isfinite(sum(value.tolist())):
-        return value
-    return as_vector(name, value, n)
-
-
-def _num(name: str, value: Any) -> float:
-    """:func:`as_scalar` with a fast path for a finite Python float."""
-    if type(value) is float and math.isfinite(value):
-        return value
-    return as_scalar(name, value)
+_isfinite = math.isfinite
+_aba, _crba, _minv, _abad = pin.aba, pin.crba, pin.computeMinverse, pin.computeABADerivatives
+_SCRATCH = ("_qbuf", "_vbuf", "_xbuf", "_lin")  # per-robot work arrays (rebuilt, not pickled)
 
 
 class CartPendulum:
@@ -65,8 +48,8 @@ class CartPendulum:
     ``x = [q; v]`` (shape ``(nx,)``, ``nx = 2 nq``).  The input is either the cart
     force ``tau`` [N] (eq. 1.6) or the cart acceleration ``u`` [m/s^2] (eq. 2.4).
 
-    The object owns one Pinocchio ``Data`` as scratch space: use one robot per
-    thread (process pools are fine).
+    The object owns one Pinocchio ``Data`` and a few work arrays as scratch
+    space: use one robot per thread (process pools are fine).
 
     Arguments shared by the methods below (each validated on entry):
 
@@ -119,25 +102,48 @@ class CartPendulum:
         self._D_rel = np.diag(np.asarray(chain.model.damping, float))
         self._negd = -np.asarray(chain.model.damping, float)  # D_rel is diagonal: -D_rel v = negd * v
         self._D_abs = self._TinvT @ self._D_rel @ self._Tinv
-        self._zeros_nq = np.zeros(self.nq)
         # templates of the hot kernels (cart-acceleration input)
-        self._P0 = np.hstack([np.zeros((n, 1)), np.eye(n)])
         self._LP0 = np.hstack([np.zeros((n, 1)), self._L])
         self._Tinv2 = np.kron(np.eye(2), self._Tinv)
         self._negdTinv = np.diag(self._negd) @ self._Tinv
-        self._Kmass = np.kron(self._TinvT, self._TinvT)  # vec_row(T^-T M T^-1) = K vec_row(M)
+        self._KmassT = np.kron(self._Tinv, self._Tinv)  # vec_row(T^-T M T^-1) = vec_row(M) (T^-1 x T^-1)
         links = np.r_[1:self.nq, self.nq + 1:self.nx]
-        self._Tinv2_links = np.ascontiguousarray(self._Tinv2[:, links])
         self._Ti_links = np.ascontiguousarray(self._Tinv[:, 1:])
         self._q_off = self._Tinv.dot(self._phi)
         nq = self.nq
         # right factors of the ABA-derivative products [dq | dv | M^-1] (all state columns / link columns only)
         self._right_all = np.vstack([self._Tinv2, np.diag(self._negd) @ self._Tinv2[nq:]])
-        self._right_links = np.vstack([self._Tinv2_links, np.diag(self._negd) @ self._Tinv2_links[nq:]])
-        self._A0 = np.zeros((self.nx, self.nx))
-        self._A0[:self.nq, self.nq:] = np.eye(self.nq)
-        self._B0 = np.zeros((self.nx, 1))
-        self._B0[self.nq, 0] = 1.0
+        tl = self._Tinv2[:, links]
+        self._right_links = np.vstack([tl, np.diag(self._negd) @ tl[nq:]])
+        # maps of _rel: q -> [q_rel, sum q], v -> [v_rel, -D v_rel, sum v], x -> [q_rel, v_rel, -D v_rel, sum x]
+        z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self._Tinv
+        self._Tq, self._Tv = np.vstack([Ti, ones]), np.vstack([Ti, self._negdTinv, ones])
+        self._Tx = np.block([[Ti, z], [z, Ti], [z, self._negdTinv], [ones, ones]])
+        self._x_off = None if self._phi_zero else np.concatenate([self._phi, np.zeros(nq)])
+        # left factors of the linearisations: [[0, I], [T, 0]] [G; 0 I] = A (force input), B = [0; T] w
+        self._Af, self._Tpad, self._nLP0 = np.block([[z, eye], [T, z]]), np.vstack([z, T]), -self._LP0
+        self._init_scratch()
+
+    def _init_scratch(self) -> None:
+        """Work arrays of the hot paths (scratch like ``data``) and the views into them."""
+        nq, nx = self.nq, self.nx
+        yq, yv, yx = np.empty(nq + 1), np.empty(2 * nq + 1), np.empty(3 * nq + 1)
+        self._qbuf = (self._Tq, yq, yq[:nq], None if self._phi_zero else self._phi)
+        self._vbuf = (self._Tv, yv, yv[:nq], yv[nq:2 * nq])
+        self._xbuf = (self._Tx, yx, yx[:nq], yx[nq:2 * nq], yx[2 * nq:3 * nq], self._x_off)
+        z, eye = np.zeros((nq, nq)), np.eye(nq)
+        G = np.block([[np.zeros((nq, nx))], [z, eye]])  # [d a_rel / d x; 0 I]: top rows rewritten per call
+        # transposed left factor [[0, I], [0, 0], [P, 0]] of linearize; P[:, 0] = -L w_links rewritten per call
+        PT = np.block([[np.zeros((nq, nq + 1)), self._LP0.T], [eye, z]])
+        w = np.empty((nq, 1))
+        self._lin = (G, G[:nq], PT.T, PT[0, nq + 1:], w, w[:, 0])
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in _SCRATCH}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._init_scratch()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -266,15 +272,30 @@ class CartPendulum:
         raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
 
     def _qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
-        return self._pin_q(_vec("q", q, self.nq)), self._Tinv.dot(_vec("v", v, self.nq))
+        """Validated ``(q_rel, v_rel)``: views into work arrays, valid until the next call."""
+        (Tq, yq, qr, phi), (Tv, yv, vr, _) = self._qbuf, self._vbuf
+        _rel("q", q, self.nq, Tq, yq, phi)
+        _rel("v", v, self.nq, Tv, yv, None)
+        return qr, vr
 
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
-        q = _vec("q", q, self.nq)
-        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
-        # T^-T M T^-1 as one product with the Kronecker matrix (T^-T x T^-T) on the row-major M
-        return self._Kmass.dot(pin.crba(self.model, self.data, qr).reshape(-1)).reshape(self.nq, self.nq)
+        nq = self.nq
+        Tq, y, qr, phi = self._qbuf
+        if phi is not None:  # _rel("q", q, nq, *self._qbuf), inlined
+            q = _vec("q", q, nq) - phi
+        try:
+            Tq.dot(q, y)
+        except (TypeError, ValueError):
+            q = as_vector("q", q, nq)
+            Tq.dot(q, y)
+        if not _isfinite(y.item(nq)):
+            as_vector("q", q, nq)
+        # T^-T M T^-1 as one product with the Kronecker matrix on the row-major M
+        M = _crba(self.model, self.data, qr).ravel().dot(self._KmassT)
+        M.shape = (nq, nq)
+        return M
 
     def coriolis_matrix(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """Coriolis matrix ``C(q, v)`` in Christoffel form, shape (nq, nq) (eq. 1.8).
@@ -286,7 +307,8 @@ class CartPendulum:
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        qr = self._pin_q(_vec("q", q, self.nq))
+        Tq, y, qr, phi = self._qbuf
+        _rel("q", q, self.nq, Tq, y, phi)
         return self._TinvT.dot(pin.computeGeneralizedGravity(self.model, self.data, qr))
 
     def damping_matrix(self) -> np.ndarray:
@@ -311,14 +333,13 @@ class CartPendulum:
             Additional generalised forces in absolute coordinates (disturbances).
         """
         nq = self.nq
-        q = _vec("q", q, nq)
-        v = _vec("v", v, nq)
-        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
-        tr = self._negdTinv.dot(v)  # -D v_rel
-        tr[0] += _num("tau", tau)
+        (Tq, yq, qr, phi), (Tv, yv, vr, tr) = self._qbuf, self._vbuf
+        _rel("q", q, nq, Tq, yq, phi)
+        _rel("v", v, nq, Tv, yv, None)  # also tr = -D v_rel
+        tr[0] = tr.item(0) + _num("tau", tau)
         if tau_ext is not None:
             tr += self._TT.dot(_vec("tau_ext", tau_ext, nq))
-        return self._T.dot(pin.aba(self.model, self.data, qr, self._Tinv.dot(v), tr, _WORLD))
+        return self._T.dot(_aba(self.model, self.data, qr, vr, tr, _WORLD))
 
     def inverse_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
                          a: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -339,37 +360,19 @@ class CartPendulum:
         return float(kin + pot)
 
     # ------------------------------------------------------------------ cart-acceleration input
-    def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float, derivatives: bool):
-        """Link accelerations (relative coordinates) for cart acceleration u; optional derivatives.
+    def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float) -> np.ndarray:
+        """Link accelerations (relative coordinates) for cart acceleration ``u`` (no validation).
 
         The accelerations are affine in the cart force ``f``: ``a(f) = a(0) + f M^-1 e_0``,
-        so ``f = (u - a_0(0)) / (M^-1)_00`` and no linear system is solved.  With
-        ``derivatives`` the Jacobian ``d a_links / d(q_rel, v_rel, u)`` of shape
-        (n_links, 2 nq + 1) follows from Pinocchio's ABA derivatives at that force
-        and the implicit-function rule for the constraint ``a_0 = u``.
+        so ``f = (u - a_0(0)) / (M^-1)_00`` and no linear system is solved.
         """
         model, data = self.model, self.data
-        tr = vr * self._negd
-        a = pin.aba(model, data, qr, vr, tr, _WORLD)
-        m0 = pin.computeMinverse(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
-        f = (u - a[0]) / m0[0]
-        ar = a[1:] + f * m0[1:]
-        if not derivatives:
-            return ar, None
-        nq = self.nq
-        tr[0] += f
-        dq, dv, Minv = pin.computeABADerivatives(model, data, qr, vr, tr)
-        c = Minv[1:, 0] / Minv[0, 0]
-        P = self._P0.copy()  # [-c | I]: eliminates the cart row (constraint a_0 = u)
-        P[:, 0] = -c
-        d = np.empty((self.n_links, 2 * nq + 1))
-        d[:, :nq] = P.dot(dq)
-        d[:, nq:2 * nq] = P.dot(dv + Minv * self._negd)  # damping: d(-D v)/dv = -D
-        d[:, 2 * nq] = c
-        return ar, d
+        a = _aba(model, data, qr, vr, vr * self._negd, _WORLD)
+        m0 = _minv(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
+        return a[1:] + ((u - a.item(0)) / m0.item(0)) * m0[1:]
 
     def _internal_batch(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray, derivatives: bool):
-        """Vectorised :meth:`_internal_jac` over m points, absolute coordinates (no validation).
+        """Link accelerations (and their Jacobians) at m points, absolute coordinates (no validation).
 
         Parameters
         ----------
@@ -434,7 +437,7 @@ class CartPendulum:
         nq = self.nq
         q, v = split_state(_vec("x", x, self.nx))
         u = _num("u", u)
-        ar, _ = self._internal(self._pin_q(q), self._Tinv.dot(v), u, False)
+        ar = self._internal(self._pin_q(q), self._Tinv.dot(v), u)
         acc = np.empty(nq)
         acc[0] = u
         acc[1:] = self._L.dot(ar)
@@ -448,27 +451,28 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        q, v = split_state(_vec("x", x, self.nx))
-        return self._linearize_acc(q, v, _num("u", u))
+        # With w = M^-1 e_0 / (M^-1)_00 (w_0 = 1) and G = d a_rel / d x at the force realising a_0 = u,
+        # the link rows of A are L (G - w G_0)[1:] = P G, P = [-L w[1:] | L], and B = [0; T w]; A is the
+        # one product [[0, I], [0, 0], [P, 0]] [G; 0 I] of two work arrays (rank-one elimination of the cart row).
+        model, data = self.model, self.data
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, self.nx, Tx, y, off)
+        u = _num("u", u)
+        a0 = _aba(model, data, qr, vr, tr, _WORLD).item(0)
+        m0 = _minv(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
+        m00 = m0.item(0)
+        tr[0] = tr.item(0) + (u - a0) / m00
+        G, G_top, P_left, P_col, w, w_flat = self._lin
+        np.concatenate(_abad(model, data, qr, vr, tr), 1).dot(self._right_all, G_top)
+        np.divide(m0, m00, w_flat)
+        self._nLP0.dot(w_flat, P_col)
+        return P_left.dot(G), self._Tpad.dot(w)
 
-    def _internal_jac(self, q: np.ndarray, v: np.ndarray, u: float):
-        """Link accelerations and their Jacobians in absolute coordinates (no validation).
+    def _jac_core(self, qr: np.ndarray, vr: np.ndarray, u: float, right: np.ndarray):
+        """Link accelerations and their Jacobian (absolute coordinates, no validation) for :meth:`_link_jac`.
 
-        Returns ``(eta_dd (n,), d/dq (n, nq), d/dv (n, nq), d/du (n,))``; see :meth:`_internal`.
-        """
-        J, acc, du = self._internal_jac_stacked(q, v, u)
-        nq = self.nq
-        return acc, J[:, :nq], J[:, nq:], du
-
-    def _internal_jac_stacked(self, q: np.ndarray, v: np.ndarray, u: float, with_acc: bool = True):
-        """``(d eta_dd / d[q, v] (n, nx), eta_dd (n,) or None, d eta_dd / du (n,))`` in absolute coordinates."""
-        qr = self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
-        return self._jac_core(qr, self._Tinv.dot(v), u, self._right_all, with_acc)
-
-    def _jac_core(self, qr: np.ndarray, vr: np.ndarray, u: float, right: np.ndarray, with_acc: bool = True):
-        """Kernel of :meth:`_internal_jac_stacked`; ``right`` is ``_right_all`` or ``_right_links``.
-
-        Returns ``(J, eta_dd, d eta_dd / du)``; ``eta_dd`` is None unless ``with_acc``.
+        ``right`` maps the relative state columns to the wanted absolute ones (``_right_links``).
+        Returns ``(J, eta_dd, d eta_dd / du)``.
 
         With ``w = M^-1 e_0 / (M^-1)_00`` (so ``w_0 = 1``), the accelerations at the
         force realising ``a_0 = u`` are ``a + (u - a_0) w`` and, eliminating the
@@ -480,7 +484,7 @@ class CartPendulum:
         m0 = pin.computeMinverse(model, data)[0]
         du = u - a[0]
         w = m0 / m0[0]
-        acc = LP0.dot(a + du * w) if with_acc else None  # [0 | L] drops the cart entry
+        acc = LP0.dot(a + du * w)  # [0 | L] drops the cart entry
         tr[0] += du / m0[0]
         # [dq | dv - M^-1 D] right  =  [dq | dv | M^-1] [right; -D right_v]  (damping folded into one product)
         G = np.concatenate(pin.computeABADerivatives(model, data, qr, vr, tr), axis=1).dot(right)
@@ -492,7 +496,7 @@ class CartPendulum:
         qr = self._Ti_links.dot(eta)
         if not self._phi_zero:
             qr -= self._q_off
-        ar, _ = self._internal(qr, self._Ti_links.dot(eta_dot), u, False)
+        ar = self._internal(qr, self._Ti_links.dot(eta_dot), u)
         return self._L.dot(ar)
 
     def _link_jac(self, eta: np.ndarray, eta_dot: np.ndarray, u: float):
@@ -503,13 +507,8 @@ class CartPendulum:
         return self._jac_core(qr, self._Ti_links.dot(eta_dot), u, self._right_links)
 
     def _linearize_acc(self, q: np.ndarray, v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
-        nq = self.nq
-        J, _, du = self._internal_jac_stacked(q, v, u, False)
-        A = self._A0.copy()
-        A[nq + 1:] = J
-        B = self._B0.copy()
-        B[nq + 1:, 0] = du
-        return A, B
+        """:meth:`linearize` at ``x = [q; v]``."""
+        return self.linearize(np.concatenate((q, v)), u)
 
     def _linearize_acc_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_linearize_acc` at m points: X (m, nx), U (m,) -> A (m, nx, nx), B (m, nx, 1) (no validation)."""
@@ -541,18 +540,18 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        nq = self.nq
-        q, v = split_state(_vec("x", x, self.nx))
-        qr, vr = self._pin_q(q), self._Tinv.dot(v)
-        tr = vr * self._negd
-        tr[0] += _num("tau", tau)
-        ddq_dq, ddq_dv, Minv = pin.computeABADerivatives(self.model, self.data, qr, vr, tr)
-        # Pinocchio's binding returns M^-1 symmetrised (tests/test_model.py checks A, B by finite differences)
-        A = self._A0.copy()
-        A[nq:] = self._T.dot(np.concatenate((ddq_dq, ddq_dv + Minv * self._negd), axis=1)).dot(self._Tinv2)
-        B = np.zeros((self.nx, 1))
-        B[nq:, 0] = self._T.dot(Minv[0])
-        return A, B
+        nq, nx = self.nq, self.nx
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, nx, Tx, y, off)
+        tau = _num("tau", tau)
+        tr[0] = tr.item(0) + tau
+        # [dq | dv | M^-1] (Pinocchio's binding returns M^-1 symmetrised); G = d a_rel / d x with damping folded in
+        H = np.concatenate(_abad(self.model, self.data, qr, vr, tr), 1)
+        G, G_top = self._lin[:2]
+        H.dot(self._right_all, G_top)
+        B = self._Tpad.dot(H[0, 2 * nq:])
+        B.shape = (nx, 1)
+        return self._Af.dot(G), B  # [[0, I], [T, 0]] [G; 0 I]
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""

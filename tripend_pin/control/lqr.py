@@ -22,9 +22,9 @@ from typing import Any, Callable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .._validate import as_array, as_count, as_scalar, as_vector, positive
+from .._validate import as_array, as_count, as_scalar, as_vector, fast_vector as _vec, positive
 from ..errors import ControlError, NonFiniteError
-from ..model import CartPendulum, _vec
+from ..model import CartPendulum
 from ..state import wrap_angle_error
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 
