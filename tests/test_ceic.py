@@ -111,6 +111,36 @@ def test_bem_without_solution_raises(robot):
         solver.solve(2, np.zeros(4), np.zeros(4), 1e5)
 
 
+def test_bem_newton_shortcuts_keep_the_iterates(robot, rng):
+    """The RNEA-only residual of a probably converged iterate changes the cost, not the Newton iterates."""
+    always, never = BEMSolver(robot), BEMSolver(robot)
+    always._rnea_below, never._rnea_below = np.inf, 0.0  # residual first at every iterate / never
+    for _ in range(10):
+        q, v = random_state(rng, robot.n_links, scale=0.1, speed=0.3)
+        for i in range(robot.n_links):
+            w = rng.uniform(-2.0, 2.0)
+            a, b = always.solve(i, q, v, w), never.solve(i, q, v, w)
+            assert a.iterations == b.iterations
+            np.testing.assert_allclose(a.y, b.y, rtol=1e-12, atol=1e-12)
+
+
+def test_bem_of_four_links_uses_the_general_solve():
+    """nq = 5: the Newton system goes through np.linalg.solve; the BEM is an equilibrium of the dynamics."""
+    rob = _sub_robot(3)
+    p = rob.parameters
+    rob = CartPendulum.from_parameters(p.replace(l=np.r_[p.l, 0.3], a=np.r_[p.a, 0.15], m=np.r_[p.m, 0.1],
+                                                 J=np.r_[p.J, 1e-3], d=np.r_[p.d, 1e-3]))
+    solver = BEMSolver(rob, tol=1e-12)
+    q, v = np.array([0.1, 0.05, -0.03, 0.02, 0.04]), np.array([0.2, -0.1, 0.3, 0.0, -0.2])
+    for i in range(rob.n_links):
+        sol = solver.solve(i, q, v, 0.8)
+        assert 0 < sol.iterations < solver.max_iter
+        qe = np.r_[q[:i + 1], sol.q_u]
+        rest = np.zeros(rob.nq - i - 1)
+        gen = rob.inverse_dynamics(qe, np.r_[v[:i + 1], rest], np.r_[sol.a_low, 0.8, rest])
+        np.testing.assert_allclose(gen, np.r_[sol.tau, np.zeros(rob.n_links)], atol=1e-10)
+
+
 # ------------------------------------------------------------------------------------------ gains
 def test_tuned_gains_realise_the_lqr_target(robot):
     tuning = tune_gains(robot)

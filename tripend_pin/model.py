@@ -26,7 +26,6 @@ from ._validate import as_array, as_scalar, as_vector, fast_number as _num, fast
 from .errors import ArgumentError, ShapeError, URDFError
 from .loader import PlanarChain, load_chain
 from .parameters import Parameters
-from .state import join_state, split_state
 from .urdf import generate_urdf, urdf_hash
 
 __all__ = ["CartPendulum", "DEFAULT_URDF"]
@@ -36,7 +35,7 @@ _KINDS = ("position", "velocity", "acceleration", "force")
 _WORLD = pin.Convention.WORLD
 _isfinite = math.isfinite
 _aba, _crba, _minv, _abad = pin.aba, pin.crba, pin.computeMinverse, pin.computeABADerivatives
-_SCRATCH = ("_qbuf", "_vbuf", "_xbuf", "_lin")  # per-robot work arrays (rebuilt, not pickled)
+_SCRATCH = ("_qbuf", "_vbuf", "_xbuf", "_ebuf", "_lin")  # per-robot work arrays (rebuilt, not pickled)
 
 
 class CartPendulum:
@@ -119,6 +118,9 @@ class CartPendulum:
         z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self._Tinv
         self._Tq, self._Tv = np.vstack([Ti, ones]), np.vstack([Ti, self._negdTinv, ones])
         self._Tx = np.block([[Ti, z], [z, Ti], [z, self._negdTinv], [ones, ones]])
+        # the same for the link coordinates of internal_dynamics: eta -> [q_rel, sum], eta' -> [v_rel, -D v_rel, sum]
+        Tl, ones_l = self._Ti_links, np.ones((1, n))
+        self._Teq, self._Tev = np.vstack([Tl, ones_l]), np.vstack([Tl, np.diag(self._negd) @ Tl, ones_l])
         self._x_off = None if self._phi_zero else np.concatenate([self._phi, np.zeros(nq)])
         # left factors of the linearisations: [[0, I], [T, 0]] [G; 0 I] = A (force input), B = [0; T] w
         self._Af, self._Tpad, self._nLP0 = np.block([[z, eye], [T, z]]), np.vstack([z, T]), -self._LP0
@@ -131,6 +133,9 @@ class CartPendulum:
         self._qbuf = (self._Tq, yq, yq[:nq], None if self._phi_zero else self._phi)
         self._vbuf = (self._Tv, yv, yv[:nq], yv[nq:2 * nq])
         self._xbuf = (self._Tx, yx, yx[:nq], yx[nq:2 * nq], yx[2 * nq:3 * nq], self._x_off)
+        eq, ev = np.empty(nq + 1), np.empty(2 * nq + 1)
+        self._ebuf = (self._Teq, eq, eq[:nq], None if self._phi_zero else self._phi[1:],
+                      self._Tev, ev, ev[:nq], ev[nq:2 * nq])
         z, eye = np.zeros((nq, nq)), np.eye(nq)
         G = np.block([[np.zeros((nq, nx))], [z, eye]])  # [d a_rel / d x; 0 I]: top rows rewritten per call
         # transposed left factor [[0, I], [0, 0], [P, 0]] of linearize; P[:, 0] = -L w_links rewritten per call
@@ -429,19 +434,28 @@ class CartPendulum:
 
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
-        n = self.n_links
-        return self._link_acc(_vec("eta", eta, n), _vec("eta_dot", eta_dot, n), _num("u", u))
+        n, model, data = self.n_links, self.model, self.data
+        Teq, yq, qr, off, Tev, yv, vr, tr = self._ebuf
+        _rel("eta", eta, n, Teq, yq, off)
+        _rel("eta_dot", eta_dot, n, Tev, yv, None)  # also tr = -D v_rel
+        u = _num("u", u)
+        a = _aba(model, data, qr, vr, tr, _WORLD)
+        m0 = _minv(model, data)[0]  # a(f) = a(0) + f M^-1 e_0 realises a_0 = u for f = (u - a_0(0)) / (M^-1)_00
+        return self._LP0.dot(a + ((u - a.item(0)) / m0.item(0)) * m0)  # [0 | L] drops the cart entry
 
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
-        nq = self.nq
-        q, v = split_state(_vec("x", x, self.nx))
+        nq, model, data = self.nq, self.model, self.data
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, self.nx, Tx, y, off)
         u = _num("u", u)
-        ar = self._internal(self._pin_q(q), self._Tinv.dot(v), u)
-        acc = np.empty(nq)
-        acc[0] = u
-        acc[1:] = self._L.dot(ar)
-        return join_state(v, acc)
+        a = _aba(model, data, qr, vr, tr, _WORLD)
+        m0 = _minv(model, data)[0]  # a(f) = a(0) + f M^-1 e_0 realises a_0 = u for f = (u - a_0(0)) / (M^-1)_00
+        out = np.empty(self.nx)
+        self._T.dot(vr, out[:nq])
+        self._T.dot(a + ((u - a.item(0)) / m0.item(0)) * m0, out[nq:])
+        out[nq] = u  # exact (the cart row of T is e_0)
+        return out
 
     def linearize(self, x: Sequence[float] | np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         """Jacobians of :meth:`dynamics` from Pinocchio's analytic ABA derivatives (eqs. 2.14-2.16).
@@ -526,11 +540,14 @@ class CartPendulum:
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
-        q, v = split_state(_vec("x", x, self.nx))
-        vr = self._Tinv.dot(v)
-        tr = vr * self._negd
-        tr[0] += _num("tau", tau)
-        return join_state(v, self._T.dot(pin.aba(self.model, self.data, self._pin_q(q), vr, tr, _WORLD)))
+        nq = self.nq
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, self.nx, Tx, y, off)
+        tr[0] = tr.item(0) + _num("tau", tau)
+        out = np.empty(self.nx)
+        self._T.dot(vr, out[:nq])
+        self._T.dot(_aba(self.model, self.data, qr, vr, tr, _WORLD), out[nq:])
+        return out
 
     def linearize_force(self, x: Sequence[float] | np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Jacobians of :meth:`dynamics_force` from Pinocchio's analytic ABA derivatives.
@@ -555,28 +572,32 @@ class CartPendulum:
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        return self._cart_force_fast(_vec("x", x, self.nx), _num("u", u))
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, self.nx, Tx, y, off)
+        return self._cart_force_rel(qr, vr, tr, _num("u", u))
 
-    def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, u: float) -> float:
-        """Cart force for cart acceleration ``u`` in URDF coordinates (no validation).
+    def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray, u: float) -> float:
+        """Cart force for cart acceleration ``u`` in URDF coordinates, ``tr = -D vr`` (no validation).
 
         The cart acceleration is affine in the cart force, ``a0(f) = a0(0) + f (M^-1)_00``;
         ``M^-1`` comes from the same ABA pass.
         """
-        a0 = pin.aba(self.model, self.data, qr, vr, vr * self._negd, _WORLD)[0]
-        return float((u - a0) / pin.computeMinverse(self.model, self.data)[0, 0])
+        a0 = _aba(self.model, self.data, qr, vr, tr, _WORLD).item(0)
+        return (u - a0) / _minv(self.model, self.data).item(0)
 
     def _cart_force_fast(self, x: np.ndarray, u: float) -> float:
         """:meth:`cart_force` without validation (``x`` a float array of shape (nx,))."""
-        nq = self.nq
-        return self._cart_force_rel(self._pin_q(x[:nq]), self._Tinv.dot(x[nq:]), u)
+        Tx, y, qr, vr, tr, off = self._xbuf
+        Tx.dot(x if off is None else x - off, y)
+        return self._cart_force_rel(qr, vr, tr, u)
 
     def _cart_force_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`cart_force` at m states X (m, nx) and accelerations U (m,) (no validation), shape (m,)."""
         nq = self.nq
         Qr = (X[:, :nq] if self._phi_zero else X[:, :nq] - self._phi).dot(self._TinvT)
         Vr = X[:, nq:].dot(self._TinvT)
-        return np.array([self._cart_force_rel(q, v, float(u)) for q, v, u in zip(Qr, Vr, np.asarray(U, float))])
+        negd = self._negd
+        return np.array([self._cart_force_rel(q, v, v * negd, float(u)) for q, v, u in zip(Qr, Vr, np.asarray(U, float))])
 
     # ------------------------------------------------------------------ equilibria
     def upright_state(self, x_c: float = 0.0) -> np.ndarray:

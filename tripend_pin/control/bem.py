@@ -48,66 +48,50 @@ __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
 
 
 
-def _max_abs(values: list[float]) -> float:
-    """``max |values|`` of a plain list; NaN if any entry is NaN (as ``np.max(np.abs(.))``)."""
-    out = 0.0
-    for value in values:
-        a = abs(value)
-        if a > out:
-            out = a
-        elif a != a:
-            return math.nan
-    return out
+def _newton_direction(C: list[list[float]], F: list[float]) -> tuple[list[float], float] | None:
+    """Solve the BEM Newton system ``G s = F`` whose ``tau`` column is ``-e_0``; None if singular.
 
-
-def _newton_step(J: np.ndarray, F: list[float], level: int) -> np.ndarray | None:
-    """Solve ``J s = F`` for the BEM Jacobian, whose column ``level`` is ``-e_0``; None if singular.
-
-    Rows ``1..nq-1`` do not involve ``s[level]``: they form an ``(nq-1)``-square system in the
-    other unknowns, solved in closed form for sizes 1, 2 and 3 (the 1-, 2- and 3-link
-    pendulums: cofactors on plain floats, no LAPACK call overhead) and by
-    ``np.linalg.solve`` otherwise; row 0 then gives ``s[level]``.
+    ``C`` are the other columns of ``G`` (each of length ``nq``).  Rows ``1..nq-1``
+    do not involve ``tau``: they give the other unknowns ``x``, by Cramer's rule on
+    plain floats for ``nq <= 4`` (``x_j = b . k_j / det`` with the cross products
+    ``k_j`` of the other two columns; no LAPACK call overhead) and by
+    ``np.linalg.solve`` otherwise.  Row 0 then gives ``s_tau = sum_j C[j][0] x_j - F[0]``.
+    Returns ``(x, s_tau)``.
     """
-    rows = J.tolist()
-    cols = [j for j in range(len(F)) if j != level]
-    m = len(cols)
-    A = [[rows[r][j] for j in cols] for r in range(1, m + 1)]
-    b = F[1:]
-    if m == 1:
-        det = A[0][0]
+    n = len(F)
+    if n == 4:
+        (a0, a1, a2, a3), (b0, b1, b2, b3), (c0, c1, c2, c3) = C
+        k1 = (b2 * c3 - b3 * c2, b3 * c1 - b1 * c3, b1 * c2 - b2 * c1)  # k_j = C_{j+1} x C_{j+2} (rows 1..3)
+        k2 = (c2 * a3 - c3 * a2, c3 * a1 - c1 * a3, c1 * a2 - c2 * a1)
+        k3 = (a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1)
+        det = a1 * k1[0] + a2 * k1[1] + a3 * k1[2]
         if det == 0.0:
             return None
-        x = [b[0] / det]
-    elif m == 2:
-        (a, bb), (c, d) = A
-        det = a * d - bb * c
+        _, r1, r2, r3 = F
+        x = [(r1 * k1[0] + r2 * k1[1] + r3 * k1[2]) / det,
+             (r1 * k2[0] + r2 * k2[1] + r3 * k2[2]) / det,
+             (r1 * k3[0] + r2 * k3[1] + r3 * k3[2]) / det]
+        return x, a0 * x[0] + b0 * x[1] + c0 * x[2] - F[0]
+    if n == 3:
+        (a0, a1, a2), (b0, b1, b2) = C
+        det = a1 * b2 - b1 * a2
         if det == 0.0:
             return None
-        x = [(d * b[0] - bb * b[1]) / det, (a * b[1] - c * b[0]) / det]
-    elif m == 3:
-        (a11, a12, a13), (a21, a22, a23), (a31, a32, a33) = A
-        c11 = a22 * a33 - a23 * a32
-        c12 = a23 * a31 - a21 * a33
-        c13 = a21 * a32 - a22 * a31
-        det = a11 * c11 + a12 * c12 + a13 * c13
-        if det == 0.0:
+        x = [(F[1] * b2 - F[2] * b1) / det, (a1 * F[2] - a2 * F[1]) / det]
+        return x, a0 * x[0] + b0 * x[1] - F[0]
+    if n == 2:
+        (a0, a1), = C
+        if a1 == 0.0:
             return None
-        b1, b2, b3 = b
-        x = [(b1 * c11 + b2 * (a13 * a32 - a12 * a33) + b3 * (a12 * a23 - a13 * a22)) / det,
-             (b1 * c12 + b2 * (a11 * a33 - a13 * a31) + b3 * (a13 * a21 - a11 * a23)) / det,
-             (b1 * c13 + b2 * (a12 * a31 - a11 * a32) + b3 * (a11 * a22 - a12 * a21)) / det]
-    else:
-        try:
-            x = np.linalg.solve(np.array(A), np.array(b)).tolist()
-        except np.linalg.LinAlgError:
-            return None
-    step = [0.0] * len(F)
-    top = -F[0]
-    for j, xj in zip(cols, x):
-        step[j] = xj
-        top += rows[0][j] * xj
-    step[level] = top  # row 0: sum_j J[0, j] s_j - s[level] = F[0]
-    return np.array(step)
+        x = [F[1] / a1]
+        return x, a0 * x[0] - F[0]
+    G = np.array(C).T
+    try:
+        xa = np.linalg.solve(G[1:], np.array(F[1:]))
+    except np.linalg.LinAlgError:
+        return None
+    return xa.tolist(), float(G[0] @ xa) - F[0]
+
 
 @dataclass(frozen=True)
 class BEMSolution:
@@ -169,7 +153,7 @@ class BEMSolver:
         if self.max_iter < 1:
             raise ArgumentError(f"max_iter must be >= 1, got {max_iter}")
         self._data = robot.model.createData()
-        self._warm: dict[int, np.ndarray] = {}
+        self._warm: dict[int, list[float]] = {}
         nq = robot.nq
         self._e0 = np.zeros(nq)
         self._e0[0] = 1.0
@@ -188,6 +172,22 @@ class BEMSolver:
         self._zeros = np.zeros(nq)
         self._Tinv_low = [np.ascontiguousarray(robot._Tinv[:, :k + 1]) for k in range(nq)]
         self._full_da = bool(np.allclose(da, da.T, rtol=0.0, atol=1e-14) and abs(da[-1, 0]) > 0.0)
+        # plain floats of the Newton hot path (see _newton): T^-1 = diag(1, L^-1) is lower bidiagonal
+        # (relative angle = difference of absolute angles) and the damping is diagonal
+        Ti = robot._Tinv
+        if not (np.array_equal(Ti, np.tril(np.triu(Ti, -1))) and np.array_equal(Ti[0], self._e0)
+                and np.array_equal(Ti[:, 0], self._e0) and robot._phi[0] == 0.0
+                and np.array_equal(robot._D_rel, np.diag(np.diag(robot._D_rel)))):
+            raise ControlError("the BEM solver needs T^-1 = diag(1, L^-1) lower bidiagonal and diagonal damping")
+        self._td = np.diag(Ti).tolist()  # T^-1[k, k]
+        self._ts = np.diag(Ti, -1).tolist()  # T^-1[k + 1, k]
+        self._dd = np.diag(robot._D_rel).tolist()
+        self._phi = robot._phi.tolist()
+        self._tau = self._data.tau  # a view, refreshed by every RNEA call
+        self._buffers = [(np.zeros(nq), np.zeros(nq), np.zeros(nq)) for _ in range(nq)]  # Pinocchio inputs
+        # a residual below which Newton's next residual is expected under tol (quadratic convergence):
+        # that one is first evaluated with plain RNEA, a third of the derivative call
+        self._rnea_below = 10.0 * math.sqrt(self.tol)
 
     def reset(self) -> None:
         """Forget the warm starts."""
@@ -272,19 +272,107 @@ class BEMSolver:
         th = math.atan2(w * P + self.g0 * Q, w * Q - self.g0 * P)
         return th + 2.0 * math.pi * round((q[1] - th) / (2.0 * math.pi))
 
-    def _newton(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
-        for it in range(1, self.max_iter + 1):
-            F, J = self._fj(level, y, q, v, w)
-            Fl = F.tolist()
-            res = _max_abs(Fl)
-            if res <= self.tol:
-                return y, res, it - 1
-            step = _newton_step(J, Fl, level)
+    def _newton(self, level: int, y0: list[float], q: list[float], v: list[float], w: float):
+        """Newton's method on ``F(y) = 0`` from ``y0``: ``(y, max |F|, iterations)``, iterations -1 if it fails.
+
+        The iterates are those of Newton on ``F(y)`` with the Jacobian of the module
+        docstring, computed on plain floats in Pinocchio's relative coordinates
+        ``qr = T^-1 (q - phi)``.  With ``q[:i+1]`` fixed, the unknown angles
+        ``q[i+1:]`` are an affine function of ``u = qr[i+1:]`` (``T`` is lower
+        triangular), and since ``T[0] = e_0`` the equations ``T^T F = tau_rel +
+        D_rel vr - e_0 tau`` keep the ``-e_0`` column.  Newton's steps are invariant
+        under such affine changes of unknowns and linear changes of equations, so
+        the Jacobian of ``(a[:i], tau, u)`` is ``[M_rel T^-1[:, :i], -e_0, d tau_rel / d qr[:, i+1:]]``
+        with no product for ``u``.  Rows ``1..nq-1`` do not involve ``tau`` and give
+        the other unknowns; row 0 then gives ``tau``.  The convergence test stays
+        ``max |F| <= tol`` on ``F = T^-T (T^T F)``.  ``T^-1`` is lower bidiagonal:
+        every product with it has at most two terms per entry.
+        """
+        i = level
+        n = len(q)
+        model, data, tol, tau_rel = self.robot.model, self._data, self.tol, self._tau
+        td, ts, phi, dd = self._td, self._ts, self._phi, self._dd
+        # Pinocchio's inputs: relative coordinates of qe = [q[:i+1], y[i+1:]], ve = [v[:i+1], 0] and
+        # ae = [a[:i], w, 0] (T^-1 bidiagonal, td[0] = 1, phi[0] = 0; the entries of ve, ae past row i+1 stay 0)
+        qbuf, vbuf, abuf = self._buffers[i]
+        a_low, tau = y0[:i], y0[i]
+        ae = a_low + [w]
+        qbuf[0], vbuf[0], abuf[0] = q[0], v[0], ae[0]
+        Dv = [dd[0] * v[0]]  # D_rel vr, nonzero in rows 0..i+1 only
+        d0 = q[i] - phi[i]
+        for k in range(1, i + 1):
+            vk = td[k] * v[k] + ts[k - 1] * v[k - 1]
+            vbuf[k], abuf[k] = vk, td[k] * ae[k] + ts[k - 1] * ae[k - 1]
+            qbuf[k] = td[k] * (q[k] - phi[k]) + ts[k - 1] * (q[k - 1] - phi[k - 1])
+            Dv.append(dd[k] * vk)
+        vk = ts[i] * v[i]
+        vbuf[i + 1], abuf[i + 1] = vk, ts[i] * w
+        Dv.append(dd[i + 1] * vk)
+        u = []  # the unknowns qr[i+1:]
+        for k in range(i + 1, n):
+            dk = y0[k] - phi[k]
+            u.append(td[k] * dk + ts[k - 1] * d0)
+            qbuf[k] = u[-1]
+            d0 = dk
+        full, cheap = self._full_da, False
+        it, res, ok = 0, math.nan, False
+        while True:
+            if cheap:  # probably converged: the residual alone first
+                pin.rnea(model, data, qbuf, vbuf, abuf)
+            else:
+                dq, _, M = pin.computeRNEADerivatives(model, data, qbuf, vbuf, abuf)
+            F = tau_rel.tolist()
+            for k, dv in enumerate(Dv):
+                F[k] += dv
+            F[0] -= tau
+            res = abs(td[-1] * F[-1])  # max |T^-T F|
+            for k in range(n - 1):
+                f = abs(td[k] * F[k] + ts[k] * F[k + 1])
+                if f > res:
+                    res = f
+            if res <= tol:
+                if sum(F) == sum(F):  # no NaN
+                    ok = True
+                    break
+                res = math.nan
+            if it == self.max_iter:
+                break
+            if cheap:
+                cheap = False
+                continue  # the derivatives at the same point
+            # the Jacobian's columns: d tau_rel / d qr_j for j > i, and for j < i (M_rel symmetric)
+            # M_rel T^-1[:, j] = td[j] M_rel[j] + ts[j] M_rel[j + 1], which is M_rel[0] for j = 0
+            cols = dq.T.tolist()[i + 1:]
+            if i:
+                if not full:
+                    M = np.triu(M) + np.triu(M, 1).T
+                Ml = M.tolist()
+                cols = [Ml[0]] + [[td[j] * a + ts[j] * b for a, b in zip(Ml[j], Ml[j + 1])]
+                                  for j in range(1, i)] + cols
+            step = _newton_direction(cols, F)
             if step is None:
-                return y, res, -1
-            y = y - step
-        res = _max_abs(self._fj(level, y, q, v, w)[0].tolist())
-        return y, res, (self.max_iter if res <= self.tol else -1)
+                break
+            x, s_tau = step
+            tau -= s_tau
+            for k in range(n - i - 1):
+                u[k] -= x[i + k]
+                qbuf[i + 1 + k] = u[k]
+            if i:
+                for j in range(i):
+                    ae[j] = a_low[j] = a_low[j] - x[j]
+                abuf[0] = ae[0]
+                for k in range(1, i + 1):
+                    abuf[k] = td[k] * ae[k] + ts[k - 1] * ae[k - 1]
+            it += 1
+            cheap = res < self._rnea_below
+        if it == 0:
+            return y0, res, (0 if ok else -1)
+        y = a_low + [tau]
+        dk = q[i] - phi[i]  # back to absolute angles: d[k] = (qr[k] - ts[k-1] d[k-1]) / td[k]
+        for k in range(n - i - 1):
+            dk = (u[k] - ts[i + k] * dk) / td[i + 1 + k]
+            y.append(dk + phi[i + 1 + k])
+        return y, res, (it if ok else -1)
 
     def _fallback(self, level: int, y0: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
         def fun(y):
@@ -329,22 +417,26 @@ class BEMSolver:
     def _solve(self, level: int, q: np.ndarray, v: np.ndarray, w: float, y0: np.ndarray | None = None) -> BEMSolution:
         """Solve without validation; ``y0`` None = warm start."""
         y, res, it = self._solve_y(level, q, v, w, y0)
-        return BEMSolution(level, y[level + 1:].copy(), float(y[level]), y[:level].copy(), res, it)
+        return BEMSolution(level, np.array(y[level + 1:]), float(y[level]), np.array(y[:level]), res, it)
 
     def _solve_y(self, level: int, q: np.ndarray, v: np.ndarray, w: float,
-                 y0: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
-        """Hot path of the controller: the stacked solution ``y``, its residual and the iterations."""
+                 y0: np.ndarray | None = None) -> tuple[list[float], float, int]:
+        """Hot path of the controller: the stacked solution ``y`` (a list), its residual and the iterations."""
         if y0 is None:
             y0 = self._warm.get(level)
             if y0 is None:
-                y0 = self._initial_guess(level, q, v, w)
-        y, res, it = self._newton(level, y0, q, v, w)
-        if it < 0 or not self._same_branch(level, y, q):
-            starts = [y0, self._initial_guess(level, q, v, w)]
+                y0 = self._initial_guess(level, q, v, w).tolist()
+        else:
+            y0 = y0.tolist()
+        ql = q.tolist()
+        y, res, it = self._newton(level, y0, ql, v.tolist(), w)
+        if it < 0 or not self._same_branch(level, y, ql):
+            starts = [np.array(y0), self._initial_guess(level, q, v, w)]
             for start in starts:
-                y, res = self._fallback(level, start, q, v, w)
+                ya, res = self._fallback(level, start, q, v, w)
+                y = ya.tolist()
                 it = self.max_iter
-                if res <= self.tol and self._same_branch(level, y, q):
+                if res <= self.tol and self._same_branch(level, y, ql):
                     break
             else:
                 why = (f"residual {res:.3g} > tol {self.tol:.1g}" if not res <= self.tol else
@@ -358,9 +450,13 @@ class BEMSolver:
         return y, res, it
 
     @staticmethod
-    def _same_branch(level: int, y: np.ndarray, q: np.ndarray) -> bool:
-        d = float(np.max(np.abs(y[level + 1:] - q[level + 1:])))
-        return d < 0.5 * np.pi  # False for NaN as well
+    def _same_branch(level: int, y: list[float], q: list[float]) -> bool:
+        """Every unknown angle within pi/2 of the present one (False for NaN as well)."""
+        half = 0.5 * math.pi
+        for yk, qk in zip(y[level + 1:], q[level + 1:]):
+            if not abs(yk - qk) < half:
+                return False
+        return True
 
     # ------------------------------------------------------------------ rates
     def rate(self, solution: BEMSolution, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,

@@ -27,6 +27,7 @@ the higher levels are fixed, with the common slope ``-d tau / d w_j``.
 from __future__ import annotations
 
 import functools
+import math
 
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -48,7 +49,11 @@ Reference = Callable[[float], tuple[float, float, float]]
 
 def default_reference(t: float) -> tuple[float, float, float]:
     """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2]."""
-    return 0.5 * np.sin(0.5 * t), 0.25 * np.cos(0.5 * t), -0.125 * np.sin(0.5 * t)
+    if isinstance(t, (float, int)):
+        s, c = math.sin(0.5 * t), math.cos(0.5 * t)
+    else:
+        s, c = np.sin(0.5 * t), np.cos(0.5 * t)
+    return 0.5 * s, 0.25 * c, -0.125 * s
 
 
 def _zero_reference(t: float) -> tuple[float, float, float]:
@@ -204,9 +209,9 @@ class CEIC:
         self.bem_rates = bool(bem_rates)
         self.solver = BEMSolver(robot, tol=bem_tol)
         self._data = robot.model.createData()
-        self._T_top = np.ascontiguousarray(robot._T[-1])
-        self._kp = np.array(gains.kp)
-        self._kd = np.array(gains.kd)
+        self._kp = list(gains.kp)
+        self._kd = list(gains.kd)
+        self._T_top = robot._T[-1].copy()
 
     def reset(self) -> None:
         """Forget the BEM warm starts (call before a new simulation)."""
@@ -219,38 +224,51 @@ class CEIC:
         xs[0], xs[self.robot.nq] = ref[0], ref[1]
         return xs
 
-    def _reference(self, t: float) -> np.ndarray:
-        ref = np.asarray(self.reference(t), dtype=float)
+    def _reference(self, t: float) -> tuple[float, float, float]:
+        ref = self.reference(t)
+        if type(ref) is tuple and len(ref) == 3 and all(isinstance(e, float) for e in ref) \
+                and math.isfinite(ref[0] + ref[1] + ref[2]):
+            return ref  # the common case, without the array checks below
+        ref = np.asarray(ref, dtype=float)
         if ref.shape != (3,) or not np.all(np.isfinite(ref)):
             raise ControlError(f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}")
-        return ref
+        return tuple(ref.tolist())
+
+    def _state(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """``x`` as a finite float64 vector of shape (nx,) (``as_vector``, fast for such arrays)."""
+        if type(x) is np.ndarray and x.shape == (self.robot.nx,) and x.dtype == np.float64 \
+                and math.isfinite(sum(x.tolist())):  # a NaN or inf entry makes the sum non-finite
+            return x
+        return as_vector("x", x, self.robot.nx)
 
     def _cascade(self, t: float, x: np.ndarray, record: bool):
+        """Levels 0 .. n on plain floats: ``(tau, w, r, rd, bem)``, lists except ``bem`` (None unless ``record``)."""
         nq = self.robot.nq
         q, v = x[:nq], x[nq:]
+        ql, vl = q.tolist(), v.tolist()
         kp, kd = self._kp, self._kd
         xd, xd_dot, xd_ddot = self._reference(t)
-        w = np.empty(nq)
-        r = np.empty(nq)
-        rd = np.zeros(nq)
+        w = [0.0] * nq
+        r = [0.0] * nq
+        rd = [0.0] * nq
         r[0], rd[0] = xd, xd_dot
-        w[0] = xd_ddot + kd[0] * (xd_dot - v[0]) + kp[0] * (xd - q[0])
+        w[0] = xd_ddot + kd[0] * (xd_dot - vl[0]) + kp[0] * (xd - ql[0])
         bem = np.full((nq - 1, nq - 1), np.nan) if record else None
         S = self.solver
         for i in range(nq - 1):
             if i == 0:
-                r[1] = S._first_angle(q, w[0])
+                r[1] = S._first_angle(ql, w[0])
                 if record:
                     bem[0] = S.closed_form(q, v, w[0]).q_u
             else:
                 y = S._solve_y(i, q, v, w[i])[0]
                 r[i + 1] = y[i + 1]
                 if self.bem_rates:
-                    a_low = np.append(y[:i], w[i])
-                    rd[i + 1] = S._rate(i, y, q, v, w[i], a_low, 0.0)[i + 1]
+                    a_low = np.array(y[:i] + [w[i]])
+                    rd[i + 1] = float(S._rate(i, np.array(y), q, v, w[i], a_low, 0.0)[i + 1])
                 if record:
                     bem[i, i:] = y[i + 1:]
-            w[i + 1] = kd[i + 1] * (rd[i + 1] - v[i + 1]) + kp[i + 1] * (r[i + 1] - q[i + 1])
+            w[i + 1] = kd[i + 1] * (rd[i + 1] - vl[i + 1]) + kp[i + 1] * (r[i + 1] - ql[i + 1])
         tau = self._top_force(q, v, w[-1])
         return tau, w, r, rd, bem
 
@@ -262,19 +280,19 @@ class CEIC:
         the same first component in URDF coordinates.
         """
         rob = self.robot
-        qr, vr = rob._pin_q(q), rob._Tinv @ v
-        a_free = pin.aba(rob.model, self._data, qr, vr, -(rob._D_rel @ vr))
+        qr, vr = rob._pin_q(q), rob._Tinv.dot(v)
+        a_free = pin.aba(rob.model, self._data, qr, vr, rob._negd * vr)  # D_rel is diagonal
         Minv = pin.computeMinverse(rob.model, self._data, qr)
-        b = float(self._T_top @ Minv[0])
+        b = float(self._T_top.dot(Minv[0]))
         if abs(b) < 1e-12:
             raise ControlError(f"the cart force does not act on the top link at q = {q} (B^(n) = {b:.3g})")
-        return float((w_top - self._T_top @ a_free) / b)
+        return (w_top - float(self._T_top.dot(a_free))) / b
 
     def step(self, t: float, x: Sequence[float] | np.ndarray) -> CEICStep:
         """Evaluate the cascade at ``(t, x)`` and return all intermediate quantities."""
         x = as_vector("x", x, self.robot.nx)
         tau, w, r, rd, bem = self._cascade(as_scalar("t", t), x, True)
-        return CEICStep(tau, w, r, rd, bem)
+        return CEICStep(tau, np.array(w), np.array(r), np.array(rd), bem)
 
     def trace(self, t: Sequence[float] | np.ndarray, X: Sequence[float] | np.ndarray) -> CEICTrace:
         """Re-evaluate the cascade along a recorded trajectory (e.g. a simulation result).
@@ -304,12 +322,11 @@ class CEIC:
 
     def force(self, t: float, x: Sequence[float] | np.ndarray) -> float:
         """Cart force [N] at time ``t`` [s] in the state ``x`` (shape (nx,))."""
-        x = as_vector("x", x, self.robot.nx)
-        return self._cascade(float(t), x, False)[0]
+        return self._cascade(float(t), self._state(x), False)[0]
 
     def acceleration(self, t: float, x: Sequence[float] | np.ndarray) -> float:
         """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model."""
-        x = as_vector("x", x, self.robot.nx)
+        x = self._state(x)
         nq = self.robot.nq
         tau = self._cascade(float(t), x, False)[0]
         return float(self.robot.forward_dynamics(x[:nq], x[nq:], tau)[0])
