@@ -379,6 +379,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
             raise SimulationError(f"seed must be None or a non-negative integer, got {seed!r:.80}")
     rng = np.random.default_rng(seed)
     kicks = _impulses(impulses, nq, t0, t_end)
+    n_kicks = len(kicks)
     ref_fn = getattr(controller, "reference_state", None)
     ref_fn = ref_fn if callable(ref_fn) else None
     refs_fn = getattr(controller, "reference_states", None)
@@ -386,6 +387,8 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
 
     prm = plant.parameters
     lim = (prm.f_max if input == "force" else prm.u_max) if limits else math.inf
+    x_max = prm.x_max if limits else math.inf
+    v_max = prm.v_max if limits else math.inf
     ker = _Kernels(plant)
     acc_force, acc_acc = ker.acc_force, ker.acc_acc
 
@@ -420,8 +423,8 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         vmax = max(map(abs, vals[nq:]))
         if vmax > runaway_speed:
             return SimulationEvent(t, "runaway", f"velocity {vmax:.3g} > {runaway_speed:.3g}")
-        if limits and abs(vals[0]) > prm.x_max:
-            return SimulationEvent(t, "track_end", f"|x_c| = {abs(vals[0]):.4g} m > x_max = {prm.x_max:.4g} m")
+        if abs(vals[0]) > x_max:
+            return SimulationEvent(t, "track_end", f"|x_c| = {abs(vals[0]):.4g} m > x_max = {x_max:.4g} m")
         return None
 
     # accelerations at an RK4 stage: the held command, or (rate=None) the controller at that stage
@@ -447,7 +450,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
 
     q, v = ker.to_rel(x)
     # impulses at the very start act before the first sample
-    while k_kick < len(kicks) and kicks[k_kick][0] <= t0:
+    while k_kick < n_kicks and kicks[k_kick][0] <= t0:
         v = ker.velocity_jump(q, v, kicks[k_kick][1])
         events.append(SimulationEvent(t0, "impulse", f"p = {np.round(kicks[k_kick][1], 6).tolist()}"))
         k_kick += 1
@@ -477,14 +480,14 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         if sat and not was_saturated:
             events.append(SimulationEvent(t, "saturation", f"command clipped to +-{lim:.4g}"))
         was_saturated = sat
-        if limits and not speed_flagged and abs(x[nq]) > prm.v_max:
-            events.append(SimulationEvent(t, "speed_limit", f"|x_c'| = {abs(x[nq]):.4g} > v_max = {prm.v_max:.4g}"))
+        if not speed_flagged and abs(x.item(nq)) > v_max:
+            events.append(SimulationEvent(t, "speed_limit", f"|x_c'| = {abs(x[nq]):.4g} > v_max = {v_max:.4g}"))
             speed_flagged = True
         if k >= n_int:
             break
         tb = t0 + (k + 1) * h_hold if k + 1 < n_int else t_end
         ta, qa, va, a1 = t, q, v, (None if continuous else a_now)
-        while k_kick < len(kicks) and kicks[k_kick][0] <= tb:
+        while k_kick < n_kicks and kicks[k_kick][0] <= tb:
             ti, p = kicks[k_kick]
             if ti > ta:
                 qa, va = integrate(ta, ti, qa, va, sub, a1)
