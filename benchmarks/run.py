@@ -269,6 +269,18 @@ def sequence_design(robot: CartPendulum, repeat: int) -> tuple[dict[str, Any], A
 
 
 # ---------------------------------------------------------------------------- 4./5. closed loop
+def _aba_yardstick(robot: CartPendulum) -> float:
+    """Seconds per raw ``pin.aba`` call now (min of 5 blocks): the machine's speed at this moment.
+
+    The shared machine's speed drifts by up to 50 % over tens of seconds; a step's cost
+    in raw ABA calls, timed right next to the run, does not.
+    """
+    rng = np.random.default_rng(1)
+    qr, vr, tr = rng.uniform(-1, 1, robot.nq), rng.uniform(-1, 1, robot.nq), rng.uniform(-1, 1, robot.nq)
+    model, data, aba = robot.model, robot.data, pin.aba
+    return min(_block(lambda: aba(model, data, qr, vr, tr, WORLD), 2000) for _ in range(5))
+
+
 def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: bool) -> dict[str, Any]:
     orbit = seq.phases[2].maneuver if seq.phases[2].maneuver.periodic else periodic_orbit(robot)
     lqr = tvlqr(robot, orbit)
@@ -288,10 +300,14 @@ def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: boo
     rtf: dict[str, Any] = {}
     recorded: dict[str, Any] = {}
     for name, (fn, simulated) in runs.items():
+        aba_s = _aba_yardstick(robot)
         times, res = repeated(fn, repeat)
+        aba_s = min(aba_s, _aba_yardstick(robot))
         recorded[name] = res
+        step_s = statistics.median(times) / (res.t.size - 1)
         rtf[name] = {"simulated_s": simulated, "median_wall_s": statistics.median(times),
-                     "real_time_factor": simulated / statistics.median(times), "success": bool(res.success)}
+                     "real_time_factor": simulated / statistics.median(times), "success": bool(res.success),
+                     "us_per_step": step_s * 1e6, "raw_aba_us": aba_s * 1e6, "step_in_raw_aba_calls": step_s / aba_s}
     # step latency: replay the recorded closed-loop states in order (a CEIC warm-starts its BEM
     # Newton solves from the previous step, so repeating one state would flatter it)
     latency: dict[str, Any] = {}
@@ -363,6 +379,8 @@ def _table(results: dict[str, Any]) -> str:
     for k, r in c["real_time_factor"].items():
         lines.append(f"   {k:<40} {r['simulated_s']:7.2f} s simulated in {r['median_wall_s']:6.3f} s: "
                      f"{r['real_time_factor']:6.1f}x real time  (success {r['success']})")
+        lines.append(f"   {'':<40} {r['us_per_step']:7.1f} us per 1 ms step = {r['step_in_raw_aba_calls']:5.1f} raw "
+                     f"pin.aba calls (one took {r['raw_aba_us']:.2f} us next to this run)")
     lines.append("")
     lines.append("5. Controller step latency, replaying the states of the runs above in order "
                  "(1 kHz budget: 1000 us per step on one core)")
