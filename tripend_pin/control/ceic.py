@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 from scipy import linalg
 
-from .._validate import as_scalar, as_vector
+from .._validate import as_scalar, as_vector, fast_vector
 from ..errors import ControlError, ShapeError
 from ..model import CartPendulum
 from .bem import BEMSolver
@@ -234,13 +234,6 @@ class CEIC:
             raise ControlError(f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}")
         return tuple(ref.tolist())
 
-    def _state(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
-        """``x`` as a finite float64 vector of shape (nx,) (``as_vector``, fast for such arrays)."""
-        if type(x) is np.ndarray and x.shape == (self.robot.nx,) and x.dtype == np.float64 \
-                and math.isfinite(sum(x.tolist())):  # a NaN or inf entry makes the sum non-finite
-            return x
-        return as_vector("x", x, self.robot.nx)
-
     def _cascade(self, t: float, x: np.ndarray, record: bool):
         """Levels 0 .. n on plain floats: ``(tau, w, r, rd, bem)``, lists except ``bem`` (None unless ``record``)."""
         nq = self.robot.nq
@@ -322,11 +315,11 @@ class CEIC:
 
     def force(self, t: float, x: Sequence[float] | np.ndarray) -> float:
         """Cart force [N] at time ``t`` [s] in the state ``x`` (shape (nx,))."""
-        return self._cascade(float(t), self._state(x), False)[0]
+        return self._cascade(float(t), fast_vector("x", x, self.robot.nx), False)[0]
 
     def acceleration(self, t: float, x: Sequence[float] | np.ndarray) -> float:
         """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model."""
-        x = self._state(x)
+        x = fast_vector("x", x, self.robot.nx)
         nq = self.robot.nq
         tau = self._cascade(float(t), x, False)[0]
         return float(self.robot.forward_dynamics(x[:nq], x[nq:], tau)[0])
