@@ -365,16 +365,23 @@ class CartPendulum:
         return float(kin + pot)
 
     # ------------------------------------------------------------------ cart-acceleration input
-    def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float) -> np.ndarray:
-        """Link accelerations (relative coordinates) for cart acceleration ``u`` (no validation).
+    def _affine_in_force(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray,
+                         u: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(a(0), M^-1 e_0, f)`` in URDF coordinates: the cart force ``f`` that gives cart acceleration ``u``.
 
-        The accelerations are affine in the cart force ``f``: ``a(f) = a(0) + f M^-1 e_0``,
-        so ``f = (u - a_0(0)) / (M^-1)_00`` and no linear system is solved.
+        ``tr`` are the other generalised forces (``-D vr``, plus disturbances).  The
+        accelerations are affine in the cart force, ``a(f) = a(0) + f M^-1 e_0``, so
+        ``f = (u - a_0(0)) / (M^-1)_00``: one ABA pass, the first row of ``M^-1`` (the
+        first column: it is symmetric) from that pass, and no linear solve.
         """
-        model, data = self.model, self.data
-        a = _aba(model, data, qr, vr, vr * self._negd, _WORLD)
-        m0 = _minv(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
-        return a[1:] + ((u - a.item(0)) / m0.item(0)) * m0[1:]
+        a = _aba(self.model, self.data, qr, vr, tr, _WORLD)
+        m0 = _minv(self.model, self.data)[0]
+        return a, m0, (u - a.item(0)) / m0.item(0)
+
+    def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float) -> np.ndarray:
+        """Link accelerations (relative coordinates) for cart acceleration ``u`` (no validation)."""
+        a, m0, f = self._affine_in_force(qr, vr, vr * self._negd, u)
+        return a[1:] + f * m0[1:]
 
     def _internal_batch(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray, derivatives: bool):
         """Link accelerations (and their Jacobians) at m points, absolute coordinates (no validation).
@@ -434,26 +441,23 @@ class CartPendulum:
 
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
-        n, model, data = self.n_links, self.model, self.data
+        n = self.n_links
         Teq, yq, qr, off, Tev, yv, vr, tr = self._ebuf
         _rel("eta", eta, n, Teq, yq, off)
         _rel("eta_dot", eta_dot, n, Tev, yv, None)  # also tr = -D v_rel
-        u = _num("u", u)
-        a = _aba(model, data, qr, vr, tr, _WORLD)
-        m0 = _minv(model, data)[0]  # a(f) = a(0) + f M^-1 e_0 realises a_0 = u for f = (u - a_0(0)) / (M^-1)_00
-        return self._LP0.dot(a + ((u - a.item(0)) / m0.item(0)) * m0)  # [0 | L] drops the cart entry
+        a, m0, f = self._affine_in_force(qr, vr, tr, _num("u", u))
+        return self._LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
 
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
-        nq, model, data = self.nq, self.model, self.data
+        nq = self.nq
         Tx, y, qr, vr, tr, off = self._xbuf
         _rel("x", x, self.nx, Tx, y, off)
         u = _num("u", u)
-        a = _aba(model, data, qr, vr, tr, _WORLD)
-        m0 = _minv(model, data)[0]  # a(f) = a(0) + f M^-1 e_0 realises a_0 = u for f = (u - a_0(0)) / (M^-1)_00
+        a, m0, f = self._affine_in_force(qr, vr, tr, u)
         out = np.empty(self.nx)
         self._T.dot(vr, out[:nq])
-        self._T.dot(a + ((u - a.item(0)) / m0.item(0)) * m0, out[nq:])
+        self._T.dot(a + f * m0, out[nq:])
         out[nq] = u  # exact (the cart row of T is e_0)
         return out
 
@@ -471,11 +475,9 @@ class CartPendulum:
         model, data = self.model, self.data
         Tx, y, qr, vr, tr, off = self._xbuf
         _rel("x", x, self.nx, Tx, y, off)
-        u = _num("u", u)
-        a0 = _aba(model, data, qr, vr, tr, _WORLD).item(0)
-        m0 = _minv(model, data)[0]  # first row of M^-1 (= first column), from the ABA pass
+        _, m0, f = self._affine_in_force(qr, vr, tr, _num("u", u))
         m00 = m0.item(0)
-        tr[0] = tr.item(0) + (u - a0) / m00
+        tr[0] = tr.item(0) + f
         G, G_top, P_left, P_col, w, w_flat = self._lin
         np.concatenate(_abad(model, data, qr, vr, tr), 1).dot(self._right_all, G_top)
         np.divide(m0, m00, w_flat)
@@ -494,12 +496,10 @@ class CartPendulum:
         """
         model, data, LP0 = self.model, self.data, self._LP0
         tr = vr * self._negd
-        a = pin.aba(model, data, qr, vr, tr, _WORLD)
-        m0 = pin.computeMinverse(model, data)[0]
-        du = u - a[0]
-        w = m0 / m0[0]
-        acc = LP0.dot(a + du * w)  # [0 | L] drops the cart entry
-        tr[0] += du / m0[0]
+        a, m0, f = self._affine_in_force(qr, vr, tr, u)
+        w = m0 / m0.item(0)
+        acc = LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
+        tr[0] += f
         # [dq | dv - M^-1 D] right  =  [dq | dv | M^-1] [right; -D right_v]  (damping folded into one product)
         G = np.concatenate(pin.computeABADerivatives(model, data, qr, vr, tr), axis=1).dot(right)
         Lw = LP0.dot(w)  # = L c, c = w[1:]
@@ -577,13 +577,8 @@ class CartPendulum:
         return self._cart_force_rel(qr, vr, tr, _num("u", u))
 
     def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray, u: float) -> float:
-        """Cart force for cart acceleration ``u`` in URDF coordinates, ``tr = -D vr`` (no validation).
-
-        The cart acceleration is affine in the cart force, ``a0(f) = a0(0) + f (M^-1)_00``;
-        ``M^-1`` comes from the same ABA pass.
-        """
-        a0 = _aba(self.model, self.data, qr, vr, tr, _WORLD).item(0)
-        return (u - a0) / _minv(self.model, self.data).item(0)
+        """Cart force for cart acceleration ``u`` in URDF coordinates, ``tr = -D vr`` (no validation)."""
+        return self._affine_in_force(qr, vr, tr, u)[2]
 
     def _cart_force_fast(self, x: np.ndarray, u: float) -> float:
         """:meth:`cart_force` without validation (``x`` a float array of shape (nx,))."""

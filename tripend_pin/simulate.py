@@ -192,6 +192,7 @@ class _Kernels:
         self.phi = plant._phi
         self.phi_zero = plant._phi_zero
         self.negd = plant._negd  # D is diagonal: -D v = negd * v (same floats, no matrix product)
+        self.affine = plant._affine_in_force
 
     def to_rel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,)."""
@@ -219,18 +220,15 @@ class _Kernels:
     def acc_acc(self, q: np.ndarray, v: np.ndarray, u: float, ext: np.ndarray | None) -> tuple[np.ndarray, float]:
         """Relative accelerations for cart acceleration ``u`` and the cart force that produces it.
 
-        The accelerations are affine in the cart force, ``a(tau) = a(0) + tau M^-1 e_0``;
-        ``M^-1`` comes from the same ABA pass.
+        The accelerations are affine in the cart force (``CartPendulum._affine_in_force``).
         """
         tr = v * self.negd
         if ext is not None:
             tr += ext
-        a = pin.aba(self.model, self.data, q, v, tr, _WORLD)
-        m0 = pin.computeMinverse(self.model, self.data)[0]  # first row = first column of M^-1
-        tau = (u - a[0]) / m0[0]
+        a, m0, tau = self.affine(q, v, tr, u)
         a += tau * m0
         a[0] = u
-        return a, float(tau)
+        return a, tau
 
     def velocity_jump(self, q: np.ndarray, v: np.ndarray, p_abs: np.ndarray) -> np.ndarray:
         """Relative velocity after a generalised impulse ``p_abs`` (absolute coordinates): ``v + M^-1 p``."""
