@@ -31,7 +31,6 @@ import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -43,6 +42,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from tripend_pin import CartPendulum  # noqa: E402
+from tripend_pin._io import atomic_write_text  # noqa: E402
 from tripend_pin.closed_loop import run_sequence, stabilize  # noqa: E402
 from tripend_pin.control.ceic import CEIC  # noqa: E402
 from tripend_pin.control.lqr import tvlqr  # noqa: E402
@@ -390,15 +390,7 @@ def _table(results: dict[str, Any]) -> str:
 
 
 def _write_json(path: Path, obj: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(obj, fh, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, json.dumps(obj, indent=2))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -58,9 +58,9 @@ def _impulse(text: str) -> tuple[float, list[float]]:
 
 
 def _json_write(path: Path, data: Any) -> None:
-    from ._io import atomic_write_bytes
+    from ._io import atomic_write_text
 
-    atomic_write_bytes(path, (json.dumps(data, indent=2, default=_jsonable) + "\n").encode("utf-8"))
+    atomic_write_text(path, json.dumps(data, indent=2, default=_jsonable) + "\n")
 
 
 def _jsonable(value: Any) -> Any:

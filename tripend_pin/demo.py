@@ -93,9 +93,9 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         "timings": {"design": t1 - t0, "design_per_phase": design_times, "riccati": t2 - t1, "simulation": t3 - t2,
                     "real_time_factor": seq.duration / (t3 - t2)},
     }
-    from ._io import atomic_write_bytes
+    from ._io import atomic_write_text
 
-    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     written = [out / "full_sequence.npz", out / "closed_loop.npz", out / "summary.json"]
     if figures:
         from .figures import trajectory as ft

@@ -19,9 +19,9 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
 from ._validate import as_array, as_scalar, as_vector
-from .errors import ArgumentError, DesignError
+from .errors import DesignError
 from .maneuver import Maneuver
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .series import CartSeries
 
 __all__ = ["design", "Maneuver"]
@@ -304,8 +304,7 @@ def design(
     DesignError
         If the BVP does not converge (``.result`` holds the unconverged manoeuvre).
     """
-    if not isinstance(robot, CartPendulum):
-        raise ArgumentError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    check_robot(robot)
     n = robot.n_links
     T = as_scalar("duration", duration)
     if not T > 0:

@@ -276,19 +276,32 @@ class CartPendulum:
             return self._TinvT @ x
         raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
 
-    def _qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel)``: views into work arrays, valid until the next call."""
-        (Tq, yq, qr, phi), (Tv, yv, vr, _) = self._qbuf, self._vbuf
-        _rel("q", q, self.nq, Tq, yq, phi)
-        _rel("v", v, self.nq, Tv, yv, None)
-        return qr, vr
+    # validated maps to URDF coordinates; they return views into the work arrays, valid until the next call
+    def _map_q(self, q: Any) -> np.ndarray:
+        """``q_rel`` of positions ``q``."""
+        Tq, y, qr, phi = self._qbuf
+        _rel("q", q, self.nq, Tq, y, phi)
+        return qr
+
+    def _map_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_rel, v_rel, -D v_rel)`` of positions ``q`` and velocities ``v``."""
+        Tv, y, vr, tr = self._vbuf
+        qr = self._map_q(q)
+        _rel("v", v, self.nq, Tv, y, None)
+        return qr, vr, tr
+
+    def _map_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_rel, v_rel, -D v_rel)`` of a state ``x``."""
+        Tx, y, qr, vr, tr, off = self._xbuf
+        _rel("x", x, self.nx, Tx, y, off)
+        return qr, vr, tr
 
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
         nq = self.nq
         Tq, y, qr, phi = self._qbuf
-        if phi is not None:  # _rel("q", q, nq, *self._qbuf), inlined
+        if phi is not None:  # self._map_q(q) inlined: the call costs 0.06 us of the 0.52 us crba budget
             q = _vec("q", q, nq) - phi
         try:
             Tq.dot(q, y)
@@ -307,13 +320,12 @@ class CartPendulum:
 
         ``dM/dt - 2 C`` is skew-symmetric and ``C v`` is the velocity-product term.
         """
-        qr, vr = self._qv(q, v)
+        qr, vr, _ = self._map_qv(q, v)
         return self._TinvT @ pin.computeCoriolisMatrix(self.model, self.data, qr, vr) @ self._Tinv
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        Tq, y, qr, phi = self._qbuf
-        _rel("q", q, self.nq, Tq, y, phi)
+        qr = self._map_q(q)
         return self._TinvT.dot(pin.computeGeneralizedGravity(self.model, self.data, qr))
 
     def damping_matrix(self) -> np.ndarray:
@@ -322,7 +334,7 @@ class CartPendulum:
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
-        qr, vr = self._qv(q, v)
+        qr, vr, _ = self._map_qv(q, v)
         return self._TinvT.dot(pin.nonLinearEffects(self.model, self.data, qr, vr) - self._negd * vr)
 
     def forward_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray, tau: float,
@@ -338,9 +350,7 @@ class CartPendulum:
             Additional generalised forces in absolute coordinates (disturbances).
         """
         nq = self.nq
-        (Tq, yq, qr, phi), (Tv, yv, vr, tr) = self._qbuf, self._vbuf
-        _rel("q", q, nq, Tq, yq, phi)
-        _rel("v", v, nq, Tv, yv, None)  # also tr = -D v_rel
+        qr, vr, tr = self._map_qv(q, v)
         tr[0] = tr.item(0) + _num("tau", tau)
         if tau_ext is not None:
             tr += self._TT.dot(_vec("tau_ext", tau_ext, nq))
@@ -353,13 +363,13 @@ class CartPendulum:
         The first component is the cart force; the others are the joint
         torques that would be needed (zero along a feasible motion).
         """
-        qr, vr = self._qv(q, v)
+        qr, vr, _ = self._map_qv(q, v)
         ar = self._Tinv.dot(_vec("a", a, self.nq))
         return self._TinvT.dot(pin.rnea(self.model, self.data, qr, vr, ar) - self._negd * vr)
 
     def energy(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential, zero height at the cart axis) [J]."""
-        qr, vr = self._qv(q, v)
+        qr, vr, _ = self._map_qv(q, v)
         kin = pin.computeKineticEnergy(self.model, self.data, qr, vr)
         pot = pin.computePotentialEnergy(self.model, self.data, qr)
         return float(kin + pot)
@@ -451,8 +461,7 @@ class CartPendulum:
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
         nq = self.nq
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, self.nx, Tx, y, off)
+        qr, vr, tr = self._map_x(x)
         u = _num("u", u)
         a, m0, f = self._affine_in_force(qr, vr, tr, u)
         out = np.empty(self.nx)
@@ -473,8 +482,7 @@ class CartPendulum:
         # the link rows of A are L (G - w G_0)[1:] = P G, P = [-L w[1:] | L], and B = [0; T w]; A is the
         # one product [[0, I], [0, 0], [P, 0]] [G; 0 I] of two work arrays (rank-one elimination of the cart row).
         model, data = self.model, self.data
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, self.nx, Tx, y, off)
+        qr, vr, tr = self._map_x(x)
         _, m0, f = self._affine_in_force(qr, vr, tr, _num("u", u))
         m00 = m0.item(0)
         tr[0] = tr.item(0) + f
@@ -541,8 +549,7 @@ class CartPendulum:
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
         nq = self.nq
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, self.nx, Tx, y, off)
+        qr, vr, tr = self._map_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         out = np.empty(self.nx)
         self._T.dot(vr, out[:nq])
@@ -558,8 +565,7 @@ class CartPendulum:
         B : ndarray, shape (nx, 1)
         """
         nq, nx = self.nq, self.nx
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, nx, Tx, y, off)
+        qr, vr, tr = self._map_x(x)
         tau = _num("tau", tau)
         tr[0] = tr.item(0) + tau
         # [dq | dv | M^-1] (Pinocchio's binding returns M^-1 symmetrised); G = d a_rel / d x with damping folded in
@@ -572,8 +578,7 @@ class CartPendulum:
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, self.nx, Tx, y, off)
+        qr, vr, tr = self._map_x(x)
         return self._cart_force_rel(qr, vr, tr, _num("u", u))
 
     def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray, u: float) -> float:
@@ -617,3 +622,10 @@ class CartPendulum:
         if X.ndim != 2:
             raise ShapeError(f"{name} must have shape (N, {self.nx}), got shape {X.shape}")
         return as_array(name, X, (X.shape[0], self.nx))
+
+
+def check_robot(value: Any, name: str = "robot", *, error: type[Exception] = ArgumentError) -> CartPendulum:
+    """``value`` if it is a :class:`CartPendulum`, else ``error`` naming the argument and the type given."""
+    if not isinstance(value, CartPendulum):
+        raise error(f"{name} must be a CartPendulum, got {type(value).__name__}")
+    return value

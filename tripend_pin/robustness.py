@@ -64,7 +64,7 @@ from tqdm.auto import tqdm
 
 from ._validate import as_count, as_scalar, positive
 from .errors import ParameterError, TripendError
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .parameters import Parameters
 from .robustness_results import FORMAT, FORMAT_VERSION, ImpulseLimit, PlantOutcome, RobustnessStudy, SigmaSummary, load
 
@@ -371,8 +371,7 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
         raise ParameterError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     if robot is None:
         robot = CartPendulum.default()
-    if not isinstance(robot, CartPendulum):
-        raise ParameterError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    check_robot(robot, error=ParameterError)
     try:
         sig = [as_scalar("sigmas", s) for s in sigmas]
     except TypeError as exc:

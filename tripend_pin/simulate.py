@@ -56,7 +56,7 @@ import pinocchio as pin
 
 from ._validate import as_array, as_scalar, as_vector, positive
 from .errors import SimulationError
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .state import wrap_angle_error
 
 _WORLD = pin.Convention.WORLD  # the faster ABA convention, as in CartPendulum.forward_dynamics
@@ -343,8 +343,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     ShapeError, NonFiniteError
         ``x0`` or an impulse of the wrong shape.
     """
-    if not isinstance(plant, CartPendulum):
-        raise SimulationError(f"plant must be a CartPendulum, got {type(plant).__name__}")
+    check_robot(plant, "plant", error=SimulationError)
     if input not in ("force", "acceleration"):
         raise SimulationError(f"input must be 'force' or 'acceleration', got {input!r}")
     method = getattr(controller, input, None)

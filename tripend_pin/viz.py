@@ -37,7 +37,7 @@ import pinocchio as pin
 from ._io import atomic_write_text
 from ._validate import as_array, positive
 from .errors import ArgumentError, ShapeError, URDFError
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .state import split_state
 
 __all__ = ["RobotAnimation", "Replay", "animate", "write_html", "replay"]
@@ -280,8 +280,7 @@ class _Kinematics:
 
 # ---------------------------------------------------------------------------------------- scene
 def _validate(robot: CartPendulum, t: Any, X: Any, force: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    if not isinstance(robot, CartPendulum):
-        raise ArgumentError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    check_robot(robot)
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 1:
         raise ShapeError(f"t must have shape (N,) with N >= 1, got shape {t.shape}")

@@ -42,7 +42,7 @@ from scipy import optimize
 
 from .._validate import as_scalar, as_vector, positive
 from ..errors import ArgumentError, ControlError
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 
 __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
 
@@ -145,8 +145,7 @@ class BEMSolver:
     """
 
     def __init__(self, robot: CartPendulum, tol: float = 1e-10, max_iter: int = 12) -> None:
-        if not isinstance(robot, CartPendulum):
-            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        check_robot(robot, error=ControlError)
         self.robot = robot
         self.tol = positive("tol", tol)
         self.max_iter = int(max_iter)

@@ -38,7 +38,7 @@ from scipy import linalg
 
 from .._validate import as_scalar, as_vector, fast_vector
 from ..errors import ControlError, ShapeError
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 from .bem import BEMSolver
 
 __all__ = ["CEIC", "CEICGains", "CEICStep", "CEICTrace", "GainTuning", "DEFAULT_GAINS", "default_reference",
@@ -190,8 +190,7 @@ class CEIC:
 
     def __init__(self, robot: CartPendulum, reference: Reference | None = None, gains: CEICGains | None = None,
                  *, bem_rates: bool = False, bem_tol: float = 1e-10) -> None:
-        if not isinstance(robot, CartPendulum):
-            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        check_robot(robot, error=ControlError)
         self.robot = robot
         if reference is not None and not callable(reference):
             raise ControlError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")

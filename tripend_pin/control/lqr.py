@@ -24,7 +24,7 @@ from scipy.interpolate import CubicSpline
 
 from .._validate import as_array, as_count, as_scalar, as_vector, fast_vector as _vec, positive
 from ..errors import ControlError, NonFiniteError
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 from ..state import wrap_angle_error
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 
@@ -189,8 +189,7 @@ class BalancingLQR:
 
     def __init__(self, robot: CartPendulum, Q: Any = None, R: Any = None,
                  reference: Callable[[float], tuple[float, float, float]] | None = None) -> None:
-        if not isinstance(robot, CartPendulum):
-            raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+        check_robot(robot, error=ControlError)
         if reference is not None and not callable(reference):
             raise ControlError("reference must be a callable t -> (x_d, xdot_d, xddot_d)")
         self.robot = robot
@@ -496,8 +495,7 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
     ShapeError
         The manoeuvre returned arrays of the wrong shape.
     """
-    if not isinstance(robot, CartPendulum):
-        raise ControlError(f"robot must be a CartPendulum, got {type(robot).__name__}")
+    check_robot(robot, error=ControlError)
     for attr in ("duration", "states", "controls"):
         if not hasattr(maneuver, attr):
             raise ControlError(f"maneuver must have .{attr} (got {type(maneuver).__name__})")
