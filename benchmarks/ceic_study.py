@@ -69,7 +69,7 @@ def study_run() -> None:
 
 
 def study_lqr() -> None:
-    from tripend_pin.control.lqr import BalancingLQR
+    from tripend_pin.control.tvlqr import BalancingLQR
 
     robot = CartPendulum.default()
     lqr = BalancingLQR(robot, reference=default_reference)

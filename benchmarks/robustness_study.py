@@ -41,7 +41,7 @@ def one_at_a_time(steps=(-0.05, -0.02, -0.01, 0.01, 0.02, 0.05)) -> str:
 
     from tripend_pin import CartPendulum
     from tripend_pin.control import tvlqr
-    from tripend_pin.maneuvers import periodic_orbit
+    from tripend_pin.design.catalog import periodic_orbit
     from tripend_pin.simulate import simulate
 
     robot = CartPendulum.default()

@@ -45,8 +45,9 @@ from tripend_pin import CartPendulum  # noqa: E402
 from tripend_pin._io import atomic_write_text  # noqa: E402
 from tripend_pin.closed_loop import run_sequence, stabilize  # noqa: E402
 from tripend_pin.control.ceic import CEIC  # noqa: E402
-from tripend_pin.control.lqr import tvlqr  # noqa: E402
-from tripend_pin.maneuvers import full_sequence, periodic_orbit  # noqa: E402
+from tripend_pin.control.tvlqr import tvlqr  # noqa: E402
+from tripend_pin.design.catalog import periodic_orbit  # noqa: E402
+from tripend_pin.design.sequence import full_sequence
 from tripend_pin.simulate import simulate  # noqa: E402
 
 import drake_peer  # noqa: E402
@@ -216,16 +217,16 @@ def per_call(robot: CartPendulum, repeat: int, target: float) -> dict[str, Any]:
 def bvp_jacobian(robot: CartPendulum, repeat: int) -> dict[str, Any]:
     from scipy.integrate import solve_bvp
 
-    from tripend_pin.design import _initial_mesh, _Problem
-    from tripend_pin.maneuvers import default_rates, default_turns
-    from tripend_pin.series import CartSeries
+    from tripend_pin.design.bvp import BVPProblem, initial_mesh
+    from tripend_pin.design.catalog import default_rates, default_turns
+    from tripend_pin.design.series import CartSeries
 
     n, T = robot.n_links, 1.096
     rates = default_rates(n)
     ya = np.concatenate([np.zeros(n), rates])
     yb = np.concatenate([2 * np.pi * default_turns(n), rates])
-    prob = _Problem(robot, CartSeries("sine", T, 2 * n), ya, yb)
-    t0, y0 = _initial_mesh(ya, yb, T, 51)
+    prob = BVPProblem(robot, CartSeries("sine", T, 2 * n), ya, yb)
+    t0, y0 = initial_mesh(ya, yb, T, 51)
     p0 = np.full(2 * n, 0.01)
     out: dict[str, Any] = {}
     for label, jac in (("analytic fun_jac", prob.fun_jac), ("finite differences (fun_jac=None)", None)):

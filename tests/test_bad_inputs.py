@@ -21,7 +21,7 @@ from tripend_pin import (ArgumentError, CartPendulum, ControlError, DesignError,
 from tripend_pin import cli, robustness, trajio
 from tripend_pin.control import BalancingLQR, tvlqr
 from tripend_pin.control.ceic import CEIC, CEICGains
-from tripend_pin.maneuvers import periodic_orbit, swing_up
+from tripend_pin.design.catalog import periodic_orbit, swing_up
 from tripend_pin.simulate import MAX_SAMPLES, simulate
 
 ADJUSTED = Parameters.preset("adjusted")
@@ -207,7 +207,7 @@ def orbit(robot):
 
 
 def test_bad_times_in_maneuvers(robot, orbit):
-    from tripend_pin.maneuvers import ManeuverSequence
+    from tripend_pin.design.sequence import ManeuverSequence
 
     sequence = ManeuverSequence([orbit, orbit])
     for obj in (orbit, sequence):

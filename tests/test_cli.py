@@ -7,7 +7,7 @@ import pytest
 
 from tripend_pin import CartPendulum, trajio
 from tripend_pin.cli import main
-from tripend_pin.maneuvers import periodic_orbit
+from tripend_pin.design.catalog import periodic_orbit
 
 
 def png_not_blank(path):

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from tripend_pin import CartPendulum, DesignError, Parameters
-from tripend_pin.design import _Problem, design
-from tripend_pin.maneuvers import periodic_orbit, swing_down, swing_up
-from tripend_pin.series import CartSeries
+from tripend_pin.design import design
+from tripend_pin.design.bvp import BVPProblem
+from tripend_pin.design.catalog import periodic_orbit, swing_down, swing_up
+from tripend_pin.design.series import CartSeries
 
 P_REPORT = np.array([-0.0138, 0.0912, 0.0258, -0.0104, -0.0127, -0.0165])
 
@@ -72,7 +73,7 @@ def test_series_boundary_conditions_and_jacobian(basis, rng):
 
 def test_bvp_jacobian_matches_finite_differences(robot, rng):
     s = CartSeries("sine", 1.096, 6)
-    prob = _Problem(robot, s, np.zeros(6), np.zeros(6))
+    prob = BVPProblem(robot, s, np.zeros(6), np.zeros(6))
     t = np.linspace(0, 1.096, 5)
     y = rng.normal(size=(6, 5))
     p = rng.normal(size=6) * 0.05

@@ -218,7 +218,7 @@ def test_care_function_residual(robot):
 # ----------------------------------------------------------------------------- the report's orbit
 @pytest.fixture(scope="module")
 def orbit_controller(robot):
-    from tripend_pin.maneuvers import periodic_orbit
+    from tripend_pin.design.catalog import periodic_orbit
 
     orbit = periodic_orbit(robot)
     assert orbit.success

@@ -10,7 +10,7 @@ import pytest
 from tripend_pin import CartPendulum, Parameters, robustness
 from tripend_pin.control import tvlqr
 from tripend_pin.control.ceic import CEIC
-from tripend_pin.maneuvers import periodic_orbit
+from tripend_pin.design.catalog import periodic_orbit
 from tripend_pin.simulate import simulate
 
 
@@ -116,12 +116,12 @@ def test_saved_files(pool_study):
 
 
 def test_wilson_interval_matches_closed_form():
-    from tripend_pin.robustness_results import _wilson
+    from tripend_pin.robustness_results import wilson_interval
 
-    lo, hi = _wilson(50, 50)
+    lo, hi = wilson_interval(50, 50)
     z = 1.959964
     assert hi == pytest.approx(1.0, abs=1e-12) and lo == pytest.approx(50 / (50 + z * z), rel=1e-9)  # p = 1
-    lo, hi = _wilson(5, 10)
+    lo, hi = wilson_interval(5, 10)
     assert lo == pytest.approx(1 - hi, abs=1e-12) and lo == pytest.approx(0.2366, abs=1e-4)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tripend_pin import DesignError
-from tripend_pin.search import search
+from tripend_pin.design.search import search
 
 P_REPORT = np.array([-0.0138, 0.0912, 0.0258, -0.0104, -0.0127, -0.0165])
 

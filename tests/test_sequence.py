@@ -7,7 +7,8 @@ import pytest
 
 from tripend_pin import CartPendulum, trajio
 from tripend_pin.closed_loop import run_sequence, stabilize
-from tripend_pin.maneuvers import ManeuverSequence, periodic_orbit
+from tripend_pin.design.catalog import periodic_orbit
+from tripend_pin.design.sequence import ManeuverSequence
 
 TRAJ = Path(__file__).resolve().parent.parent / "trajectories"
 NAMES = ["periodic", "swing_up", "swing_down", "entry", "defuse"]

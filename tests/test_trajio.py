@@ -8,7 +8,8 @@ import pytest
 
 from tripend_pin import CartPendulum, Parameters, TrajectoryFileError
 from tripend_pin import trajio
-from tripend_pin.maneuvers import ManeuverSequence, periodic_orbit
+from tripend_pin.design.catalog import periodic_orbit
+from tripend_pin.design.sequence import ManeuverSequence
 
 
 @pytest.fixture(scope="module")

@@ -85,7 +85,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- design
 def _design(robot, name: str, args: argparse.Namespace):
-    from . import maneuvers
+    from .design import catalog as maneuvers
     from .design import design
 
     d = args.duration
@@ -100,7 +100,8 @@ def _design(robot, name: str, args: argparse.Namespace):
     if name == "defuse":
         return maneuvers.defuse(robot, duration=d or 1.6)
     if name == "sequence":
-        return maneuvers.full_sequence(robot, cycles=args.cycles)
+        from .design.sequence import full_sequence
+        return full_sequence(robot, cycles=args.cycles)
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
     if missing or d is None:
         raise TripendError(f"custom design needs --duration and {', '.join('--' + m.replace('_', '-') for m in missing)}")
@@ -148,7 +149,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             raise TripendError("simulate --controller tvlqr needs a trajectory FILE (see 'tripend design')")
         from .closed_loop import run_sequence, stabilize
         from .control import tvlqr
-        from .maneuvers import ManeuverSequence
+        from .design.sequence import ManeuverSequence
 
         obj = trajio.load(args.file)
         robot = obj.robot
@@ -226,7 +227,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def plot_file(obj: Any, out: Path, name: str) -> list[Path]:
     """Write the figures of a loaded trajectory file into ``out``; returns the paths."""
     from .figures import trajectory as ft
-    from .maneuvers import ManeuverSequence
+    from .design.sequence import ManeuverSequence
 
     robot = obj.robot
     force = obj.forces(obj.t) if hasattr(obj, "forces") else obj.force

@@ -1,7 +1,7 @@
 """The complete manoeuvre sequence under feedback (report section 2.3).
 
 :func:`stabilize` builds one TV-LQR per phase of a
-:class:`~tripend_pin.maneuvers.ManeuverSequence` (consecutive cycles of the same
+:class:`~tripend_pin.design.catalog.ManeuverSequence` (consecutive cycles of the same
 periodic orbit share one periodic controller) and switches between them at the
 junctions; :func:`run_sequence` simulates the result and summarises each phase.
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 from ._validate import as_vector
 from .errors import ArgumentError
-from .control.lqr import TVLQR, tvlqr
-from .maneuvers import ManeuverSequence
+from .control.tvlqr import TVLQR, tvlqr
+from .design.sequence import ManeuverSequence
 from .model import CartPendulum
 from .simulate import SimulationResult, simulate
 from .state import wrap_angle_error

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import trajio
 from .closed_loop import run_sequence, stabilize
-from .maneuvers import full_sequence
+from .design.sequence import full_sequence
 from .model import CartPendulum
 
 __all__ = ["run_demo"]

@@ -3,7 +3,7 @@
 :func:`run` draws ``plants`` perturbed robots per relative standard deviation
 ``sigma`` and simulates the nominal controller on each of them:
 
-* ``controller="tvlqr"``: the report's periodic orbit (:func:`~tripend_pin.maneuvers.periodic_orbit`)
+* ``controller="tvlqr"``: the report's periodic orbit (:func:`~tripend_pin.design.catalog.periodic_orbit`)
   under its periodic TV-LQR (default weights), both designed on the *nominal*
   robot, for ``periods`` periods from the orbit start;
 * ``controller="ceic"``: the cascaded EIC (shipped gains) tracking
@@ -159,8 +159,8 @@ def _nominal(controller: str, urdf: str) -> tuple[CartPendulum, Any]:
         robot = CartPendulum.from_urdf_text(urdf, "robustness nominal robot")
         extra: Any = None
         if controller == "tvlqr":
-            from .control.lqr import tvlqr
-            from .maneuvers import periodic_orbit
+            from .control.tvlqr import tvlqr
+            from .design.catalog import periodic_orbit
 
             orbit = periodic_orbit(robot)
             extra = (orbit, tvlqr(robot, orbit))
@@ -450,7 +450,7 @@ def _nominal_period(robot: CartPendulum) -> float:
     """Period of :func:`periodic_orbit` with its default arguments (the design is not run here)."""
     import inspect
 
-    from .maneuvers import periodic_orbit
+    from .design.catalog import periodic_orbit
 
     return float(inspect.signature(periodic_orbit).parameters["period"].default)
 

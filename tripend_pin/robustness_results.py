@@ -162,7 +162,7 @@ class RobustnessStudy:
         for sigma in self.sigmas:
             rows = [o for o in self.outcomes if o.sigma == sigma]
             k, n = sum(o.success for o in rows), len(rows)
-            lo, hi = _wilson(k, n)
+            lo, hi = wilson_interval(k, n)
             reasons: dict[str, int] = {}
             for o in rows:
                 reasons[o.reason] = reasons.get(o.reason, 0) + 1
@@ -218,7 +218,8 @@ class RobustnessStudy:
         return self.files
 
 
-def _wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval ``(lo, hi)`` of a success rate ``k / n`` (``z = 1.96``: 95 %); NaN for ``n = 0``."""
     if n == 0:
         return math.nan, math.nan
     p = k / n

@@ -27,10 +27,10 @@ import numpy as np
 
 from ._io import atomic_write_bytes
 from .errors import ArgumentError, TrajectoryFileError, TripendError
-from .maneuver import Maneuver
-from .maneuvers import ManeuverSequence
+from .design.maneuver import Maneuver
+from .design.sequence import ManeuverSequence
 from .model import CartPendulum
-from .series import CartSeries
+from .design.series import CartSeries
 
 __all__ = ["save", "load", "SimulationRecord", "FORMAT_VERSION", "atomic_write_bytes"]
 

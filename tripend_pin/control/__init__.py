@@ -7,7 +7,7 @@ commanded cart acceleration [m/s^2].
 """
 
 from .ceic import CEIC, DEFAULT_GAINS, CEICGains, default_reference, tune_gains
-from .lqr import TVLQR, BalancingLQR, LQRSolution, default_weights, lqr, reference_weights, tvlqr
+from .tvlqr import TVLQR, BalancingLQR, LQRSolution, default_weights, lqr, reference_weights, tvlqr
 
 __all__ = ["TVLQR", "BalancingLQR", "LQRSolution", "default_weights", "lqr", "reference_weights", "tvlqr",
            "CEIC", "CEICGains", "DEFAULT_GAINS", "default_reference", "tune_gains"]

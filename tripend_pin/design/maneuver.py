@@ -9,10 +9,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from ._validate import as_scalar, as_times, as_vector
-from .model import CartPendulum
+from .._validate import as_scalar, as_times, as_vector
+from ..model import CartPendulum
 from .series import CartSeries
-from .state import join_state
+from ..state import join_state
 
 __all__ = ["Maneuver", "Feasibility", "Verification"]
 

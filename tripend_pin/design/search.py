@@ -18,9 +18,9 @@ from typing import Sequence
 
 from tqdm.auto import tqdm
 
-from ._validate import as_scalar
-from .errors import DesignError, TripendError
-from .model import CartPendulum
+from .._validate import as_scalar
+from ..errors import DesignError, TripendError
+from ..model import CartPendulum
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS"]
 
@@ -96,16 +96,16 @@ def _robot(urdf: str) -> CartPendulum:
 def _evaluate(urdf: str, kind: str, duration: float, guess: float, directions: tuple[float, ...] | None,
               verify: bool) -> Candidate:
     """Design one grid point (runs in a worker process)."""
-    from . import maneuvers
+    from . import catalog
 
     robot = _robot(urdf)
     try:
         if kind == "periodic":
-            m = maneuvers.periodic_orbit(robot, period=duration, guess=guess)
+            m = catalog.periodic_orbit(robot, period=duration, guess=guess)
         elif kind == "swing_up":
-            m = maneuvers.swing_up(robot, duration=duration, directions=directions, guess=guess)
+            m = catalog.swing_up(robot, duration=duration, directions=directions, guess=guess)
         else:
-            m = maneuvers.swing_down(robot, duration=duration, directions=directions, guess=guess)
+            m = catalog.swing_down(robot, duration=duration, directions=directions, guess=guess)
     except DesignError as exc:
         return Candidate(kind, duration, guess, directions, False, False, message=str(exc).splitlines()[0][:200])
     feas = m.feasibility()

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import as_scalar, as_vector
-from .errors import DesignError
+from .._validate import as_scalar, as_vector
+from ..errors import DesignError
 
 __all__ = ["CartSeries", "BASES"]
 

@@ -18,13 +18,13 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
-from ._validate import as_array, as_scalar, as_vector
-from .errors import DesignError
+from .._validate import as_array, as_scalar, as_vector
+from ..errors import DesignError
 from .maneuver import Maneuver
-from .model import CartPendulum, check_robot
+from ..model import CartPendulum, check_robot
 from .series import CartSeries
 
-__all__ = ["design", "Maneuver"]
+__all__ = ["design", "continuation_step", "BVPProblem", "initial_mesh"]
 
 
 def _node_terms(robot: CartPendulum, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -48,8 +48,27 @@ def _node_terms(robot: CartPendulum, y: np.ndarray, u: np.ndarray, jac: bool):
     return acc.T, dy, du.T
 
 
-class _Problem:
-    """The BVP of one design: right-hand side, Jacobians and boundary conditions."""
+class BVPProblem:
+    """The BVP of one design in :func:`scipy.integrate.solve_bvp`'s form.
+
+    The state is ``y = [eta; eta_dot]`` (shape (2n,), absolute link angles and
+    rates); the unknown parameters ``p`` are the free coefficients of ``series``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+    series : CartSeries
+        Cart-acceleration series ``u(t, p)``.
+    ya, yb : ndarray, shape (2n,)
+        Boundary states at ``t = 0`` and ``t = series.duration``.
+
+    Notes
+    -----
+    :meth:`fun` / :meth:`fun_jac` / :meth:`bc` / :meth:`bc_jac` take mesh arrays
+    (``t`` (m,), ``y`` (2n, m)); :meth:`rhs` and :meth:`flow` integrate one trajectory
+    for fixed ``p``.  The Jacobians are analytic (Pinocchio's ABA derivatives through
+    :meth:`tripend_pin.kernels.Kernels.link_accelerations`).
+    """
 
     def __init__(self, robot: CartPendulum, series: CartSeries, ya: np.ndarray, yb: np.ndarray) -> None:
         self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
@@ -132,7 +151,7 @@ class _Problem:
         return f
 
 
-def _polish(prob: _Problem, p: np.ndarray, sol, max_iter: int = 8, segment: float = 0.25) -> tuple[np.ndarray, float, int]:
+def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8, segment: float = 0.25) -> tuple[np.ndarray, float, int]:
     """Newton's method on multiple shooting (segments of about ``segment`` s); returns (p, residual, iterations).
 
     Unknowns: the states at the interior segment starts and p; the start state is
@@ -175,7 +194,7 @@ def _polish(prob: _Problem, p: np.ndarray, sol, max_iter: int = 8, segment: floa
     return p, err, it
 
 
-def _two_sided(prob: _Problem, p: np.ndarray, t_grid: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, float]:
+def _two_sided(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, float]:
     """Blend forward (from ya) and backward (from yb) integrations with a smoothstep weight."""
     T = prob.series.duration
     rhs = prob.rhs(p)
@@ -189,7 +208,8 @@ def _two_sided(prob: _Problem, p: np.ndarray, t_grid: np.ndarray, fallback: np.n
     return (1.0 - w) * yf + w * yb, float(np.max(np.abs(yf - yb)))
 
 
-def _initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+def initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Straight-line initial guess: ``nodes`` times on ``[0, T]`` (m,) and states (2n, m) from ``ya`` to ``yb``."""
     t = np.linspace(0.0, T, nodes)
     s = t / T
     return t, ya[:, None] * (1 - s) + yb[:, None] * s
@@ -206,7 +226,7 @@ def _rescaled(t: np.ndarray, y: np.ndarray, duration: float) -> tuple[np.ndarray
     return t, y
 
 
-def _continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: np.ndarray,
+def continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: np.ndarray,
                        initial: tuple[np.ndarray, np.ndarray, np.ndarray], *, tol: float, max_nodes: int,
                        nodes: int = 51, basis: str = "sine") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One BVP solve of a continuation (no polish, no dense result).
@@ -219,7 +239,7 @@ def _continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb:
     """
     t0, y0 = _rescaled(np.asarray(initial[0], float), np.asarray(initial[1], float), duration)
     series = CartSeries(basis, duration, len(initial[2]))
-    prob = _Problem(robot, series, ya, yb)
+    prob = BVPProblem(robot, series, ya, yb)
     try:
         with np.errstate(all="ignore"):
             res = solve_bvp(prob.fun, prob.bc, t0, y0, p=np.asarray(initial[2], float), fun_jac=prob.fun_jac,
@@ -331,8 +351,8 @@ def design(
     series = CartSeries(basis, T, k, *map(float, cart))
     if int(nodes) < 3:
         raise DesignError(f"nodes must be >= 3, got {nodes}")
-    prob = _Problem(robot, series, ya, yb)
-    t_mesh, y_mesh = _initial_mesh(ya, yb, T, int(nodes)) if initial is None else (t_init, y_init)
+    prob = BVPProblem(robot, series, ya, yb)
+    t_mesh, y_mesh = initial_mesh(ya, yb, T, int(nodes)) if initial is None else (t_init, y_init)
     t_start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):

@@ -1,0 +1,166 @@
+"""Manoeuvres played one after another: :class:`ManeuverSequence` and the report's complete sequence."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .._validate import as_scalar, as_times
+from ..errors import DesignError
+from ..model import CartPendulum
+from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
+from .maneuver import Maneuver
+
+__all__ = ["Phase", "ManeuverSequence", "full_sequence"]
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a :class:`ManeuverSequence`: a manoeuvre starting at ``start`` [s]."""
+
+    name: str
+    maneuver: Maneuver
+    start: float
+
+    @property
+    def end(self) -> float:
+        return self.start + self.maneuver.duration
+
+
+class ManeuverSequence:
+    """Manoeuvres played one after the other, continuous in state at every junction.
+
+    Parameters
+    ----------
+    maneuvers : sequence of Maneuver
+        Phases in order; each one's positions are shifted (multiples of 2 pi on
+        the angles) so that it starts where the previous one ended.
+    names : sequence of str, optional
+        Phase labels (default: the manoeuvres' names).
+    """
+
+    def __init__(self, maneuvers: Sequence[Maneuver], names: Sequence[str] | None = None) -> None:
+        if not maneuvers:
+            raise DesignError("a sequence needs at least one manoeuvre")
+        names = [m.name for m in maneuvers] if names is None else list(names)
+        if len(names) != len(maneuvers):
+            raise DesignError(f"got {len(names)} names for {len(maneuvers)} manoeuvres")
+        robot = maneuvers[0].robot
+        phases, t = [], 0.0
+        prev_end = None
+        for name, m in zip(names, maneuvers):
+            if m.robot.urdf_hash != robot.urdf_hash:
+                raise DesignError(f"phase {name!r} was designed for another robot")
+            if prev_end is not None:
+                start = m.state(0.0)
+                shift = np.zeros(robot.nq)
+                diff = prev_end[1:robot.nq] - start[1:robot.nq]
+                shift[1:] = TWO_PI * np.round(diff / TWO_PI)
+                m = m.with_offset(m.offset + shift)
+            phases.append(Phase(name, m, t))
+            t += m.duration
+            prev_end = m.state(m.duration)
+        self.robot = robot
+        self.phases: list[Phase] = phases
+        self.duration: float = t
+        self.boundaries = np.array([p.start for p in phases] + [t])
+
+    def phase_at(self, t: float) -> Phase:
+        """The phase active at time ``t`` (the later one at a junction)."""
+        i = int(np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, len(self.phases) - 1))
+        return self.phases[i]
+
+    def _split(self, ts: np.ndarray):
+        ts = np.clip(as_times("ts", ts), 0.0, self.duration)
+        idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.phases) - 1)
+        return ts, idx
+
+    def _per_phase(self, ts: np.ndarray, evaluate: Callable[[Maneuver, np.ndarray], np.ndarray],
+                   width: int | None) -> np.ndarray:
+        """Evaluate ``evaluate(maneuver, local_times)`` phase by phase into one array."""
+        ts, idx = self._split(ts)
+        out = np.empty((ts.size,) if width is None else (ts.size, width))
+        for i, ph in enumerate(self.phases):
+            sel = idx == i
+            if np.any(sel):
+                out[sel] = evaluate(ph.maneuver, ts[sel] - ph.start)
+        return out
+
+    def states(self, ts: np.ndarray) -> np.ndarray:
+        """Reference states, shape (len(ts), nx).
+
+        Raises
+        ------
+        ShapeError
+            ``ts`` has more than one dimension.
+        NonFiniteError
+            ``ts`` holds NaN or inf.
+        """
+        return self._per_phase(ts, Maneuver.states, self.robot.nx)
+
+    def controls(self, ts: np.ndarray) -> np.ndarray:
+        """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        return self._per_phase(ts, Maneuver.controls, None)
+
+    def state(self, t: float) -> np.ndarray:
+        """Reference state at time ``t``, shape (nx,)."""
+        return self.states(np.array([as_scalar("t", t)]))[0]
+
+    def control(self, t: float) -> float:
+        """Feedforward cart acceleration at time ``t``."""
+        return float(self.controls(np.array([as_scalar("t", t)]))[0])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Concatenated dense grids of the phases, shape (N,)."""
+        return np.concatenate([ph.start + ph.maneuver.t[(1 if i else 0):] for i, ph in enumerate(self.phases)])
+
+    @property
+    def x(self) -> np.ndarray:
+        """Reference states on :attr:`t`, shape (N, nx)."""
+        return self.states(self.t)
+
+    @property
+    def u(self) -> np.ndarray:
+        """Feedforward on :attr:`t`, shape (N,)."""
+        return self.controls(self.t)
+
+    def junction_errors(self) -> np.ndarray:
+        """Largest state mismatch at each junction, shape (n_phases - 1,)."""
+        return np.array([np.max(np.abs(a.maneuver.state(a.maneuver.duration) - b.maneuver.state(0.0)))
+                         for a, b in zip(self.phases[:-1], self.phases[1:])])
+
+    def __repr__(self) -> str:
+        names = " -> ".join(p.name for p in self.phases)
+        return f"ManeuverSequence({names}, T={self.duration:.4g} s)"
+
+
+def full_sequence(robot: CartPendulum, cycles: int = 5,
+                  progress: Callable[[str, float], None] | None = None) -> ManeuverSequence:
+    """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
+
+    Starts at the hanging rest where :func:`swing_up` starts (theta = +pi with the default
+    directions: the same pose as ``robot.hanging_state()``, -pi) and ends at the hanging rest
+    (modulo 2 pi), so that links 1 and 2 stay near 0 while upright.  The periodic orbit is
+    designed once and repeated.  ``progress(name, seconds)``
+    is called after each design.
+    """
+    if int(cycles) != cycles or cycles < 0:
+        raise DesignError(f"cycles must be a non-negative integer, got {cycles!r}")
+    made: dict[str, Maneuver] = {}
+    # the orbit first: entry and defuse are continued from it instead of designing it twice more
+    makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
+        ("periodic", lambda: periodic_orbit(robot)), ("swing_up", lambda: swing_up(robot)),
+        ("entry", lambda: entry(robot, orbit=made["periodic"])),
+        ("defuse", lambda: defuse(robot, orbit=made["periodic"])), ("swing_down", lambda: swing_down(robot)))
+    for name, maker in makers:
+        t0 = time.perf_counter()
+        made[name] = maker()
+        if progress is not None:
+            progress(name, time.perf_counter() - t0)
+    parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]
+    names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(int(cycles))] + ["defuse", "swing_down"]
+    return ManeuverSequence(parts, names)
