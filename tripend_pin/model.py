@@ -28,7 +28,7 @@ from .loader import PlanarChain, load_chain
 from .parameters import Parameters
 from .urdf import generate_urdf, urdf_hash
 
-__all__ = ["CartPendulum", "DEFAULT_URDF"]
+__all__ = ["CartPendulum", "DEFAULT_URDF", "check_robot"]
 
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "triple_pendulum_cart.urdf"
 _KINDS = ("position", "velocity", "acceleration", "force")
@@ -624,8 +624,28 @@ class CartPendulum:
         return as_array(name, X, (X.shape[0], self.nx))
 
 
-def check_robot(value: Any, name: str = "robot", *, error: type[Exception] = ArgumentError) -> CartPendulum:
-    """``value`` if it is a :class:`CartPendulum`, else ``error`` naming the argument and the type given."""
+def check_robot(value: Any, name: str = "robot") -> CartPendulum:
+    """Return ``value`` if it is a :class:`CartPendulum`.
+
+    Parameters
+    ----------
+    value : object
+        The argument to check.
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    CartPendulum
+        ``value`` itself.
+
+    Raises
+    ------
+    ArgumentError
+        ``value`` is not a :class:`CartPendulum` (also a ``TypeError``); the
+        message names the argument and the type given.  Every public entry point
+        of the package raises this one class for a non-robot argument.
+    """
     if not isinstance(value, CartPendulum):
-        raise error(f"{name} must be a CartPendulum, got {type(value).__name__}")
+        raise ArgumentError(f"{name} must be a CartPendulum, got {type(value).__name__}")
     return value

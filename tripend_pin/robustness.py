@@ -371,7 +371,7 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
         raise ParameterError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     if robot is None:
         robot = CartPendulum.default()
-    check_robot(robot, error=ParameterError)
+    check_robot(robot)
     try:
         sig = [as_scalar("sigmas", s) for s in sigmas]
     except TypeError as exc:

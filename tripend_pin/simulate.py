@@ -343,7 +343,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     ShapeError, NonFiniteError
         ``x0`` or an impulse of the wrong shape.
     """
-    check_robot(plant, "plant", error=SimulationError)
+    check_robot(plant, "plant")
     if input not in ("force", "acceleration"):
         raise SimulationError(f"input must be 'force' or 'acceleration', got {input!r}")
     method = getattr(controller, input, None)

@@ -145,7 +145,7 @@ class BEMSolver:
     """
 
     def __init__(self, robot: CartPendulum, tol: float = 1e-10, max_iter: int = 12) -> None:
-        check_robot(robot, error=ControlError)
+        check_robot(robot)
         self.robot = robot
         self.tol = positive("tol", tol)
         self.max_iter = int(max_iter)

@@ -190,7 +190,7 @@ class CEIC:
 
     def __init__(self, robot: CartPendulum, reference: Reference | None = None, gains: CEICGains | None = None,
                  *, bem_rates: bool = False, bem_tol: float = 1e-10) -> None:
-        check_robot(robot, error=ControlError)
+        check_robot(robot)
         self.robot = robot
         if reference is not None and not callable(reference):
             raise ControlError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")

@@ -189,7 +189,7 @@ class BalancingLQR:
 
     def __init__(self, robot: CartPendulum, Q: Any = None, R: Any = None,
                  reference: Callable[[float], tuple[float, float, float]] | None = None) -> None:
-        check_robot(robot, error=ControlError)
+        check_robot(robot)
         if reference is not None and not callable(reference):
             raise ControlError("reference must be a callable t -> (x_d, xdot_d, xddot_d)")
         self.robot = robot
@@ -495,7 +495,7 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
     ShapeError
         The manoeuvre returned arrays of the wrong shape.
     """
-    check_robot(robot, error=ControlError)
+    check_robot(robot)
     for attr in ("duration", "states", "controls"):
         if not hasattr(maneuver, attr):
             raise ControlError(f"maneuver must have .{attr} (got {type(maneuver).__name__})")
