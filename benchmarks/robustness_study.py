@@ -20,18 +20,20 @@ from pathlib import Path
 from tripend_pin import robustness
 
 SIGMAS = (0.0, 0.01, 0.02, 0.05)
+BASE = robustness.StudySettings(sigmas=SIGMAS, seed=0)
 VARIANTS = {
     # the periodic orbit under its TV-LQR, force input (the controller's force goes through its model)
-    "tvlqr": dict(controller="tvlqr", plants=100),
+    "tvlqr": BASE.replace(controller="tvlqr", plants=100),
     # the same with an ideal cart servo (the rig): the cart mass and friction no longer matter
-    "tvlqr_acceleration": dict(controller="tvlqr", plants=100, input="acceleration"),
+    "tvlqr_acceleration": BASE.replace(controller="tvlqr", plants=100, input="acceleration"),
     # the nominal plant with one disturbance at a time (sigma = 0)
-    "tvlqr_measurement": dict(controller="tvlqr", plants=100, sigmas=(0.0,), measurement_noise=1e-3,
-                              impulse_limit=False),
-    "tvlqr_process": dict(controller="tvlqr", plants=100, sigmas=(0.0,), process_noise=0.05, impulse_limit=False),
-    "tvlqr_impulse": dict(controller="tvlqr", plants=100, sigmas=(0.0,), impulse=0.001, impulse_limit=False),
+    "tvlqr_measurement": BASE.replace(controller="tvlqr", plants=100, sigmas=(0.0,), measurement_noise=1e-3,
+                                      impulse_limit=False),
+    "tvlqr_process": BASE.replace(controller="tvlqr", plants=100, sigmas=(0.0,), process_noise=0.05,
+                                  impulse_limit=False),
+    "tvlqr_impulse": BASE.replace(controller="tvlqr", plants=100, sigmas=(0.0,), impulse=0.001, impulse_limit=False),
     # CEIC tracking of 0.5 sin(0.5 t) for 15 s
-    "ceic": dict(controller="ceic", plants=50, horizon=15.0),
+    "ceic": BASE.replace(controller="ceic", plants=50, horizon=15.0),
 }
 
 
@@ -83,9 +85,8 @@ def main(argv: list[str]) -> int:
         if name == "oat":
             print(f"## one parameter at a time\n\n{one_at_a_time()}\n", flush=True)
             continue
-        settings = {"sigmas": SIGMAS, "seed": 0, **VARIANTS[name]}
         t0 = time.time()
-        study = robustness.run(out=out / name, **settings)
+        study = robustness.run(settings=VARIANTS[name], out=out / name)
         print(f"## {name} ({time.time() - t0:.0f} s wall)\n\n{study.table()}\n", flush=True)
     return 0
 

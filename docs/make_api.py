@@ -7,7 +7,7 @@ import inspect
 from pathlib import Path
 
 MODULES = [
-    "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.urdf", "tripend_pin.state",
+    "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.kernels", "tripend_pin.urdf", "tripend_pin.state",
     "tripend_pin.errors", "tripend_pin.design", "tripend_pin.design.series", "tripend_pin.design.bvp", "tripend_pin.design.maneuver",
     "tripend_pin.design.catalog", "tripend_pin.design.sequence",
     "tripend_pin.design.search", "tripend_pin.trajio", "tripend_pin.control", "tripend_pin.control.riccati",

@@ -251,19 +251,19 @@ SIM_CASES = {
     "x0_nan": (dict(x0=[np.nan] + [0.0] * 7), NonFiniteError, "x0 contains NaN or inf"),
     "duration_negative": (dict(duration=-1.0), ParameterError, "duration must be > 0, got -1.0"),
     "duration_inf": (dict(duration=np.inf), NonFiniteError, "duration must be finite"),
-    "duration_too_long": (dict(duration=1e9), SimulationError, f"more than MAX_SAMPLES = {MAX_SAMPLES}"),
+    "duration_too_long": (dict(duration=1e9), ArgumentError, f"more than MAX_SAMPLES = {MAX_SAMPLES}"),
     "rate_zero": (dict(rate=0.0), ParameterError, "rate must be > 0"),
-    "input_unknown": (dict(input="torque"), SimulationError, "input must be 'force' or 'acceleration'"),
+    "input_unknown": (dict(input="torque"), ArgumentError, "input must be 'force' or 'acceleration'"),
     "measurement_noise_shape": (dict(measurement_noise=[0.1, 0.1]), ShapeError, "measurement_noise must have shape (8,)"),
-    "process_noise_negative": (dict(process_noise=-0.1), SimulationError, "process_noise must be >= 0"),
+    "process_noise_negative": (dict(process_noise=-0.1), ParameterError, "process_noise must be >= 0"),
     "impulse_nan": (dict(impulses=[(0.1, [0.0, np.nan, 0.0, 0.0])]), NonFiniteError, "impulses[0] impulse contains NaN"),
-    "impulse_not_pair": (dict(impulses=[0.1]), SimulationError, "impulses[0] must be a (time, impulse vector) pair"),
-    "seed_negative": (dict(seed=-3, measurement_noise=0.1), SimulationError, "seed must be None or a non-negative integer"),
-    "seed_text": (dict(seed="abc", measurement_noise=0.1), SimulationError, "seed must be None or a non-negative integer"),
-    "controller_text": (dict(controller=Returns("fast")), SimulationError, "controller.force(t, x) must return a real number"),
-    "controller_vector": (dict(controller=Returns(np.ones(3))), SimulationError, "must return a real number"),
-    "controller_without_method": (dict(controller=object()), SimulationError, "has no force(t, x) method"),
-    "plant_not_robot": (dict(plant="robot"), SimulationError, "plant must be a CartPendulum, got str"),
+    "impulse_not_pair": (dict(impulses=[0.1]), ArgumentError, "impulses[0] must be a (time, impulse vector) pair"),
+    "seed_negative": (dict(seed=-3, measurement_noise=0.1), ArgumentError, "seed must be None or a non-negative integer"),
+    "seed_text": (dict(seed="abc", measurement_noise=0.1), ArgumentError, "seed must be None or a non-negative integer"),
+    "controller_text": (dict(controller=Returns("fast")), ArgumentError, "controller.force(t, x) must return a real number"),
+    "controller_vector": (dict(controller=Returns(np.ones(3))), ArgumentError, "must return a real number"),
+    "controller_without_method": (dict(controller=object()), ArgumentError, "has no force(t, x) method"),
+    "plant_not_robot": (dict(plant="robot"), ArgumentError, "plant must be a CartPendulum, got str"),
 }
 
 
@@ -296,7 +296,7 @@ def test_bad_weights(robot):
 def test_bad_controllers(robot):
     with pytest.raises(ControlError, match="maneuver must have .duration"):
         tvlqr(robot, object())
-    with pytest.raises(ControlError, match="robot must be a CartPendulum, got str"):
+    with pytest.raises(ArgumentError, match="robot must be a CartPendulum, got str"):
         CEIC("robot")
     with pytest.raises(ControlError, match="reference must be callable"):
         CEIC(robot, reference=0.5)

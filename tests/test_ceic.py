@@ -114,7 +114,7 @@ def test_bem_without_solution_raises(robot):
 def test_bem_newton_shortcuts_keep_the_iterates(robot, rng):
     """The RNEA-only residual of a probably converged iterate changes the cost, not the Newton iterates."""
     always, never = BEMSolver(robot), BEMSolver(robot)
-    always._rnea_below, never._rnea_below = np.inf, 0.0  # residual first at every iterate / never
+    always.rnea_below, never.rnea_below = np.inf, 0.0  # residual first at every iterate / never
     for _ in range(10):
         q, v = random_state(rng, robot.n_links, scale=0.1, speed=0.3)
         for i in range(robot.n_links):

@@ -64,20 +64,20 @@ def test_phase_marks_change_the_figure(tmp_path, run):
     assert np.abs(plain - marked).max(axis=2).mean() > 1e-3
 
 
-def test_periodicity_error_matches_closed_form():
+def test_signal_period_change_matches_closed_form():
     # K(t) = periodic part + drift: the error over one period is exactly drift * T.
     T = 1.096
     t = np.linspace(0.0, 2 * T, 401)
     drift = np.array([0.0, 1.0, -2.0, 0.5])
     K = np.sin(2 * np.pi * t / T)[:, None] * np.array([1.0, 2.0, 3.0, 4.0]) + t[:, None] * drift
-    s, err = ft.periodicity_error(t, K[:, None, :], T)
+    s, err = ft.signal_period_change(t, K[:, None, :], T)
     assert s.shape == (201,) and err.shape == (201, 4)
     assert np.allclose(s, t[:201])
     assert np.allclose(err, drift * T, atol=1e-12)
     # Repeated boundary times (phases glued together) are accepted.
     t2 = np.concatenate([t[:200], t[199:]])
     K2 = np.concatenate([K[:200], K[199:]])
-    _, err2 = ft.periodicity_error(t2, K2, T)
+    _, err2 = ft.signal_period_change(t2, K2, T)
     assert np.allclose(err2, drift * T, atol=1e-12)
 
 
@@ -87,7 +87,7 @@ def test_gain_figures(tmp_path):
     K = np.column_stack([np.cos(2 * np.pi * t / T + i) * (1 + np.exp(-2 * t)) for i in range(8)])
     _check_png(ft.plot_gains(t, K, tmp_path / "gains.png", phases=[("period 1", 0, T), ("period 2", T, 2 * T)]),
                (880, 495))
-    s, err = ft.periodicity_error(t, K, T)
+    s, err = ft.signal_period_change(t, K, T)
     _check_png(ft.plot_periodicity_error(s, err, tmp_path / "gain_error.png"), (880, 495))
 
 
@@ -104,7 +104,7 @@ def test_bad_inputs_name_the_argument(tmp_path, run):
     with pytest.raises(ShapeError, match="labels"):
         ft.plot_gains(t, X, tmp_path / "x.png", labels=["a"])
     with pytest.raises(ShapeError, match="less than one period"):
-        ft.periodicity_error(t, X, 10.0)
+        ft.signal_period_change(t, X, 10.0)
     with pytest.raises(ParameterError, match="period"):
-        ft.periodicity_error(t, X, -1.0)
+        ft.signal_period_change(t, X, -1.0)
     assert not list(tmp_path.iterdir())

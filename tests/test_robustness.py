@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 
-from tripend_pin import CartPendulum, Parameters, robustness
+from tripend_pin import ArgumentError, CartPendulum, ParameterError, Parameters, robustness
 from tripend_pin.control import tvlqr
 from tripend_pin.control.ceic import CEIC
 from tripend_pin.design.catalog import periodic_orbit
+from tripend_pin.robustness import StudySettings
 from tripend_pin.simulate import simulate
+
+SMALL = StudySettings(controller="tvlqr", sigmas=(0.0, 0.01), plants=3, seed=11, impulse_limit=False)
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +30,7 @@ def nominal():
 def pool_study(tmp_path_factory):
     """Three plants at sigma = 0.01 through the default process pool (saved, for the reproduction tests)."""
     out = tmp_path_factory.mktemp("study")
-    return robustness.run(controller="tvlqr", sigmas=(0.0, 0.01), plants=3, seed=11, impulse_limit=False,
-                          max_workers=2, progress=False, out=out)
+    return robustness.run(settings=SMALL, max_workers=2, progress=False, out=out)
 
 
 def _key(outcomes):
@@ -84,21 +88,18 @@ def test_same_seed_same_results_on_any_executor(pool_study, tmp_path):
     assert _key(again.outcomes) == _key(pool_study.outcomes)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
-            on_dask = robustness.run(controller="tvlqr", sigmas=(0.0, 0.01), plants=3, seed=11, impulse_limit=False,
-                                     executor=client.get_executor(), progress=False)
+            on_dask = robustness.run(settings=SMALL, executor=client.get_executor(), progress=False)
     assert _key(on_dask.outcomes) == _key(pool_study.outcomes)
     # another seed draws other plants
     with ThreadPoolExecutor(1) as pool:
-        other = robustness.run(controller="tvlqr", sigmas=(0.01,), plants=1, seed=12, impulse_limit=False,
-                               executor=pool, progress=False)
+        other = robustness.run(settings=SMALL.replace(sigmas=(0.01,), plants=1, seed=12), executor=pool, progress=False)
     assert other.outcomes[0].parameters != pool_study.outcomes[3].parameters
 
 
 def test_plant_draws_do_not_depend_on_the_study_size(pool_study):
     """Plant k's parameters are child k of the seed, whatever the number of plants or sigmas."""
     with ThreadPoolExecutor(1) as pool:
-        small = robustness.run(controller="tvlqr", sigmas=(0.01,), plants=2, seed=11, impulse_limit=False,
-                               executor=pool, progress=False)
+        small = robustness.run(settings=SMALL.replace(sigmas=(0.01,), plants=2), executor=pool, progress=False)
     big = [o for o in pool_study.outcomes if o.sigma == 0.01][:2]
     assert _key(small.outcomes) == _key(big)
 
@@ -128,8 +129,9 @@ def test_wilson_interval_matches_closed_form():
 def test_impulse_limit_brackets_survival(nominal):
     robot, orbit, ctl = nominal
     with ThreadPoolExecutor(2) as pool:
-        study = robustness.run(controller="tvlqr", sigmas=(0.0,), plants=1, seed=0, impulse_limit=True,
-                               impulse_start=0.004, bisection_steps=2, executor=pool, progress=False)
+        settings = StudySettings(controller="tvlqr", sigmas=(0.0,), plants=1, seed=0, impulse_limit=True,
+                                 impulse_start=0.004, bisection_steps=2)
+        study = robustness.run(settings=settings, executor=pool, progress=False)
     lim = study.impulse_limit
     assert lim.time == pytest.approx(2.5 * orbit.duration) and lim.axis == 3
     # two bisection steps shrink the bracket to a quarter of the first one (start, or the last doubling)
@@ -151,8 +153,9 @@ def test_impulse_limit_brackets_survival(nominal):
 def test_ceic_study_matches_direct_simulation():
     robot = CartPendulum.default()
     with ThreadPoolExecutor(1) as pool:
-        study = robustness.run(controller="ceic", sigmas=(0.0,), plants=1, seed=3, horizon=3.0, cart_tolerance=0.3,
-                               impulse_limit=False, executor=pool, progress=False)
+        settings = StudySettings(controller="ceic", sigmas=(0.0,), plants=1, seed=3, horizon=3.0, cart_tolerance=0.3,
+                                 impulse_limit=False)
+        study = robustness.run(settings=settings, executor=pool, progress=False)
     (o,) = study.outcomes
     res = simulate(robot, CEIC(robot), robot.upright_state(), 3.0)
     assert o.success and o.reason == "ok"
@@ -160,3 +163,21 @@ def test_ceic_study_matches_direct_simulation():
     half = res.t >= 1.5 - 1e-9
     xd = 0.5 * np.sin(0.5 * res.t[half])
     assert o.cart_error == pytest.approx(np.max(np.abs(res.x[half, 0] - xd)), rel=1e-9)
+
+
+def test_settings_are_checked_and_resolved():
+    """StudySettings: the defaults, the robot-dependent ones filled in, keyword changes and their checks."""
+    robot = CartPendulum.default()
+    s = StudySettings().resolved(robot)
+    assert (s.impulse_axis, s.angle_tolerance, s.cart_tolerance) == (3, 0.2, 0.25)
+    assert s.impulse_window == pytest.approx((1.096, 4 * 1.096))
+    assert StudySettings(controller="ceic").resolved(robot).impulse_window == pytest.approx((2.0, 10.0))
+    stored = json.loads(json.dumps(dataclasses.asdict(SMALL.resolved(robot))))  # lists, as in the results file
+    assert StudySettings(**stored) == SMALL.resolved(robot)  # what rerun does
+    assert SMALL.replace(plants=4).plants == 4 and SMALL.plants == 3
+    with pytest.raises(ParameterError, match="plants must be an integer >= 1"):
+        SMALL.replace(plants=0)
+    with pytest.raises(ArgumentError, match=r"unknown study setting\(s\) \['plant'\]"):
+        robustness.run(plant=3)
+    with pytest.raises(ArgumentError, match="settings must be a StudySettings, got dict"):
+        robustness.run(settings={"plants": 3})

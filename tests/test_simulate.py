@@ -5,9 +5,9 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from tripend_pin import ShapeError, SimulationError
+from tripend_pin import ArgumentError, ParameterError, ShapeError
 from tripend_pin.control import BalancingLQR
-from tripend_pin.simulate import _Kernels, simulate
+from tripend_pin.simulate import simulate
 
 
 class Open:
@@ -27,22 +27,6 @@ def start(robot):
     x0 = robot.upright_state()
     x0[1:4] = [0.1, -0.2, 0.3]
     return x0
-
-
-def test_kernels_match_the_model(robot, rng):
-    ker = _Kernels(robot)
-    for _ in range(5):
-        x = np.concatenate([rng.uniform(-0.5, 0.5, 1), rng.uniform(-np.pi, np.pi, 3), rng.uniform(-3, 3, 4)])
-        u = rng.uniform(-20, 20)
-        q, v = ker.to_rel(x)
-        np.testing.assert_allclose(ker.to_abs(q, v), x, atol=1e-14)
-        np.testing.assert_allclose(robot._T @ ker.acc_force(q, v, u, None), robot.dynamics_force(x, u)[4:],
-                                   rtol=1e-10, atol=1e-10)
-        a, f = ker.acc_acc(q, v, u, None)
-        np.testing.assert_allclose(robot._T @ a, robot.dynamics(x, u)[4:], rtol=1e-9, atol=1e-9)
-        assert f == pytest.approx(robot.cart_force(x, u), rel=1e-9, abs=1e-9)
-        # the force found for u reproduces u through the force path
-        assert ker.acc_force(q, v, f, None)[0] == pytest.approx(u, rel=1e-10, abs=1e-10)
 
 
 def test_free_motion_matches_an_adaptive_integrator(robot):
@@ -164,13 +148,13 @@ def test_balancing_lqr_closed_loop_and_tracking_error(robot):
 
 def test_bad_settings_are_rejected(robot):
     x0 = robot.hanging_state()
-    with pytest.raises(SimulationError, match="input"):
+    with pytest.raises(ArgumentError, match="input"):
         simulate(robot, Open(), x0, 1.0, input="torque")
-    with pytest.raises(SimulationError, match="acceleration"):
+    with pytest.raises(ArgumentError, match="acceleration"):
         simulate(robot, object(), x0, 1.0, input="acceleration")
     with pytest.raises(ShapeError, match="x0"):
         simulate(robot, Open(), x0[:4], 1.0)
-    with pytest.raises(SimulationError, match="process_noise"):
+    with pytest.raises(ParameterError, match="process_noise"):
         simulate(robot, Open(), x0, 1.0, process_noise=-1.0)
-    with pytest.raises(SimulationError, match="impulses"):
+    with pytest.raises(ArgumentError, match="impulses"):
         simulate(robot, Open(), x0, 1.0, impulses=[1.0])

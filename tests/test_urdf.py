@@ -80,6 +80,7 @@ def test_urdf_variants_give_the_same_absolute_dynamics(name, text, tmp_path, rng
         assert list(robot.signs) == [1, -1, 1]
 
 
+@pytest.mark.filterwarnings("ignore:.*which locks it:UserWarning")  # asserted in test_locking_limits_warn_*
 def test_example_robot_data_double_pendulum_on_default_cart(rng):
     path = erd_urdf("double_pendulum_description/urdf/double_pendulum_simple.urdf")
     robot = CartPendulum.from_urdf(path)
@@ -191,3 +192,57 @@ def test_scaled_and_dict_roundtrip():
     assert Parameters.from_dict(p.to_dict()) == p
     s = p.scaled(mass=1.1, length=0.9)
     assert np.allclose(s.m, np.array(p.m) * 1.1) and np.allclose(s.J, np.array(p.J) * 1.1 * 0.81)
+
+
+# ---------------------------------------------------------------- limits that would lock a joint
+def _erd_double_simple():
+    return erd_urdf("double_pendulum_description/urdf/double_pendulum_simple.urdf")
+
+
+def test_locking_limits_warn_naming_the_joint(tmp_path):
+    import warnings
+
+    path = _erd_double_simple()
+    text = path.read_text()
+    assert text.count('lower="0"\n      upper="0"') == 2  # both revolute joints: lower = upper = 0
+    with pytest.warns(UserWarning) as record:
+        robot = CartPendulum.from_urdf(path)
+    messages = [str(w.message) for w in record if issubclass(w.category, UserWarning)]
+    assert len(messages) == 2
+    for joint, message in zip(("joint1", "joint2"), messages):
+        assert f"joint {joint!r}" in message and "lower=0 upper=0" in message and "free" in message
+        assert str(path) in message
+    assert all(w.filename == __file__ for w in record)  # points at the caller of from_urdf
+    # The joints are free all the same: the same robot as with the limits widened, which loads silently.
+    wide = text.replace('lower="0"\n      upper="0"', 'lower="-1e9"\n      upper="1e9"')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        free = CartPendulum.from_urdf_text(wide, "widened")
+    assert robot.parameters.allclose(free.parameters, rtol=0, atol=0)
+    q, v = np.array([0.1, 2.0, -1.5]), np.array([0.3, -0.2, 0.4])
+    assert np.allclose(robot.forward_dynamics(q, v, tau=1.0), free.forward_dynamics(q, v, tau=1.0), rtol=1e-13)
+    # A missing bound counts as 0 (URDF specification): lower = 0 >= upper = 0 again.
+    one = _variant(wide, 'lower="-1e9"\n      upper="1e9"', "", 1)
+    with pytest.warns(UserWarning, match=r"joint 'joint1' has <limit lower=0 upper=0>") as record:
+        CartPendulum.from_urdf_text(one, "no bounds")
+    assert len(record) == 1
+
+
+def test_locked_cart_gets_the_default_track():
+    base = generate_urdf(Parameters.preset("adjusted").replace(x_max=0.7))
+    text = _variant(base, 'lower="-0.7" upper="0.7"', 'lower="0.0" upper="0.0"')
+    with pytest.warns(UserWarning, match=r"joint 'cart_joint' has <limit lower=0 upper=0>.*default track") as record:
+        robot = CartPendulum.from_urdf_text(text, "locked cart")
+    assert len(record) == 1
+    assert robot.parameters.x_max == Parameters.__dataclass_fields__["x_max"].default
+
+
+@pytest.mark.parametrize("name,text", list(_variants()), ids=[v[0] for v in _variants()])
+def test_urdfs_with_free_joints_load_without_warnings(name, text):
+    import warnings
+
+    narrow = text.replace('lower="-100" upper="100"', 'lower="-0.5" upper="0.5"')  # a range, not a lock
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        CartPendulum.from_urdf_text(narrow, name)
+        assert normalize_urdf(narrow, name).locked == ()

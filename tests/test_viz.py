@@ -1,19 +1,23 @@
 """meshcat replay: scene contents against closed-form kinematics, the standalone HTML in a real
 headless browser, and the live server on localhost."""
 
+import base64
+import html
 import os
 import re
 import shutil
 import subprocess
+import sys
 import urllib.error
 import urllib.request
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tripend_pin import CartPendulum, ParameterError, ShapeError
+from tripend_pin import ArgumentError, CartPendulum, ParameterError, ShapeError, TripendError
 from tripend_pin import viz
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
@@ -249,7 +253,7 @@ def test_live_server_serves_the_replay_on_localhost(tmp_path, robot, motion, cap
         assert rep.html.is_file()
         expected = [robot.cart_force(x, u) for x, u in zip(X, _cart_input(t))]
         assert np.allclose(rep.animation.force, np.interp(rep.animation.times, t, expected))
-        proc = rep._server_process
+        proc = rep.server_process
         if shutil.which("chromium") or os.environ.get("CI"):
             live = _screenshot(_chromium(), rep.url, tmp_path / "live.png", 1500, tmp_path / "profile")
             assert _drawn_pixels(live).sum() > 1500  # the scene reached the browser over the websocket
@@ -275,3 +279,91 @@ def test_mesh_visuals_are_drawn_from_their_triangles(tmp_path, robot):
     n_triangles = int(np.frombuffer(stl.read_bytes()[80:84], dtype="<u4")[0])  # binary STL header
     assert meshes[0].faces.shape == (n_triangles, 3)
     assert meshes[0].faces.max() < meshes[0].vertices.shape[0]
+
+
+# ---------------------------------------------------------------------------------------- Jupyter
+def _srcdoc(data):
+    """The page inside the one ``<iframe srcdoc="...">`` of viz.show's HTML, unescaped."""
+    frames = re.findall(r"<iframe\b[^>]*>", data)
+    assert len(frames) == 1 and not re.search(r"\ssrc=", frames[0]), "one iframe, its page inline"
+    raw = re.search(r'\ssrcdoc="([^"]*)"', data).group(1)
+    assert "<" not in raw and ">" not in raw and "'" not in raw  # escaped: the attribute cannot end early
+    return html.unescape(raw)
+
+
+def _decoded_commands(page):
+    import umsgpack
+
+    block = re.search(r"var tripendCommands = \[\n(.*?)\n\];", page, flags=re.S).group(1)
+    return [umsgpack.unpackb(base64.b64decode(item.strip().strip('"'))) for item in block.split(",\n")]
+
+
+def test_inline_show_embeds_the_standalone_replay(robot, motion):
+    t, X, force = motion
+    shown = viz.show(SimpleNamespace(t=t, x=X, robot=robot, force=force), speed=0.5, height=320)
+    assert type(shown).__name__ == "HTML" and "height: 320px" in shown.data
+    page = _srcdoc(shown.data)
+    # The trajectory is in the page: the cart group's animated positions are x_c at the frame times.
+    anim = viz.animate(robot, t, X, force=force, speed=0.5)
+    clips = {a["path"]: a["clip"] for cmd in _decoded_commands(page) if cmd["type"] == "set_animation"
+             for a in cmd["animations"]}
+    keys = next(tr["keys"] for tr in clips["/meshcat/tripend/joints/cart_joint"]["tracks"] if tr["name"] == ".position")
+    assert np.allclose([k["value"][0] for k in keys], anim.states[:, 0], atol=1e-12)
+    assert np.allclose([k["time"] for k in keys], np.arange(anim.times.size))
+    assert "/meshcat/tripend/force/shaft" in clips
+    # Self-contained like the standalone file: no external scripts, styles or images, and no URL
+    # other than those inside meshcat's embedded viewer script.
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=|<img[^>]+src=", page)
+    import meshcat
+
+    mainjs = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
+    assert mainjs in page
+    assert not re.findall(r"https?://", page.replace(mainjs, ""))
+    assert not re.findall(r"https?://", shown.data.replace(html.escape(mainjs, quote=True), ""))
+    # An animation is shown as is: the page is exactly RobotAnimation.html(), the one write_html writes.
+    assert _srcdoc(viz.show(anim).data) == anim.html()
+
+
+def test_inline_show_renders_in_headless_chromium(tmp_path, robot, motion):
+    exe = _chromium()
+    t, X, force = motion
+    shown = viz.show(SimpleNamespace(t=t, x=X, robot=robot, force=force), height=300)
+    notebook_like = tmp_path / "cell.html"
+    notebook_like.write_text(f"<!DOCTYPE html><html><body style='margin: 0'>{shown.data}</body></html>",
+                             encoding="utf-8")
+    img = _screenshot(exe, notebook_like.as_uri(), tmp_path / "cell.png", 2000, tmp_path / "profile")
+    inside, below = img[:300], img[300:]
+    assert _drawn_pixels(inside).sum() > 1500, "the inline replay is blank"
+    assert np.abs(below - 1.0).max() < 0.05, "the iframe is not 300 px high"  # white page below it
+
+
+def test_show_figure_embeds_figures_and_png_files(tmp_path, robot, motion):
+    from matplotlib.figure import Figure
+
+    from tripend_pin.figures import trajectory as ft
+
+    t, X, force = motion
+    fig = Figure(figsize=(2, 1))
+    fig.subplots().plot(t, X[:, 1])
+    image = viz.show_figure(fig, dpi=50)
+    assert type(image).__name__ == "Image" and image.data.startswith(b"\x89PNG")
+    paths = ft.plot_trajectory(t, X, tmp_path, name="fall", force=force)
+    assert len(paths) == 2  # links and cart
+    assert viz.show_figure(paths[0]).data == paths[0].read_bytes()
+    both = viz.show_figure(paths)
+    encoded = re.findall(r'<img src="data:image/png;base64,([^"]+)"', both.data)
+    assert [base64.b64decode(e) for e in encoded] == [p.read_bytes() for p in paths]
+    with pytest.raises(ArgumentError, match="PNG"):
+        viz.show_figure(tmp_path / "missing.png")
+    with pytest.raises(ArgumentError):
+        viz.show_figure([])
+
+
+def test_inline_display_without_ipython_says_what_to_install(monkeypatch, robot, motion):
+    t, X, _ = motion
+    monkeypatch.setitem(sys.modules, "IPython", None)  # import IPython now raises ImportError
+    with pytest.raises(viz.MissingDependencyError, match="pip install ipython") as err:
+        viz.show(SimpleNamespace(t=t, x=X, robot=robot))
+    assert isinstance(err.value, ImportError) and isinstance(err.value, TripendError)
+    with pytest.raises(ImportError, match="IPython"):
+        viz.show_figure(Path("any.png"))

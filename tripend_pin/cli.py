@@ -7,19 +7,17 @@ Errors are printed as one line on stderr with exit code 2 (no traceback).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
-from .errors import TripendError
+from .errors import ArgumentError, TripendError
+from .trajectory import Trajectory
 
 __all__ = ["main", "build_parser"]
-
-MANEUVERS = ("periodic", "swing_up", "swing_down", "entry", "defuse", "sequence", "custom")
 
 
 def _say(msg: str) -> None:
@@ -57,24 +55,6 @@ def _impulse(text: str) -> tuple[float, list[float]]:
         raise argparse.ArgumentTypeError(f"impulse must look like 'TIME:P0,P1,...', got {text!r}") from exc
 
 
-def _json_write(path: Path, data: Any) -> None:
-    from ._io import atomic_write_text
-
-    atomic_write_text(path, json.dumps(data, indent=2, default=_jsonable) + "\n")
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        if np.iscomplexobj(value):
-            return [[float(z.real), float(z.imag)] for z in value]
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, complex):
-        return [value.real, value.imag]
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
 # ---------------------------------------------------------------- info
 def cmd_info(args: argparse.Namespace) -> int:
     from .info import describe
@@ -85,20 +65,11 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- design
 def _design(robot, name: str, args: argparse.Namespace):
-    from .design import catalog as maneuvers
-    from .design import design
+    from .design import MANEUVERS, design
 
     d = args.duration
-    if name == "periodic":
-        return maneuvers.periodic_orbit(robot, period=d or 1.096, guess=args.guess)
-    if name == "swing_up":
-        return maneuvers.swing_up(robot, duration=d or 2.1, directions=args.directions, guess=args.guess)
-    if name == "swing_down":
-        return maneuvers.swing_down(robot, duration=d or 2.1, directions=args.directions, guess=args.guess)
-    if name == "entry":
-        return maneuvers.entry(robot, duration=d or 1.5)
-    if name == "defuse":
-        return maneuvers.defuse(robot, duration=d or 1.6)
+    if name in MANEUVERS:  # options a manoeuvre does not take (e.g. --guess for entry) are left out
+        return MANEUVERS[name].design(robot, d, guess=args.guess, directions=args.directions)
     if name == "sequence":
         from .design.sequence import full_sequence
         return full_sequence(robot, cycles=args.cycles)
@@ -111,6 +82,7 @@ def _design(robot, name: str, args: argparse.Namespace):
 
 def cmd_design(args: argparse.Namespace) -> int:
     from . import trajio
+    from .design import Maneuver
 
     robot = _robot(args)
     t0 = time.perf_counter()
@@ -120,7 +92,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     out = Path(args.out or f"{args.maneuver}.npz")
     settings = {"command": "tripend design " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["design"] else "design"}
     trajio.save(obj, out, settings=settings)
-    if hasattr(obj, "feasibility"):
+    if isinstance(obj, Maneuver):
         f = obj.feasibility()
         _say(f"peak |u| {f.peak_acceleration:.2f} m/s^2, peak |F| {f.peak_force:.1f} N, cart travel "
              f"[{f.cart_travel[0]:.3f}, {f.cart_travel[1]:.3f}] m, feasible: {f.ok}")
@@ -147,9 +119,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.controller == "tvlqr":
         if args.file is None:
             raise TripendError("simulate --controller tvlqr needs a trajectory FILE (see 'tripend design')")
+        from ._validate import as_count
         from .closed_loop import run_sequence, stabilize
         from .control import tvlqr
-        from .design.sequence import ManeuverSequence
+        from .design import Maneuver, ManeuverSequence
 
         obj = trajio.load(args.file)
         robot = obj.robot
@@ -161,11 +134,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                seed=args.seed, impulses=args.impulse)
             res = run.result
             _say(run.summary_table())
-        elif hasattr(obj, "periodic"):
-            if args.periods < 1:
-                raise TripendError(f"--periods must be >= 1, got {args.periods}")
+        elif isinstance(obj, Maneuver):
+            periods = as_count("--periods", args.periods, 1, ArgumentError)
             ctl = tvlqr(robot, obj)
-            T = obj.duration * (args.periods if obj.periodic else 1)
+            T = obj.duration * (periods if obj.periodic else 1)
             x0 = obj.state(0.0)
             x0[1:robot.nq] += args.perturb
             res = simulate(plant, ctl, x0, args.duration or T, rate=args.rate, input=args.input,
@@ -224,13 +196,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def plot_file(obj: Any, out: Path, name: str) -> list[Path]:
+def plot_file(obj: Trajectory, out: Path, name: str) -> list[Path]:
     """Write the figures of a loaded trajectory file into ``out``; returns the paths."""
-    from .figures import trajectory as ft
     from .design.sequence import ManeuverSequence
+    from .figures import trajectory as ft
+    from .trajio import SimulationRecord
 
     robot = obj.robot
-    force = obj.forces(obj.t) if hasattr(obj, "forces") else obj.force
+    force = obj.force if isinstance(obj, SimulationRecord) else obj.forces(obj.t)
     phases = [(p.name, p.start, p.end) for p in obj.phases] if isinstance(obj, ManeuverSequence) else None
     paths = list(ft.plot_trajectory(obj.t, obj.x, out, name=name, u=obj.u, force=force, phases=phases,
                                     limits=robot.parameters))
@@ -252,11 +225,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_robustness(args: argparse.Namespace) -> int:
     from . import robustness
 
-    study = robustness.run(controller=args.controller, robot=_robot(args), sigmas=args.sigma, plants=args.plants,
-                           seed=args.seed, process_noise=args.process_noise,
-                           measurement_noise=args.measurement_noise, impulse=args.impulse, input=args.input,
-                           horizon=args.horizon, impulse_limit=not args.no_impulse_limit,
-                           max_workers=args.workers, progress=True, out=args.out)
+    settings = robustness.StudySettings(controller=args.controller, sigmas=tuple(args.sigma), plants=args.plants,
+                                        seed=args.seed, process_noise=args.process_noise,
+                                        measurement_noise=args.measurement_noise, impulse=args.impulse,
+                                        input=args.input, horizon=args.horizon,
+                                        impulse_limit=not args.no_impulse_limit)
+    study = robustness.run(_robot(args), settings, max_workers=args.workers, progress=True, out=args.out)
     print(study.table())
     if args.out:
         _say(f"wrote results to {args.out}")
@@ -280,6 +254,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``tripend`` argument parser (its manoeuvre choices come from :data:`tripend_pin.design.MANEUVERS`)."""
+    from .design import MANEUVERS
+
     parser = _Parser(prog="tripend", description="Triple (n-link) pendulum on a cart with Pinocchio.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -297,9 +274,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("design", help="design a manoeuvre by BVP and save it")
     _add_robot_options(p)
-    p.add_argument("maneuver", choices=MANEUVERS)
+    p.add_argument("maneuver", choices=[*MANEUVERS, "sequence", "custom"])
     p.add_argument("-o", "--out", type=Path, help="output file (default: MANEUVER.npz)")
-    p.add_argument("--duration", type=float, help="duration / period [s] (default: the manoeuvre's)")
+    defaults = ", ".join(f"{name} {spec.duration:g}" for name, spec in MANEUVERS.items())
+    p.add_argument("--duration", type=float, help=f"duration / period [s] (default: {defaults}; needed for custom)")
     p.add_argument("--guess", type=float, default=0.01, help="initial guess of all series parameters (default 0.01)")
     p.add_argument("--directions", type=_floats, help="swing manoeuvres: turning direction per link, e.g. -1,-1,-1")
     p.add_argument("--cycles", type=int, default=5, help="sequence: periodic cycles")

@@ -12,7 +12,6 @@ at 1 kHz with the cart force as input, and writes
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Callable
@@ -20,15 +19,12 @@ from typing import Callable
 import numpy as np
 
 from . import trajio
+from ._io import atomic_write_text, json_dumps, to_jsonable
 from .closed_loop import run_sequence, stabilize
 from .design.sequence import full_sequence
 from .model import CartPendulum
 
 __all__ = ["run_demo"]
-
-
-def _complex_list(z: np.ndarray) -> list[list[float]]:
-    return [[float(v.real), float(v.imag)] for v in z]
 
 
 def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = True, figures: bool = True,
@@ -71,8 +67,9 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         c = periodic[0]
         mu, mu_open = c.floquet_multipliers(), c.open_loop_floquet_multipliers()
         floquet = {"closed_loop_max_modulus": float(np.max(np.abs(mu))), "open_loop_max_modulus":
-                   float(np.max(np.abs(mu_open))), "closed_loop": _complex_list(mu), "open_loop": _complex_list(mu_open),
-                   "riccati_period_changes": [None if not np.isfinite(v) else float(v) for v in c.riccati_changes]}
+                   float(np.max(np.abs(mu_open))), "closed_loop": mu.astype(complex),  # [re, im] pairs
+                   "open_loop": mu_open.astype(complex),
+                   "riccati_period_changes": to_jsonable(c.riccati_changes, nonfinite_as_null=True)}
         say(f"  periodic Riccati: {len(c.riccati_changes)} backward passes, last change {c.riccati_changes[-1]:.2e}")
         say(f"  Floquet multipliers: closed loop max |mu| = {floquet['closed_loop_max_modulus']:.4f}, "
             f"open loop max |mu| = {floquet['open_loop_max_modulus']:.3g}")
@@ -89,13 +86,11 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         "robot": robot.parameters.to_dict(), "urdf_hash": robot.urdf_hash, "success": bool(res.success),
         "message": res.message, "duration": seq.duration, "final_state_error": run.final_error,
         "phases": [p.as_dict() for p in run.phases], "floquet": floquet,
-        "junction_errors": seq.junction_errors().tolist(),
+        "junction_errors": seq.junction_errors(),
         "timings": {"design": t1 - t0, "design_per_phase": design_times, "riccati": t2 - t1, "simulation": t3 - t2,
                     "real_time_factor": seq.duration / (t3 - t2)},
     }
-    from ._io import atomic_write_text
-
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json_dumps(summary, indent=2) + "\n")
     written = [out / "full_sequence.npz", out / "closed_loop.npz", out / "summary.json"]
     if figures:
         from .figures import trajectory as ft

@@ -9,6 +9,7 @@ and the physical parameters read back from the model.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,16 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
         Name used in error messages.
     g : float, optional
         Gravity; defaults to the ``<tripend g=...>`` attribute, else 9.81.
+
+    Warns
+    -----
+    UserWarning
+        Naming the joint, for a ``revolute`` joint whose ``<limit>`` has
+        ``lower >= upper`` (e.g. ``lower = upper = 0`` in example-robot-data's
+        ``double_pendulum_simple.urdf``): tools that enforce limits read it as
+        locked, while tripend-pin ignores the position limits of the links and
+        treats the joint as free.  Likewise for such a cart joint, which gets
+        the default track ``x_max`` instead.
     """
     topo = normalize_urdf(text, source)
     if topo.cart_joint is None:
@@ -163,4 +174,17 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
     except ValueError as exc:
         raise URDFError(f"{source}: invalid <tripend> attribute: {exc}") from exc
     model.gravity = pin.Motion(np.array([0.0, 0.0, -params.g]), np.zeros(3))
+    _warn_locked(topo, source, params)
     return PlanarChain(model, topo, np.array(signs), np.array(phi), params, e_c, ref)
+
+
+def _warn_locked(topo: ChainTopology, source: str, params: Parameters) -> None:
+    """One ``UserWarning`` per joint whose URDF limit would lock it (see :func:`load_chain`)."""
+    for name, lower, upper in topo.locked:
+        if name == topo.cart_joint:
+            what = f"tripend-pin uses the default track |x_c| <= {params.x_max:g} m instead"
+        else:
+            what = "tripend-pin ignores the position limits of revolute joints and treats it as free"
+        # stacklevel 4: the caller of CartPendulum.from_urdf / from_urdf_text (via load_chain)
+        warnings.warn(f"{source}: joint {name!r} has <limit lower={lower:g} upper={upper:g}>, which locks it in "
+                      f"tools that enforce limits; {what}", UserWarning, stacklevel=4)

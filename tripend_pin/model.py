@@ -15,15 +15,16 @@ component in both coordinate sets.  docs/conventions.md derives all of this.
 from __future__ import annotations
 
 import dataclasses
-import math
+import threading
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ._validate import as_array, as_scalar, as_vector, fast_number as _num, fast_vector as _vec, mapped_vector as _rel
+from ._validate import as_array, as_scalar, as_vector, fast_number as _num, fast_vector as _vec
 from .errors import ArgumentError, ShapeError, URDFError
+from .kernels import CoordinateMaps, Kernels
 from .loader import PlanarChain, load_chain
 from .parameters import Parameters
 from .urdf import generate_urdf, urdf_hash
@@ -32,10 +33,7 @@ __all__ = ["CartPendulum", "DEFAULT_URDF", "check_robot"]
 
 DEFAULT_URDF = Path(__file__).resolve().parent.parent / "urdf" / "triple_pendulum_cart.urdf"
 _KINDS = ("position", "velocity", "acceleration", "force")
-_WORLD = pin.Convention.WORLD
-_isfinite = math.isfinite
-_aba, _crba, _minv, _abad = pin.aba, pin.crba, pin.computeMinverse, pin.computeABADerivatives
-_SCRATCH = ("_qbuf", "_vbuf", "_xbuf", "_ebuf", "_lin")  # per-robot work arrays (rebuilt, not pickled)
+_WORLD = pin.Convention.WORLD  # the faster ABA convention (same accelerations)
 
 
 class CartPendulum:
@@ -47,8 +45,10 @@ class CartPendulum:
     ``x = [q; v]`` (shape ``(nx,)``, ``nx = 2 nq``).  The input is either the cart
     force ``tau`` [N] (eq. 1.6) or the cart acceleration ``u`` [m/s^2] (eq. 2.4).
 
-    The object owns one Pinocchio ``Data`` and a few work arrays as scratch
-    space: use one robot per thread (process pools are fine).
+    The validated methods below use a workspace (:class:`~tripend_pin.kernels.Kernels`:
+    a Pinocchio ``Data`` and work arrays) per calling thread, so one robot can be
+    shared between threads.  Loops that call the dynamics many times use
+    :meth:`kernels` directly: the same computations, unchecked.
 
     Arguments shared by the methods below (each validated on entry):
 
@@ -80,7 +80,6 @@ class CartPendulum:
     def __init__(self, chain: PlanarChain, urdf: str, source: str) -> None:
         self._chain = chain
         self.model: pin.Model = chain.model
-        self.data: pin.Data = chain.model.createData()
         self.urdf: str = urdf
         self.urdf_hash: str = urdf_hash(urdf)
         self.source: str = source
@@ -88,67 +87,40 @@ class CartPendulum:
         self.n_links: int = n
         self.nq: int = n + 1
         self.nx: int = 2 * (n + 1)
-        L = np.tril(np.ones((n, n))) * chain.signs[None, :]
-        T = np.eye(n + 1)
-        T[1:, 1:] = L
-        self._T = T
-        self._Tinv = np.linalg.inv(T)
-        self._TinvT = np.ascontiguousarray(self._Tinv.T)
-        self._TT = np.ascontiguousarray(T.T)
-        self._L = np.ascontiguousarray(T[1:, 1:])
-        self._phi = np.concatenate([[0.0], chain.phi])
-        self._phi_zero = not np.any(self._phi)
-        self._D_rel = np.diag(np.asarray(chain.model.damping, float))
-        self._negd = -np.asarray(chain.model.damping, float)  # D_rel is diagonal: -D_rel v = negd * v
-        self._D_abs = self._TinvT @ self._D_rel @ self._Tinv
-        # templates of the hot kernels (cart-acceleration input)
-        self._LP0 = np.hstack([np.zeros((n, 1)), self._L])
-        self._Tinv2 = np.kron(np.eye(2), self._Tinv)
-        self._negdTinv = np.diag(self._negd) @ self._Tinv
-        self._KmassT = np.kron(self._Tinv, self._Tinv)  # vec_row(T^-T M T^-1) = vec_row(M) (T^-1 x T^-1)
-        links = np.r_[1:self.nq, self.nq + 1:self.nx]
-        self._Ti_links = np.ascontiguousarray(self._Tinv[:, 1:])
-        self._q_off = self._Tinv.dot(self._phi)
-        nq = self.nq
-        # right factors of the ABA-derivative products [dq | dv | M^-1] (all state columns / link columns only)
-        self._right_all = np.vstack([self._Tinv2, np.diag(self._negd) @ self._Tinv2[nq:]])
-        tl = self._Tinv2[:, links]
-        self._right_links = np.vstack([tl, np.diag(self._negd) @ tl[nq:]])
-        # maps of _rel: q -> [q_rel, sum q], v -> [v_rel, -D v_rel, sum v], x -> [q_rel, v_rel, -D v_rel, sum x]
-        z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self._Tinv
-        self._Tq, self._Tv = np.vstack([Ti, ones]), np.vstack([Ti, self._negdTinv, ones])
-        self._Tx = np.block([[Ti, z], [z, Ti], [z, self._negdTinv], [ones, ones]])
-        # the same for the link coordinates of internal_dynamics: eta -> [q_rel, sum], eta' -> [v_rel, -D v_rel, sum]
-        Tl, ones_l = self._Ti_links, np.ones((1, n))
-        self._Teq, self._Tev = np.vstack([Tl, ones_l]), np.vstack([Tl, np.diag(self._negd) @ Tl, ones_l])
-        self._x_off = None if self._phi_zero else np.concatenate([self._phi, np.zeros(nq)])
-        # left factors of the linearisations: [[0, I], [T, 0]] [G; 0 I] = A (force input), B = [0; T] w
-        self._Af, self._Tpad, self._nLP0 = np.block([[z, eye], [T, z]]), np.vstack([z, T]), -self._LP0
-        self._init_scratch()
+        #: constant coordinate maps (read-only, shared by every workspace; see :mod:`tripend_pin.kernels`)
+        self.maps: CoordinateMaps = CoordinateMaps(chain.signs, chain.phi, np.asarray(chain.model.damping, float))
+        self._local = threading.local()
 
-    def _init_scratch(self) -> None:
-        """Work arrays of the hot paths (scratch like ``data``) and the views into them."""
-        nq, nx = self.nq, self.nx
-        yq, yv, yx = np.empty(nq + 1), np.empty(2 * nq + 1), np.empty(3 * nq + 1)
-        self._qbuf = (self._Tq, yq, yq[:nq], None if self._phi_zero else self._phi)
-        self._vbuf = (self._Tv, yv, yv[:nq], yv[nq:2 * nq])
-        self._xbuf = (self._Tx, yx, yx[:nq], yx[nq:2 * nq], yx[2 * nq:3 * nq], self._x_off)
-        eq, ev = np.empty(nq + 1), np.empty(2 * nq + 1)
-        self._ebuf = (self._Teq, eq, eq[:nq], None if self._phi_zero else self._phi[1:],
-                      self._Tev, ev, ev[:nq], ev[nq:2 * nq])
-        z, eye = np.zeros((nq, nq)), np.eye(nq)
-        G = np.block([[np.zeros((nq, nx))], [z, eye]])  # [d a_rel / d x; 0 I]: top rows rewritten per call
-        # transposed left factor [[0, I], [0, 0], [P, 0]] of linearize; P[:, 0] = -L w_links rewritten per call
-        PT = np.block([[np.zeros((nq, nq + 1)), self._LP0.T], [eye, z]])
-        w = np.empty((nq, 1))
-        self._lin = (G, G[:nq], PT.T, PT[0, nq + 1:], w, w[:, 0])
+    def kernels(self) -> Kernels:
+        """A new workspace of this robot's unchecked kernels (own Pinocchio ``Data`` and work arrays).
+
+        Returns
+        -------
+        Kernels
+            See :mod:`tripend_pin.kernels` for the kernels and their contract.  Use
+            one workspace per thread; the robot itself is shareable between threads.
+        """
+        return Kernels(self.model, self.maps)
+
+    def _ws(self) -> Kernels:
+        """This thread's workspace of the validated methods."""
+        try:
+            return self._local.ws
+        except AttributeError:
+            ws = self._local.ws = Kernels(self.model, self.maps)
+            return ws
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's Pinocchio ``Data`` (scratch of the validated methods)."""
+        return self._ws().data
 
     def __getstate__(self) -> dict[str, Any]:
-        return {k: v for k, v in self.__dict__.items() if k not in _SCRATCH}
+        return {k: v for k, v in self.__dict__.items() if k != "_local"}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._init_scratch()
+        self._local = threading.local()
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -233,9 +205,6 @@ class CartPendulum:
         return f"CartPendulum(n_links={self.n_links}, parameters={self.parameters.name!r}, source={self.source!r})"
 
     # ------------------------------------------------------------------ conversions
-    def _pin_q(self, q: np.ndarray) -> np.ndarray:
-        return self._Tinv.dot(q) if self._phi_zero else self._Tinv.dot(q - self._phi)
-
     def to_relative(self, value: Sequence[float] | np.ndarray, kind: str = "position") -> np.ndarray:
         """Map a vector from the report's absolute convention to URDF joint coordinates.
 
@@ -257,62 +226,34 @@ class CartPendulum:
             Unknown ``kind``.
         """
         x = as_vector("value", value, self.nq)
+        m = self.maps
         if kind == "position":
-            return self._pin_q(x)
+            return m.Tinv @ (x - m.phi)
         if kind in ("velocity", "acceleration"):
-            return self._Tinv @ x
+            return m.Tinv @ x
         if kind == "force":
-            return self._T.T @ x
+            return m.TT @ x
         raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
 
     def to_absolute(self, value: Sequence[float] | np.ndarray, kind: str = "position") -> np.ndarray:
         """Inverse of :meth:`to_relative` (URDF joint coordinates -> report convention)."""
         x = as_vector("value", value, self.nq)
+        m = self.maps
         if kind == "position":
-            return self._T @ x + self._phi
+            return m.T @ x + m.phi
         if kind in ("velocity", "acceleration"):
-            return self._T @ x
+            return m.T @ x
         if kind == "force":
-            return self._TinvT @ x
+            return m.TinvT @ x
         raise ArgumentError(f"kind must be one of {_KINDS}, got {kind!r}")
-
-    # validated maps to URDF coordinates; they return views into the work arrays, valid until the next call
-    def _map_q(self, q: Any) -> np.ndarray:
-        """``q_rel`` of positions ``q``."""
-        Tq, y, qr, phi = self._qbuf
-        _rel("q", q, self.nq, Tq, y, phi)
-        return qr
-
-    def _map_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(q_rel, v_rel, -D v_rel)`` of positions ``q`` and velocities ``v``."""
-        Tv, y, vr, tr = self._vbuf
-        qr = self._map_q(q)
-        _rel("v", v, self.nq, Tv, y, None)
-        return qr, vr, tr
-
-    def _map_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(q_rel, v_rel, -D v_rel)`` of a state ``x``."""
-        Tx, y, qr, vr, tr, off = self._xbuf
-        _rel("x", x, self.nx, Tx, y, off)
-        return qr, vr, tr
 
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
-        nq = self.nq
-        Tq, y, qr, phi = self._qbuf
-        if phi is not None:  # self._map_q(q) inlined: the call costs 0.06 us of the 0.52 us crba budget
-            q = _vec("q", q, nq) - phi
-        try:
-            Tq.dot(q, y)
-        except (TypeError, ValueError):
-            q = as_vector("q", q, nq)
-            Tq.dot(q, y)
-        if not _isfinite(y.item(nq)):
-            as_vector("q", q, nq)
+        k = self._ws()
         # T^-T M T^-1 as one product with the Kronecker matrix on the row-major M
-        M = _crba(self.model, self.data, qr).ravel().dot(self._KmassT)
-        M.shape = (nq, nq)
+        M = pin.crba(k.model, k.data, k.checked_q(q)).ravel().dot(self.maps.Kmass)
+        M.shape = (self.nq, self.nq)
         return M
 
     def coriolis_matrix(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -320,22 +261,24 @@ class CartPendulum:
 
         ``dM/dt - 2 C`` is skew-symmetric and ``C v`` is the velocity-product term.
         """
-        qr, vr, _ = self._map_qv(q, v)
-        return self._TinvT @ pin.computeCoriolisMatrix(self.model, self.data, qr, vr) @ self._Tinv
+        k = self._ws()
+        qr, vr, _ = k.checked_qv(q, v)
+        return self.maps.TinvT @ pin.computeCoriolisMatrix(k.model, k.data, qr, vr) @ self.maps.Tinv
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        qr = self._map_q(q)
-        return self._TinvT.dot(pin.computeGeneralizedGravity(self.model, self.data, qr))
+        k = self._ws()
+        return self.maps.TinvT.dot(pin.computeGeneralizedGravity(k.model, k.data, k.checked_q(q)))
 
     def damping_matrix(self) -> np.ndarray:
         """Viscous damping matrix ``D``, shape (nq, nq) (eq. 1.9 for n = 3)."""
-        return self._D_abs.copy()
+        return self.maps.D_abs.copy()
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
-        qr, vr, _ = self._map_qv(q, v)
-        return self._TinvT.dot(pin.nonLinearEffects(self.model, self.data, qr, vr) - self._negd * vr)
+        k = self._ws()
+        qr, vr, tr = k.checked_qv(q, v)
+        return self.maps.TinvT.dot(pin.nonLinearEffects(k.model, k.data, qr, vr) - tr)
 
     def forward_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray, tau: float,
                          tau_ext: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
@@ -349,12 +292,12 @@ class CartPendulum:
         tau_ext : array_like, shape (nq,), optional
             Additional generalised forces in absolute coordinates (disturbances).
         """
-        nq = self.nq
-        qr, vr, tr = self._map_qv(q, v)
+        k = self._ws()
+        qr, vr, tr = k.checked_qv(q, v)
         tr[0] = tr.item(0) + _num("tau", tau)
         if tau_ext is not None:
-            tr += self._TT.dot(_vec("tau_ext", tau_ext, nq))
-        return self._T.dot(_aba(self.model, self.data, qr, vr, tr, _WORLD))
+            tr += self.maps.TT.dot(_vec("tau_ext", tau_ext, self.nq))
+        return self.maps.T.dot(pin.aba(k.model, k.data, qr, vr, tr, _WORLD))
 
     def inverse_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
                          a: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -363,110 +306,41 @@ class CartPendulum:
         The first component is the cart force; the others are the joint
         torques that would be needed (zero along a feasible motion).
         """
-        qr, vr, _ = self._map_qv(q, v)
-        ar = self._Tinv.dot(_vec("a", a, self.nq))
-        return self._TinvT.dot(pin.rnea(self.model, self.data, qr, vr, ar) - self._negd * vr)
+        k = self._ws()
+        qr, vr, tr = k.checked_qv(q, v)
+        ar = self.maps.Tinv.dot(_vec("a", a, self.nq))
+        return self.maps.TinvT.dot(pin.rnea(k.model, k.data, qr, vr, ar) - tr)
 
     def energy(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential, zero height at the cart axis) [J]."""
-        qr, vr, _ = self._map_qv(q, v)
-        kin = pin.computeKineticEnergy(self.model, self.data, qr, vr)
-        pot = pin.computePotentialEnergy(self.model, self.data, qr)
+        k = self._ws()
+        qr, vr, _ = k.checked_qv(q, v)
+        kin = pin.computeKineticEnergy(k.model, k.data, qr, vr)
+        pot = pin.computePotentialEnergy(k.model, k.data, qr)
         return float(kin + pot)
 
     # ------------------------------------------------------------------ cart-acceleration input
-    def _affine_in_force(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray,
-                         u: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(a(0), M^-1 e_0, f)`` in URDF coordinates: the cart force ``f`` that gives cart acceleration ``u``.
-
-        ``tr`` are the other generalised forces (``-D vr``, plus disturbances).  The
-        accelerations are affine in the cart force, ``a(f) = a(0) + f M^-1 e_0``, so
-        ``f = (u - a_0(0)) / (M^-1)_00``: one ABA pass, the first row of ``M^-1`` (the
-        first column: it is symmetric) from that pass, and no linear solve.
-        """
-        a = _aba(self.model, self.data, qr, vr, tr, _WORLD)
-        m0 = _minv(self.model, self.data)[0]
-        return a, m0, (u - a.item(0)) / m0.item(0)
-
-    def _internal(self, qr: np.ndarray, vr: np.ndarray, u: float) -> np.ndarray:
-        """Link accelerations (relative coordinates) for cart acceleration ``u`` (no validation)."""
-        a, m0, f = self._affine_in_force(qr, vr, vr * self._negd, u)
-        return a[1:] + f * m0[1:]
-
-    def _internal_batch(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray, derivatives: bool):
-        """Link accelerations (and their Jacobians) at m points, absolute coordinates (no validation).
-
-        Parameters
-        ----------
-        Q, V : ndarray, shape (m, nq)
-            Absolute positions and velocities (the cart position does not enter).
-        U : ndarray, shape (m,)
-            Cart accelerations.
-
-        Returns
-        -------
-        eta_dd : ndarray, shape (m, n_links)
-        d_dq, d_dv : ndarray, shape (m, n_links, nq), or None without ``derivatives``
-        d_du : ndarray, shape (m, n_links), or None
-        """
-        model, data, nq = self.model, self.data, self.nq
-        m = Q.shape[0]
-        Qr = (Q if self._phi_zero else Q - self._phi).dot(self._TinvT)
-        Vr = V.dot(self._TinvT)
-        Tr = Vr * self._negd
-        A = np.empty((m, nq))
-        M0 = np.empty((m, nq))
-        aba, minv = pin.aba, pin.computeMinverse
-        if not derivatives:
-            for j in range(m):
-                A[j] = aba(model, data, Qr[j], Vr[j], Tr[j], _WORLD)
-                M0[j] = minv(model, data)[0]
-            F = (U - A[:, 0]) / M0[:, 0]
-            return (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(self._L.T), None, None, None
-        Dq = np.empty((m, nq, nq))
-        Dv = np.empty((m, nq, nq))
-        Mi = np.empty((m, nq, nq))
-        abad = pin.computeABADerivatives
-        for j in range(m):
-            qj, vj, tj = Qr[j], Vr[j], Tr[j]
-            a = aba(model, data, qj, vj, tj, _WORLD)
-            m0 = minv(model, data)[0]
-            f = (U[j] - a[0]) / m0[0]
-            A[j] = a
-            M0[j] = m0
-            tj[0] += f
-            Dq[j], Dv[j], Mi[j] = abad(model, data, qj, vj, tj)
-        F = (U - A[:, 0]) / M0[:, 0]
-        L = self._L
-        acc = (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(L.T)
-        Dv += Mi * self._negd
-        c = Mi[:, 1:, 0] / Mi[:, :1, 0]  # (m, n)
-        dq = Dq[:, 1:] - c[:, :, None] * Dq[:, :1]
-        dv = Dv[:, 1:] - c[:, :, None] * Dv[:, :1]
-        return acc, L @ dq @ self._Tinv, L @ dv @ self._Tinv, c.dot(L.T)
-
     def internal_dynamics(self, eta: Sequence[float] | np.ndarray, eta_dot: Sequence[float] | np.ndarray,
                           u: float) -> np.ndarray:
         """Link accelerations for a cart acceleration ``u`` (eqs. 2.4-2.7), shape (n_links,).
 
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
-        n = self.n_links
-        Teq, yq, qr, off, Tev, yv, vr, tr = self._ebuf
-        _rel("eta", eta, n, Teq, yq, off)
-        _rel("eta_dot", eta_dot, n, Tev, yv, None)  # also tr = -D v_rel
-        a, m0, f = self._affine_in_force(qr, vr, tr, _num("u", u))
-        return self._LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
+        k = self._ws()
+        qr, vr, tr = k.checked_eta(eta, eta_dot)
+        a, m0, f = k.affine_in_force(qr, vr, tr, _num("u", u))
+        return self.maps.LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
 
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
-        nq = self.nq
-        qr, vr, tr = self._map_x(x)
+        nq, T = self.nq, self.maps.T
+        k = self._ws()
+        qr, vr, tr = k.checked_x(x)
         u = _num("u", u)
-        a, m0, f = self._affine_in_force(qr, vr, tr, u)
+        a, m0, f = k.affine_in_force(qr, vr, tr, u)
         out = np.empty(self.nx)
-        self._T.dot(vr, out[:nq])
-        self._T.dot(a + f * m0, out[nq:])
+        T.dot(vr, out[:nq])
+        T.dot(a + f * m0, out[nq:])
         out[nq] = u  # exact (the cart row of T is e_0)
         return out
 
@@ -478,82 +352,19 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        # With w = M^-1 e_0 / (M^-1)_00 (w_0 = 1) and G = d a_rel / d x at the force realising a_0 = u,
-        # the link rows of A are L (G - w G_0)[1:] = P G, P = [-L w[1:] | L], and B = [0; T w]; A is the
-        # one product [[0, I], [0, 0], [P, 0]] [G; 0 I] of two work arrays (rank-one elimination of the cart row).
-        model, data = self.model, self.data
-        qr, vr, tr = self._map_x(x)
-        _, m0, f = self._affine_in_force(qr, vr, tr, _num("u", u))
-        m00 = m0.item(0)
-        tr[0] = tr.item(0) + f
-        G, G_top, P_left, P_col, w, w_flat = self._lin
-        np.concatenate(_abad(model, data, qr, vr, tr), 1).dot(self._right_all, G_top)
-        np.divide(m0, m00, w_flat)
-        self._nLP0.dot(w_flat, P_col)
-        return P_left.dot(G), self._Tpad.dot(w)
-
-    def _jac_core(self, qr: np.ndarray, vr: np.ndarray, u: float, right: np.ndarray):
-        """Link accelerations and their Jacobian (absolute coordinates, no validation) for :meth:`_link_jac`.
-
-        ``right`` maps the relative state columns to the wanted absolute ones (``_right_links``).
-        Returns ``(J, eta_dd, d eta_dd / du)``.
-
-        With ``w = M^-1 e_0 / (M^-1)_00`` (so ``w_0 = 1``), the accelerations at the
-        force realising ``a_0 = u`` are ``a + (u - a_0) w`` and, eliminating the
-        cart row, ``d a_links = (H - w H_0)[1:]`` for the ABA derivatives ``H``.
-        """
-        model, data, LP0 = self.model, self.data, self._LP0
-        tr = vr * self._negd
-        a, m0, f = self._affine_in_force(qr, vr, tr, u)
-        w = m0 / m0.item(0)
-        acc = LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
-        tr[0] += f
-        # [dq | dv - M^-1 D] right  =  [dq | dv | M^-1] [right; -D right_v]  (damping folded into one product)
-        G = np.concatenate(pin.computeABADerivatives(model, data, qr, vr, tr), axis=1).dot(right)
-        Lw = LP0.dot(w)  # = L c, c = w[1:]
-        return LP0.dot(G) - Lw[:, None] * G[0], acc, Lw
-
-    def _link_acc(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
-        """Link accelerations (absolute) for link angles/rates ``eta, eta_dot`` (n,) and cart acceleration u."""
-        qr = self._Ti_links.dot(eta)
-        if not self._phi_zero:
-            qr -= self._q_off
-        ar = self._internal(qr, self._Ti_links.dot(eta_dot), u)
-        return self._L.dot(ar)
-
-    def _link_jac(self, eta: np.ndarray, eta_dot: np.ndarray, u: float):
-        """``(J (n, 2n), eta_dd (n,), d eta_dd/du (n,))``, J the Jacobian with respect to ``[eta, eta_dot]``."""
-        qr = self._Ti_links.dot(eta)
-        if not self._phi_zero:
-            qr -= self._q_off
-        return self._jac_core(qr, self._Ti_links.dot(eta_dot), u, self._right_links)
-
-    def _linearize_acc(self, q: np.ndarray, v: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`linearize` at ``x = [q; v]``."""
-        return self.linearize(np.concatenate((q, v)), u)
-
-    def _linearize_acc_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_linearize_acc` at m points: X (m, nx), U (m,) -> A (m, nx, nx), B (m, nx, 1) (no validation)."""
-        nq, nx = self.nq, self.nx
-        m = X.shape[0]
-        _, dq, dv, du = self._internal_batch(X[:, :nq], X[:, nq:], U, True)
-        A = np.zeros((m, nx, nx))
-        A[:, :nq, nq:] = np.eye(nq)
-        A[:, nq + 1:, :nq] = dq
-        A[:, nq + 1:, nq:] = dv
-        B = np.zeros((m, nx, 1))
-        B[:, nq, 0] = 1.0
-        B[:, nq + 1:, 0] = du
-        return A, B
+        k = self._ws()
+        qr, vr, tr = k.checked_x(x)
+        return k.linearize_rel(qr, vr, tr, _num("u", u))
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
-        nq = self.nq
-        qr, vr, tr = self._map_x(x)
+        nq, T = self.nq, self.maps.T
+        k = self._ws()
+        qr, vr, tr = k.checked_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         out = np.empty(self.nx)
-        self._T.dot(vr, out[:nq])
-        self._T.dot(_aba(self.model, self.data, qr, vr, tr, _WORLD), out[nq:])
+        T.dot(vr, out[:nq])
+        T.dot(pin.aba(k.model, k.data, qr, vr, tr, _WORLD), out[nq:])
         return out
 
     def linearize_force(self, x: Sequence[float] | np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -564,40 +375,16 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        nq, nx = self.nq, self.nx
-        qr, vr, tr = self._map_x(x)
-        tau = _num("tau", tau)
-        tr[0] = tr.item(0) + tau
-        # [dq | dv | M^-1] (Pinocchio's binding returns M^-1 symmetrised); G = d a_rel / d x with damping folded in
-        H = np.concatenate(_abad(self.model, self.data, qr, vr, tr), 1)
-        G, G_top = self._lin[:2]
-        H.dot(self._right_all, G_top)
-        B = self._Tpad.dot(H[0, 2 * nq:])
-        B.shape = (nx, 1)
-        return self._Af.dot(G), B  # [[0, I], [T, 0]] [G; 0 I]
+        k = self._ws()
+        qr, vr, tr = k.checked_x(x)
+        tr[0] = tr.item(0) + _num("tau", tau)
+        return k.linearize_force_rel(qr, vr, tr)
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        qr, vr, tr = self._map_x(x)
-        return self._cart_force_rel(qr, vr, tr, _num("u", u))
-
-    def _cart_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray, u: float) -> float:
-        """Cart force for cart acceleration ``u`` in URDF coordinates, ``tr = -D vr`` (no validation)."""
-        return self._affine_in_force(qr, vr, tr, u)[2]
-
-    def _cart_force_fast(self, x: np.ndarray, u: float) -> float:
-        """:meth:`cart_force` without validation (``x`` a float array of shape (nx,))."""
-        Tx, y, qr, vr, tr, off = self._xbuf
-        Tx.dot(x if off is None else x - off, y)
-        return self._cart_force_rel(qr, vr, tr, u)
-
-    def _cart_force_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """:meth:`cart_force` at m states X (m, nx) and accelerations U (m,) (no validation), shape (m,)."""
-        nq = self.nq
-        Qr = (X[:, :nq] if self._phi_zero else X[:, :nq] - self._phi).dot(self._TinvT)
-        Vr = X[:, nq:].dot(self._TinvT)
-        negd = self._negd
-        return np.array([self._cart_force_rel(q, v, v * negd, float(u)) for q, v, u in zip(Qr, Vr, np.asarray(U, float))])
+        k = self._ws()
+        qr, vr, tr = k.checked_x(x)
+        return k.affine_in_force(qr, vr, tr, _num("u", u))[2]
 
     # ------------------------------------------------------------------ equilibria
     def upright_state(self, x_c: float = 0.0) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Monte-Carlo robustness study: parameter mismatch, noise and impulses (issue 7).
 
 :func:`run` draws ``plants`` perturbed robots per relative standard deviation
-``sigma`` and simulates the nominal controller on each of them:
+``sigma`` and simulates the nominal controller on each of them (the names in
+double backquotes are fields of :class:`StudySettings`):
 
 * ``controller="tvlqr"``: the report's periodic orbit (:func:`~tripend_pin.design.catalog.periodic_orbit`)
   under its periodic TV-LQR (default weights), both designed on the *nominal*
@@ -62,13 +63,14 @@ from typing import Any, Sequence
 import numpy as np
 from tqdm.auto import tqdm
 
+from ._io import to_jsonable
 from ._validate import as_count, as_scalar, positive
-from .errors import ParameterError, TripendError
+from .errors import ArgumentError, ParameterError, TripendError
 from .model import CartPendulum, check_robot
 from .parameters import Parameters
 from .robustness_results import FORMAT, FORMAT_VERSION, ImpulseLimit, PlantOutcome, RobustnessStudy, SigmaSummary, load
 
-__all__ = ["run", "rerun", "load", "RobustnessStudy", "PlantOutcome", "ImpulseLimit", "SigmaSummary",
+__all__ = ["run", "rerun", "load", "StudySettings", "RobustnessStudy", "PlantOutcome", "ImpulseLimit", "SigmaSummary",
            "CONTROLLERS", "PERTURBED", "FORMAT", "FORMAT_VERSION", "perturbed_parameters"]
 
 CONTROLLERS = ("tvlqr", "ceic")
@@ -125,25 +127,168 @@ def perturbed_parameters(params: Parameters, z: dict[str, Sequence[float]], sigm
     return out
 
 
+# ---------------------------------------------------------------------------- settings
+@dataclasses.dataclass(frozen=True)
+class StudySettings:
+    """What a robustness study does (see the module docstring), checked when created.
+
+    Attributes
+    ----------
+    controller : {"tvlqr", "ceic"}
+        Periodic orbit under its TV-LQR, or CEIC tracking of ``0.5 sin(0.5 t)``.
+    sigmas : tuple of float
+        Relative standard deviations of the parameters, distinct, each in ``[0, 0.3]``.
+    plants : int
+        Plants per sigma (>= 1).
+    seed : int
+        Root seed (>= 0) of ``np.random.SeedSequence``.
+    process_noise : float
+        Std of the generalised-force noise [N, N m] (see :func:`tripend_pin.simulate.simulate`).
+    measurement_noise : float
+        Std of the state measurement noise [m, rad, m/s, rad/s].
+    impulse : float
+        Magnitude of one impulse per plant (random sign, random time in ``impulse_window``); 0 = none.
+    impulse_axis : int or None
+        Coordinate of the impulse, ``0 .. n_links``; None: ``n_links`` (the top link).
+    impulse_window : (float, float) or None
+        Impulse time range [s]; None: ``(T, 4 T)`` (tvlqr, T the orbit period) or
+        ``(2/15, 10/15) horizon`` (ceic; ``(2, 10)`` s for the default 15 s).
+    periods : int
+        tvlqr: simulated periods (>= 2).
+    horizon : float
+        ceic: simulated time [s] (default 15 s, a bit more than one reference period 4 pi s).
+    rate : float
+        Control rate [Hz].
+    input : {"force", "acceleration"}
+    angle_tolerance, cart_tolerance : float or None
+        Success thresholds [rad, m]; None: tvlqr (0.2, 0.25), ceic (0.5, 0.15).
+    impulse_limit : bool
+        Also find the largest impulse the nominal plant survives.
+    impulse_start : float
+        First magnitude of the doubling [N m s or N s].
+    bisection_steps : int
+        Bisection steps after the first failure (>= 0).
+
+    Raises
+    ------
+    ParameterError
+        A setting out of range (the message names it).  ``impulse_axis`` and the
+        range of ``impulse_window`` depend on the robot: :meth:`resolved` checks them.
+    """
+
+    controller: str = "tvlqr"
+    sigmas: tuple[float, ...] = (0.0, 0.01, 0.02, 0.05)
+    plants: int = 50
+    seed: int = 0
+    process_noise: float = 0.0
+    measurement_noise: float = 0.0
+    impulse: float = 0.0
+    impulse_axis: int | None = None
+    impulse_window: tuple[float, float] | None = None
+    periods: int = 5
+    horizon: float = 15.0
+    rate: float = 1000.0
+    input: str = "force"
+    angle_tolerance: float | None = None
+    cart_tolerance: float | None = None
+    impulse_limit: bool = True
+    impulse_start: float = 0.001
+    bisection_steps: int = 8
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ParameterError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+        try:
+            sig = [as_scalar("sigmas", s) for s in self.sigmas]
+        except TypeError as exc:
+            raise ParameterError(f"sigmas must be a sequence of numbers, got {self.sigmas!r:.60}") from exc
+        if not sig or any(not 0.0 <= s <= _SIGMA_MAX for s in sig) or len(set(sig)) != len(sig):
+            raise ParameterError(f"sigmas must be distinct values in [0, {_SIGMA_MAX}], got {sig}")
+        checked: dict[str, Any] = {
+            "sigmas": tuple(sig), "plants": as_count("plants", self.plants, 1), "seed": as_count("seed", self.seed, 0),
+            "periods": as_count("periods", self.periods, 2),
+            "bisection_steps": as_count("bisection_steps", self.bisection_steps, 0),
+            "horizon": positive("horizon", self.horizon), "rate": positive("rate", self.rate),
+            "process_noise": positive("process_noise", self.process_noise, strict=False),
+            "measurement_noise": positive("measurement_noise", self.measurement_noise, strict=False),
+            "impulse": positive("impulse", self.impulse, strict=False),
+            "impulse_start": positive("impulse_start", self.impulse_start), "impulse_limit": bool(self.impulse_limit)}
+        if self.input not in ("force", "acceleration"):
+            raise ParameterError(f"input must be 'force' or 'acceleration', got {self.input!r}")
+        if self.impulse_window is not None:
+            try:
+                w0, w1 = (as_scalar("impulse_window", w) for w in self.impulse_window)
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"impulse_window must be two times (start, end), got {self.impulse_window!r:.60}") from exc
+            checked["impulse_window"] = (w0, w1)
+        for name in ("angle_tolerance", "cart_tolerance"):
+            if getattr(self, name) is not None:
+                checked[name] = positive(name, getattr(self, name))
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+    def replace(self, **changes: Any) -> StudySettings:
+        """A copy with ``changes`` (field names) applied, checked again.
+
+        Raises
+        ------
+        ArgumentError
+            A name that is not a setting.
+        """
+        names = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(names))
+        if unknown:
+            raise ArgumentError(f"unknown study setting(s) {unknown}; the settings are {names}")
+        return dataclasses.replace(self, **changes)
+
+    def resolved(self, robot: CartPendulum) -> StudySettings:
+        """These settings for ``robot``: the defaults that depend on it or on the controller filled in, and checked.
+
+        Returns
+        -------
+        StudySettings
+            With ``impulse_axis``, ``impulse_window``, ``angle_tolerance`` and ``cart_tolerance`` set.
+
+        Raises
+        ------
+        ParameterError
+            ``impulse_axis`` not an integer in ``[0, n_links]``, or ``impulse_window``
+            not within the simulated time.
+        """
+        from .design.catalog import MANEUVERS
+
+        n = robot.n_links
+        try:
+            axis = as_count("impulse_axis", n if self.impulse_axis is None else self.impulse_axis, 0)
+        except ParameterError:
+            axis = -1
+        if not 0 <= axis <= n:
+            raise ParameterError(f"impulse_axis must be an integer in [0, {n}], got {self.impulse_axis!r}")
+        if self.controller == "tvlqr":
+            T = MANEUVERS["periodic"].duration  # the nominal orbit's period (the design is not run here)
+            simulated, window = self.periods * T, (T, 4.0 * T)
+        else:
+            simulated, window = self.horizon, (self.horizon * 2.0 / 15.0, self.horizon * 10.0 / 15.0)
+        w0, w1 = window if self.impulse_window is None else self.impulse_window
+        if not 0.0 <= w0 <= w1 < simulated:
+            raise ParameterError(f"impulse_window must satisfy 0 <= start <= end < simulated time "
+                                 f"{simulated:.4g} s, got ({w0}, {w1})")
+        a_def, c_def = _DEFAULT_TOL[self.controller]
+        return dataclasses.replace(self, impulse_axis=axis, impulse_window=(w0, w1),
+                                   angle_tolerance=a_def if self.angle_tolerance is None else self.angle_tolerance,
+                                   cart_tolerance=c_def if self.cart_tolerance is None else self.cart_tolerance)
+
+
 # ---------------------------------------------------------------------------- worker side
 @dataclasses.dataclass(frozen=True)
 class _Task:
-    controller: str
+    settings: StudySettings  # resolved (StudySettings.resolved)
     urdf: str
     sigma: float
     index: int
     plant: dict[str, Any] | None  # None: the nominal robot itself
-    periods: int
-    horizon: float
-    rate: float
-    input: str
-    process_noise: float
-    measurement_noise: float
     sim_seed: int
     impulse: tuple[float, float]  # (time, signed magnitude)
-    impulse_axis: int
-    angle_tolerance: float
-    cart_tolerance: float
 
 
 _local = threading.local()
@@ -206,25 +351,26 @@ def _evaluate(task: _Task) -> PlantOutcome:
     """Simulate one plant (runs in a worker)."""
     from .simulate import simulate
 
-    robot, extra = _nominal(task.controller, task.urdf)
+    s = task.settings
+    robot, extra = _nominal(s.controller, task.urdf)
     plant = robot if task.plant is None else robot.with_parameters(**task.plant)
     t_imp, p_imp = task.impulse
     impulses = []
     if p_imp != 0.0:
         p = np.zeros(robot.nq)
-        p[task.impulse_axis] = p_imp
+        p[s.impulse_axis] = p_imp
         impulses.append((t_imp, p))
-    if task.controller == "tvlqr":
+    if s.controller == "tvlqr":
         orbit, ctl = extra
-        x0, duration = orbit.state(0.0), task.periods * orbit.duration
+        x0, duration = orbit.state(0.0), s.periods * orbit.duration
     else:
         from .control.ceic import CEIC
 
         ctl = CEIC(robot, gains=extra)
-        x0, duration = robot.upright_state(), task.horizon
+        x0, duration = robot.upright_state(), s.horizon
     guarded = _Guarded(ctl)
-    res = simulate(plant, guarded, x0, duration, rate=task.rate, input=task.input,
-                   process_noise=task.process_noise, measurement_noise=task.measurement_noise,
+    res = simulate(plant, guarded, x0, duration, rate=s.rate, input=s.input,
+                   process_noise=s.process_noise, measurement_noise=s.measurement_noise,
                    seed=task.sim_seed, impulses=impulses)
     n = robot.n_links
     stop = next((e for e in res.events if e.terminal), None)
@@ -234,28 +380,28 @@ def _evaluate(task: _Task) -> PlantOutcome:
     elif stop is not None:
         reason, detail = stop.kind, res.message
     t_end = float(res.t[-1])
-    if task.controller == "tvlqr":
+    if s.controller == "tvlqr":
         T = orbit.duration
         turns = 0
-        for k in range(1, task.periods + 1):
-            i = int(round(k * T * task.rate))
+        for k in range(1, s.periods + 1):
+            i = int(round(k * T * s.rate))
             if i >= res.t.size or abs(res.x[i, n] - res.reference[i, n]) >= math.pi:
                 break
             turns += 1
         window = res.t >= max(0.0, t_end - T) - 1e-9  # the last (simulated) period
         angle = float(np.max(np.abs(res.error[window, 1:1 + n])))
         cart = float(np.max(np.abs(res.error[window, 0])))
-        if reason == "ok" and turns < task.periods:
+        if reason == "ok" and turns < s.periods:
             reason, detail = "lost_turn", f"top link slipped a turn after {turns} periods"
     else:
         turns = 0
         angle = float(np.max(np.abs(res.x[:, 1:1 + n])))
-        window = res.t >= 0.5 * task.horizon - 1e-9
+        window = res.t >= 0.5 * s.horizon - 1e-9
         cart = float(np.max(np.abs(res.error[window, 0]))) if window.any() else math.nan
-    if reason == "ok" and not angle < task.angle_tolerance:
-        reason, detail = "angle", f"angle error {angle:.3g} rad >= {task.angle_tolerance:g} rad"
-    if reason == "ok" and not cart < task.cart_tolerance:
-        reason, detail = "cart", f"cart error {cart:.3g} m >= {task.cart_tolerance:g} m"
+    if reason == "ok" and not angle < s.angle_tolerance:
+        reason, detail = "angle", f"angle error {angle:.3g} rad >= {s.angle_tolerance:g} rad"
+    if reason == "ok" and not cart < s.cart_tolerance:
+        reason, detail = "cart", f"cart error {cart:.3g} m >= {s.cart_tolerance:g} m"
     peak = float(np.nanmax(np.abs(res.force))) if np.any(np.isfinite(res.force)) else math.nan
     return PlantOutcome(task.sigma, task.index, reason == "ok", reason, t_end, angle, cart, turns, peak,
                         (float(t_imp), float(p_imp)),
@@ -272,8 +418,11 @@ def _run_tasks(pool: Executor, tasks: list[_Task], bar: Any) -> list[PlantOutcom
     return [o for o in out if o is not None]
 
 
-def _impulse_limit(pool: Executor, base: _Task, time: float, start: float, steps: int, bar: Any) -> ImpulseLimit:
-    """Doubling then bisection of the impulse magnitude for both signs, on the nominal plant without noise."""
+def _impulse_limit(pool: Executor, base: _Task, bar: Any) -> ImpulseLimit:
+    """Doubling then bisection of the impulse magnitude for both signs, on the nominal plant (``base``)."""
+    cfg = base.settings
+    w0, w1 = cfg.impulse_window
+    time, start, steps = 0.5 * (w0 + w1), cfg.impulse_start, cfg.bisection_steps
     state = {s: {"lo": 0.0, "hi": math.inf, "next": start, "doublings": 0, "bisections": 0} for s in (1.0, -1.0)}
     while True:
         active = [s for s, st in state.items() if st["next"] is not None]
@@ -296,59 +445,21 @@ def _impulse_limit(pool: Executor, base: _Task, time: float, start: float, steps
                 st["next"] = 2.0 * st["next"] if st["doublings"] <= _IMPULSE_DOUBLINGS else None
             else:
                 st["next"] = 0.5 * (st["lo"] + st["hi"]) if st["bisections"] < steps else None
-    return ImpulseLimit(base.impulse_axis, time, state[1.0]["lo"], state[-1.0]["lo"], state[1.0]["hi"],
+    return ImpulseLimit(cfg.impulse_axis, time, state[1.0]["lo"], state[-1.0]["lo"], state[1.0]["hi"],
                         state[-1.0]["hi"])
 
 
-def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
-        sigmas: Sequence[float] = (0.0, 0.01, 0.02, 0.05), plants: int = 50, seed: int = 0,
-        process_noise: float = 0.0, measurement_noise: float = 0.0, impulse: float = 0.0,
-        impulse_axis: int | None = None, impulse_window: tuple[float, float] | None = None,
-        periods: int = 5, horizon: float = 15.0, rate: float = 1000.0, input: str = "force",
-        angle_tolerance: float | None = None, cart_tolerance: float | None = None,
-        impulse_limit: bool = True, impulse_start: float = 0.001, bisection_steps: int = 8,
+def run(robot: CartPendulum | None = None, settings: StudySettings | None = None, *,
         executor: Executor | None = None, max_workers: int | None = None, progress: bool = True,
-        out: str | os.PathLike | None = None) -> RobustnessStudy:
+        out: str | os.PathLike | None = None, **changes: Any) -> RobustnessStudy:
     """Monte-Carlo robustness study of a controller of the nominal robot (see the module docstring).
 
     Parameters
     ----------
-    controller : {"tvlqr", "ceic"}
-        Periodic orbit under its TV-LQR, or CEIC tracking of ``0.5 sin(0.5 t)``.
     robot : CartPendulum, optional
         Nominal robot (default :meth:`CartPendulum.default`); only its URDF text goes to the workers.
-    sigmas : sequence of float
-        Relative standard deviations of the parameters, each in ``[0, 0.3]``.
-    plants : int
-        Plants per sigma (>= 1).
-    seed : int
-        Root seed (>= 0) of ``np.random.SeedSequence``.
-    process_noise : float
-        Std of the generalised-force noise [N, N m] (see :func:`tripend_pin.simulate.simulate`).
-    measurement_noise : float
-        Std of the state measurement noise [m, rad, m/s, rad/s].
-    impulse : float
-        Magnitude of one impulse per plant (random sign, random time in ``impulse_window``); 0 = none.
-    impulse_axis : int, optional
-        Coordinate of the impulse, ``0 .. n_links`` (default ``n_links``, the top link).
-    impulse_window : (float, float), optional
-        Impulse time range [s]; default ``(T, 4 T)`` (tvlqr, T the orbit period) or
-        ``(2/15, 10/15) horizon`` (ceic; ``(2, 10)`` s for the default 15 s).
-    periods : int
-        tvlqr: simulated periods (>= 2).
-    horizon : float
-        ceic: simulated time [s] (default 15 s, a bit more than one reference period 4 pi s).
-    rate : float
-        Control rate [Hz].
-    input : {"force", "acceleration"}
-    angle_tolerance, cart_tolerance : float, optional
-        Success thresholds [rad, m]; defaults tvlqr (0.2, 0.25), ceic (0.5, 0.15).
-    impulse_limit : bool
-        Also find the largest impulse the nominal plant survives.
-    impulse_start : float
-        First magnitude of the doubling [N m s or N s].
-    bisection_steps : int
-        Bisection steps after the first failure (>= 0).
+    settings : StudySettings, optional
+        What to study (default ``StudySettings()``).
     executor : concurrent.futures.Executor, optional
         Where the simulations run (default: a process pool with ``max_workers`` workers,
         default one per core); e.g. ``dask.distributed.Client.get_executor()``.
@@ -357,6 +468,9 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
         tqdm progress bar.
     out : path-like, optional
         Folder for ``robustness_<controller>.json/.md/.png`` (atomic writes).
+    **changes
+        Fields of :class:`StudySettings` replacing those of ``settings``
+        (``run(plants=10)`` is ``run(settings=StudySettings(plants=10))``).
 
     Returns
     -------
@@ -365,94 +479,42 @@ def run(*, controller: str = "tvlqr", robot: CartPendulum | None = None,
     Raises
     ------
     ParameterError
-        An argument out of range (the message names it).
+        A setting out of range (the message names it).
+    ArgumentError
+        ``robot`` is not a CartPendulum, ``settings`` not a StudySettings, or an unknown setting in ``changes``.
     """
-    if controller not in CONTROLLERS:
-        raise ParameterError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    if settings is None:
+        settings = StudySettings()
+    elif not isinstance(settings, StudySettings):
+        raise ArgumentError(f"settings must be a StudySettings, got {type(settings).__name__}")
+    if changes:
+        settings = settings.replace(**changes)
     if robot is None:
         robot = CartPendulum.default()
     check_robot(robot)
-    try:
-        sig = [as_scalar("sigmas", s) for s in sigmas]
-    except TypeError as exc:
-        raise ParameterError(f"sigmas must be a sequence of numbers, got {sigmas!r:.60}") from exc
-    if not sig or any(not 0.0 <= s <= _SIGMA_MAX for s in sig) or len(set(sig)) != len(sig):
-        raise ParameterError(f"sigmas must be distinct values in [0, {_SIGMA_MAX}], got {sig}")
-    plants = as_count("plants", plants, 1)
-    seed = as_count("seed", seed, 0)
-    periods = as_count("periods", periods, 2)
-    bisection_steps = as_count("bisection_steps", bisection_steps, 0)
-    horizon = positive("horizon", horizon)
-    rate = positive("rate", rate)
-    process_noise = positive("process_noise", process_noise, strict=False)
-    measurement_noise = positive("measurement_noise", measurement_noise, strict=False)
-    impulse = positive("impulse", impulse, strict=False)
-    impulse_start = positive("impulse_start", impulse_start)
-    if input not in ("force", "acceleration"):
-        raise ParameterError(f"input must be 'force' or 'acceleration', got {input!r}")
-    n = robot.n_links
-    axis = n if impulse_axis is None else impulse_axis
-    if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)) or not 0 <= axis <= n:
-        raise ParameterError(f"impulse_axis must be an integer in [0, {n}], got {impulse_axis!r}")
-    if controller == "tvlqr":
-        T = _nominal_period(robot)
-        horizon_used = periods * T
-        window = (T, 4.0 * T) if impulse_window is None else impulse_window
-    else:
-        horizon_used = horizon
-        window = (horizon * 2.0 / 15.0, horizon * 10.0 / 15.0) if impulse_window is None else impulse_window
-    try:
-        w0, w1 = (as_scalar("impulse_window", w) for w in window)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"impulse_window must be two times (start, end), got {window!r:.60}") from exc
-    if not 0.0 <= w0 <= w1 < horizon_used:
-        raise ParameterError(f"impulse_window must satisfy 0 <= start <= end < simulated time "
-                             f"{horizon_used:.4g} s, got ({w0}, {w1})")
-    a_def, c_def = _DEFAULT_TOL[controller]
-    angle_tolerance = positive("angle_tolerance", a_def if angle_tolerance is None else angle_tolerance)
-    cart_tolerance = positive("cart_tolerance", c_def if cart_tolerance is None else cart_tolerance)
-    settings = {"controller": controller, "sigmas": sig, "plants": plants, "seed": seed,
-                "process_noise": process_noise, "measurement_noise": measurement_noise, "impulse": impulse,
-                "impulse_axis": int(axis), "impulse_window": [w0, w1], "periods": periods, "horizon": horizon,
-                "rate": rate, "input": input, "angle_tolerance": angle_tolerance, "cart_tolerance": cart_tolerance,
-                "impulse_limit": bool(impulse_limit), "impulse_start": impulse_start,
-                "bisection_steps": bisection_steps}
+    s = settings.resolved(robot)
 
     nominal = robot.parameters
-    draws = [_draw(c, nominal) for c in np.random.SeedSequence(seed).spawn(plants)]
-    base = _Task(controller, robot.urdf, 0.0, -1, None, periods, horizon, rate, input, 0.0, 0.0, 0,
-                 (0.0, 0.0), int(axis), angle_tolerance, cart_tolerance)
-    tasks = []
-    for s in sig:
-        for k, d in enumerate(draws):
-            t_imp = w0 + d.impulse_u * (w1 - w0)
-            tasks.append(dataclasses.replace(
-                base, sigma=s, index=k, plant=perturbed_parameters(nominal, d.z, s),
-                process_noise=process_noise, measurement_noise=measurement_noise, sim_seed=d.sim_seed,
-                impulse=(t_imp, d.impulse_sign * impulse)))
+    draws = [_draw(c, nominal) for c in np.random.SeedSequence(s.seed).spawn(s.plants)]
+    w0, w1 = s.impulse_window
+    tasks = [_Task(s, robot.urdf, sigma, k, perturbed_parameters(nominal, d.z, sigma), d.sim_seed,
+                   (w0 + d.impulse_u * (w1 - w0), d.impulse_sign * s.impulse))
+             for sigma in s.sigmas for k, d in enumerate(draws)]
+    quiet = _Task(dataclasses.replace(s, process_noise=0.0, measurement_noise=0.0), robot.urdf, 0.0, -1, None, 0,
+                  (0.0, 0.0))
     own = executor is None
     pool = ProcessPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if own else executor
     try:
-        with tqdm(total=len(tasks), desc=f"robustness {controller}", disable=not progress, leave=False) as bar:
+        with tqdm(total=len(tasks), desc=f"robustness {s.controller}", disable=not progress, leave=False) as bar:
             outcomes = _run_tasks(pool, tasks, bar)
-            limit = (_impulse_limit(pool, base, 0.5 * (w0 + w1), impulse_start, bisection_steps, bar)
-                     if impulse_limit else None)
+            limit = _impulse_limit(pool, quiet, bar) if s.impulse_limit else None
     finally:
         if own:
             pool.shutdown(cancel_futures=True)
-    study = RobustnessStudy(controller, seed, settings, outcomes, limit, robot.urdf)
+    study = RobustnessStudy(s.controller, s.seed, to_jsonable(s), outcomes, limit, robot.urdf)
     if out is not None:
         study.save(out)
     return study
-
-
-def _nominal_period(robot: CartPendulum) -> float:
-    """Period of :func:`periodic_orbit` with its default arguments (the design is not run here)."""
-    import inspect
-
-    from .design.catalog import periodic_orbit
-
-    return float(inspect.signature(periodic_orbit).parameters["period"].default)
 
 
 def rerun(path: str | os.PathLike, *, executor: Executor | None = None, max_workers: int | None = None,
@@ -460,6 +522,5 @@ def rerun(path: str | os.PathLike, *, executor: Executor | None = None, max_work
     """Repeat the study saved in ``path`` with exactly its robot, seed and settings."""
     saved = load(path)
     robot = CartPendulum.from_urdf_text(saved.urdf, f"{path} (stored URDF)")
-    s = dict(saved.settings)
-    s["impulse_window"] = tuple(s["impulse_window"])
-    return run(robot=robot, executor=executor, max_workers=max_workers, progress=progress, out=out, **s)
+    return run(robot, StudySettings(**saved.settings), executor=executor, max_workers=max_workers,
+               progress=progress, out=out)

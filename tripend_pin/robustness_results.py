@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ._io import json_dumps, to_jsonable
 from .errors import TrajectoryFileError
 from .urdf import urdf_hash
 
@@ -193,14 +194,12 @@ class RobustnessStudy:
         """JSON-compatible content of the results file (non-finite floats become None)."""
         from . import __version__
 
-        return _clean({
+        return to_jsonable({
             "format": FORMAT, "version": FORMAT_VERSION, "package_version": __version__,
             "controller": self.controller, "seed": self.seed, "settings": self.settings,
             "robot": {"urdf": self.urdf, "urdf_hash": urdf_hash(self.urdf)},
-            "summary": [dataclasses.asdict(s) for s in self.summary()],
-            "impulse_limit": None if self.impulse_limit is None else dataclasses.asdict(self.impulse_limit),
-            "outcomes": [dataclasses.asdict(o) for o in self.outcomes],
-        })
+            "summary": self.summary(), "impulse_limit": self.impulse_limit, "outcomes": self.outcomes,
+        }, nonfinite_as_null=True)
 
     def save(self, folder: str | os.PathLike) -> dict[str, str]:
         """Write ``robustness_<controller>.png`` (plot), ``.md`` (table) and ``.json`` (results) into ``folder``.
@@ -212,7 +211,7 @@ class RobustnessStudy:
         from ._io import atomic_write_bytes
 
         blobs = {"png": _plot(self), "md": (self.table() + "\n").encode("utf-8"),
-                 "json": (json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n").encode("utf-8")}
+                 "json": (json_dumps(self.to_dict(), indent=1, nonfinite_as_null=True) + "\n").encode("utf-8")}
         stem = Path(folder) / f"robustness_{self.controller}"
         self.files = {kind: str(atomic_write_bytes(f"{stem}.{kind}", data)) for kind, data in blobs.items()}
         return self.files
@@ -227,18 +226,6 @@ def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     mid = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return max(0.0, mid - half), min(1.0, mid + half)
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, (np.integer, np.bool_)):
-        return value.item()
-    return value
 
 
 def _plot(study: RobustnessStudy) -> bytes:

@@ -52,14 +52,12 @@ import math
 from typing import Any, Callable, Sequence
 
 import numpy as np
-import pinocchio as pin
 
 from ._validate import as_array, as_scalar, as_vector, positive
-from .errors import SimulationError
+from .errors import ArgumentError, ParameterError
+from .kernels import Kernels
 from .model import CartPendulum, check_robot
 from .state import wrap_angle_error
-
-_WORLD = pin.Convention.WORLD  # the faster ABA convention, as in CartPendulum.forward_dynamics
 
 __all__ = ["simulate", "SimulationResult", "SimulationEvent", "TERMINAL_EVENTS", "MAX_SAMPLES"]
 
@@ -174,67 +172,7 @@ class SimulationResult:
         return [e for e in self.events if e.kind == kind]
 
 
-# ---------------------------------------------------------------------------- plant kernels
-class _Kernels:
-    """Fast plant functions in Pinocchio (relative) coordinates ``q_rel, v_rel`` (no validation).
-
-    RK4 is affine-invariant, so integrating the relative state is the same as
-    integrating the absolute state, and saves two coordinate maps per stage.
-    ``ext`` is a generalised force in relative coordinates (``T^T tau_abs``) or None.
-    Accelerations are returned as new arrays (``pin.aba`` allocates its result).
-    """
-
-    def __init__(self, plant: CartPendulum) -> None:
-        self.model, self.data = plant.model, plant.data
-        self.nq, self.nx = plant.nq, plant.nx
-        self.T, self.Tinv = plant._T, plant._Tinv
-        self.TT = np.ascontiguousarray(plant._T.T)
-        self.phi = plant._phi
-        self.phi_zero = plant._phi_zero
-        self.negd = plant._negd  # D is diagonal: -D v = negd * v (same floats, no matrix product)
-        self.affine = plant._affine_in_force
-
-    def to_rel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,)."""
-        nq = self.nq
-        return self.Tinv.dot(x[:nq] - self.phi), self.Tinv.dot(x[nq:])
-
-    def to_abs(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``(q_rel, v_rel)`` -> absolute state, shape (nx,)."""
-        nq = self.nq
-        x = np.empty(self.nx)
-        np.dot(self.T, q, out=x[:nq])
-        if not self.phi_zero:
-            x[:nq] += self.phi
-        np.dot(self.T, v, out=x[nq:])
-        return x
-
-    def acc_force(self, q: np.ndarray, v: np.ndarray, tau: float, ext: np.ndarray | None) -> np.ndarray:
-        """Relative accelerations for cart force ``tau``, shape (nq,)."""
-        tr = v * self.negd
-        tr[0] += tau
-        if ext is not None:
-            tr += ext
-        return pin.aba(self.model, self.data, q, v, tr, _WORLD)
-
-    def acc_acc(self, q: np.ndarray, v: np.ndarray, u: float, ext: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """Relative accelerations for cart acceleration ``u`` and the cart force that produces it.
-
-        The accelerations are affine in the cart force (``CartPendulum._affine_in_force``).
-        """
-        tr = v * self.negd
-        if ext is not None:
-            tr += ext
-        a, m0, tau = self.affine(q, v, tr, u)
-        a += tau * m0
-        a[0] = u
-        return a, tau
-
-    def velocity_jump(self, q: np.ndarray, v: np.ndarray, p_abs: np.ndarray) -> np.ndarray:
-        """Relative velocity after a generalised impulse ``p_abs`` (absolute coordinates): ``v + M^-1 p``."""
-        return v + np.linalg.solve(pin.crba(self.model, self.data, q), self.TT @ p_abs)
-
-
+# ---------------------------------------------------------------------------- integration
 def _rk4_weights(h: float) -> np.ndarray:
     """Weights ``W`` (2, 4) of :func:`_rk4`: ``[dq; dv] = W [a1; a2; a3; a4]``."""
     return np.array([[h * h / 6.0, h * h / 6.0, h * h / 6.0, 0.0], [h / 6.0, h / 3.0, h / 3.0, h / 6.0]])
@@ -266,7 +204,7 @@ def _noise_std(name: str, value: Any, n: int) -> np.ndarray:
         arr = np.full(n, float(arr))
     arr = as_vector(name, arr, n)
     if np.any(arr < 0):
-        raise SimulationError(f"{name} must be >= 0, got {arr}")
+        raise ParameterError(f"{name} must be >= 0, got {arr}")
     return arr
 
 
@@ -276,7 +214,7 @@ def _impulses(impulses: Sequence[Any], nq: int, t0: float, t_end: float) -> list
         try:
             time, p = item
         except (TypeError, ValueError) as exc:
-            raise SimulationError(f"impulses[{k}] must be a (time, impulse vector) pair, got {item!r:.80}") from exc
+            raise ArgumentError(f"impulses[{k}] must be a (time, impulse vector) pair, got {item!r:.80}") from exc
         time = as_scalar(f"impulses[{k}] time", time)
         p = as_vector(f"impulses[{k}] impulse", p, nq)
         if t0 <= time <= t_end:
@@ -285,6 +223,42 @@ def _impulses(impulses: Sequence[Any], nq: int, t0: float, t_end: float) -> list
 
 
 # ---------------------------------------------------------------------------- simulator
+@dataclasses.dataclass(frozen=True)
+class _Run:
+    """The validated settings of one run (built by :func:`_prepare`)."""
+
+    method: Callable[[float, np.ndarray], Any]
+    input: str
+    x0: np.ndarray
+    t0: float
+    t_end: float
+    h_hold: float
+    sub: int
+    n_int: int
+    continuous: bool
+    w_std: np.ndarray
+    v_std: np.ndarray
+    seed: Any
+    kicks: list[tuple[float, np.ndarray]]
+    lim: float
+    x_max: float
+    v_max: float
+    runaway_speed: float
+
+
+@dataclasses.dataclass
+class _Samples:
+    """What the step loop records (lists, one entry per hold instant)."""
+
+    t: list[float] = dataclasses.field(default_factory=list)
+    x: list[np.ndarray] = dataclasses.field(default_factory=list)
+    u: list[float] = dataclasses.field(default_factory=list)
+    force: list[float] = dataclasses.field(default_factory=list)
+    saturated: list[bool] = dataclasses.field(default_factory=list)
+    events: list[SimulationEvent] = dataclasses.field(default_factory=list)
+    stop: SimulationEvent | None = None
+
+
 def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndarray, duration: float, *,
              rate: float | None = 1000.0, input: str = "force", limits: bool = True,
              process_noise: float | Sequence[float] = 0.0, measurement_noise: float | Sequence[float] = 0.0,
@@ -334,23 +308,43 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
 
     Raises
     ------
-    SimulationError
-        Bad settings (unknown input, controller without the needed method, an
-        invalid seed, more than :data:`MAX_SAMPLES` hold intervals, a controller
-        that returns something other than a real number, ...).
+    ArgumentError
+        ``plant`` is not a robot, an unknown ``input``, a controller without the
+        needed method, an invalid seed, more than :data:`MAX_SAMPLES` hold intervals.
     ParameterError
-        ``duration``, ``rate``, ``max_step`` or ``runaway_speed`` not > 0.
+        ``duration``, ``rate``, ``max_step`` or ``runaway_speed`` not > 0, a negative noise level.
     ShapeError, NonFiniteError
-        ``x0`` or an impulse of the wrong shape.
+        ``x0`` or an impulse of the wrong shape or not finite.
+    ArgumentError
+        At run time: the controller returned something other than a real number.
+
+    Notes
+    -----
+    Three steps, as :func:`scipy.integrate.solve_bvp` splits its work: :func:`_prepare`
+    validates the settings, :func:`_step_loop` integrates on the plant's
+    :class:`~tripend_pin.kernels.Kernels` (relative coordinates: RK4 is affine-invariant,
+    so this is the same as integrating the absolute state) and :func:`_assemble` builds
+    the result.
     """
+    run = _prepare(plant, controller, x0, duration, rate=rate, input=input, limits=limits,
+                   process_noise=process_noise, measurement_noise=measurement_noise, seed=seed, impulses=impulses,
+                   t0=t0, max_step=max_step, runaway_speed=runaway_speed)
+    samples = _step_loop(plant.kernels(), run)
+    return _assemble(samples, controller, run, plant.n_links)
+
+
+def _prepare(plant: CartPendulum, controller: Any, x0: Any, duration: Any, *, rate: Any, input: Any, limits: bool,
+             process_noise: Any, measurement_noise: Any, seed: Any, impulses: Any, t0: Any, max_step: Any,
+             runaway_speed: Any) -> _Run:
+    """Validate the arguments of :func:`simulate` (the checked entry; the loop checks nothing)."""
     check_robot(plant, "plant")
     if input not in ("force", "acceleration"):
-        raise SimulationError(f"input must be 'force' or 'acceleration', got {input!r}")
+        raise ArgumentError(f"input must be 'force' or 'acceleration', got {input!r}")
     method = getattr(controller, input, None)
     if not callable(method):
-        raise SimulationError(f"controller {type(controller).__name__} has no {input}(t, x) method "
-                              f"needed for input={input!r}")
-    nq, nx, n = plant.nq, plant.nx, plant.n_links
+        raise ArgumentError(f"controller {type(controller).__name__} has no {input}(t, x) method "
+                            f"needed for input={input!r}")
+    nq, nx = plant.nq, plant.nx
     x = as_vector("x0", x0, nx).copy()
     duration = positive("duration", duration)
     t0 = as_scalar("t0", t0)
@@ -365,35 +359,36 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         sub = max(1, int(math.ceil(h_hold / max_step - 1e-9)))
         n_int = int(math.ceil(duration / h_hold - 1e-9))
     if n_int > MAX_SAMPLES:
-        raise SimulationError(f"duration = {duration:.6g} s at a hold interval of {h_hold:.3g} s needs {n_int} samples "
-                              f"(more than MAX_SAMPLES = {MAX_SAMPLES}); shorten the run or lower the rate")
-    t_end = t0 + duration
-    w_std = _noise_std("process_noise", process_noise, nq)
-    v_std = _noise_std("measurement_noise", measurement_noise, nx)
-    use_w, use_v = bool(np.any(w_std > 0)), bool(np.any(v_std > 0))
+        raise ArgumentError(f"duration = {duration:.6g} s at a hold interval of {h_hold:.3g} s needs {n_int} samples "
+                            f"(more than MAX_SAMPLES = {MAX_SAMPLES}); shorten the run or lower the rate")
     if seed is not None and not isinstance(seed, np.random.SeedSequence):
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise SimulationError(f"seed must be None or a non-negative integer, got {seed!r:.80}")
-    rng = np.random.default_rng(seed)
-    kicks = _impulses(impulses, nq, t0, t_end)
-    n_kicks = len(kicks)
-    ref_fn = getattr(controller, "reference_state", None)
-    ref_fn = ref_fn if callable(ref_fn) else None
-    refs_fn = getattr(controller, "reference_states", None)
-    refs_fn = refs_fn if callable(refs_fn) else None
-
+            raise ArgumentError(f"seed must be None or a non-negative integer, got {seed!r:.80}")
+    t_end = t0 + duration
     prm = plant.parameters
-    lim = (prm.f_max if input == "force" else prm.u_max) if limits else math.inf
-    x_max = prm.x_max if limits else math.inf
-    v_max = prm.v_max if limits else math.inf
-    ker = _Kernels(plant)
-    acc_force, acc_acc = ker.acc_force, ker.acc_acc
+    return _Run(method=method, input=input, x0=x, t0=t0, t_end=t_end, h_hold=h_hold, sub=sub, n_int=n_int,
+                continuous=rate is None, w_std=_noise_std("process_noise", process_noise, nq),
+                v_std=_noise_std("measurement_noise", measurement_noise, nx), seed=seed,
+                kicks=_impulses(impulses, nq, t0, t_end),
+                lim=(prm.f_max if input == "force" else prm.u_max) if limits else math.inf,
+                x_max=prm.x_max if limits else math.inf, v_max=prm.v_max if limits else math.inf,
+                runaway_speed=runaway_speed)
 
-    events: list[SimulationEvent] = []
-    ts, xs, us, fs, sats = [], [], [], [], []
+
+def _step_loop(ker: Kernels, run: _Run) -> _Samples:
+    """Sample, hold and integrate until ``run.t_end`` or a terminal event (no validation)."""
+    nq, nx = ker.nq, ker.nx
+    method, input, continuous, lim = run.method, run.input, run.continuous, run.lim
+    x_max, v_max, runaway_speed = run.x_max, run.v_max, run.runaway_speed
+    t0, t_end, h_hold, sub, n_int = run.t0, run.t_end, run.h_hold, run.sub, run.n_int
+    w_std, v_std = run.w_std, run.v_std
+    use_w, use_v = bool(np.any(w_std > 0)), bool(np.any(v_std > 0))
+    rng = np.random.default_rng(run.seed)
+    kicks, n_kicks, k_kick = run.kicks, len(run.kicks), 0
+    acc_force, acc_acc, to_abs, TT = ker.acceleration_force, ker.acceleration_cart, ker.state_abs, ker.maps.TT
+    out = _Samples()
+    events = out.events
     was_saturated = speed_flagged = False
-    continuous = rate is None
-    k_kick = 0
     c_hold, ext = 0.0, None  # command and process noise held over the current interval
     h_step = h_hold / sub
     W_step = _rk4_weights(h_step)
@@ -403,7 +398,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         try:
             c = float(raw)
         except (TypeError, ValueError) as exc:
-            raise SimulationError(f"controller.{input}(t, x) must return a real number, got {raw!r:.80}") from exc
+            raise ArgumentError(f"controller.{input}(t, x) must return a real number, got {raw!r:.80}") from exc
         if not math.isfinite(c):
             return c, False
         if abs(c) > lim:
@@ -427,11 +422,11 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     # accelerations at an RK4 stage: the held command, or (rate=None) the controller at that stage
     if input == "force":
         def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
-            c = command(t, measure(ker.to_abs(qt, vt)))[0] if continuous else c_hold
+            c = command(t, measure(to_abs(qt, vt)))[0] if continuous else c_hold
             return acc_force(qt, vt, c, ext)
     else:
         def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
-            c = command(t, measure(ker.to_abs(qt, vt)))[0] if continuous else c_hold
+            c = command(t, measure(to_abs(qt, vt)))[0] if continuous else c_hold
             return acc_acc(qt, vt, c, ext)[0]
 
     def integrate(ta: float, tb: float, qa: np.ndarray, va: np.ndarray, steps: int,
@@ -445,13 +440,15 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
             qa, va = _rk4(accel, t, qa, va, h, a1, W)
         return qa, va
 
-    q, v = ker.to_rel(x)
-    # impulses at the very start act before the first sample
-    while k_kick < n_kicks and kicks[k_kick][0] <= t0:
-        v = ker.velocity_jump(q, v, kicks[k_kick][1])
-        events.append(SimulationEvent(t0, "impulse", f"p = {np.round(kicks[k_kick][1], 6).tolist()}"))
+    def kick(t: float, qa: np.ndarray, va: np.ndarray, p: np.ndarray) -> np.ndarray:
+        events.append(SimulationEvent(t, "impulse", f"p = {np.round(p, 6).tolist()}"))
+        return ker.velocity_jump(qa, va, p)
+
+    q, v = ker.state_rel(run.x0)
+    while k_kick < n_kicks and kicks[k_kick][0] <= t0:  # impulses at the very start act before the first sample
+        v = kick(t0, q, v, kicks[k_kick][1])
         k_kick += 1
-    x = ker.to_abs(q, v)
+    x = to_abs(q, v)
 
     stop: SimulationEvent | None = check(t0, x)
     t = t0
@@ -461,7 +458,7 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         if not math.isfinite(c):
             stop = SimulationEvent(t, "nonfinite", f"controller returned {c}")
             break
-        ext = ker.TT @ (w_std * rng.standard_normal(nq)) if use_w else None
+        ext = TT @ (w_std * rng.standard_normal(nq)) if use_w else None
         c_hold = c
         if input == "force":
             a_now = acc_force(q, v, c, ext)
@@ -469,11 +466,11 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         else:
             a_now, f_rec = acc_acc(q, v, c, ext)
             u_rec = c
-        ts.append(t)
-        xs.append(x)
-        us.append(u_rec)
-        fs.append(f_rec)
-        sats.append(sat)
+        out.t.append(t)
+        out.x.append(x)
+        out.u.append(u_rec)
+        out.force.append(f_rec)
+        out.saturated.append(sat)
         if sat and not was_saturated:
             events.append(SimulationEvent(t, "saturation", f"command clipped to +-{lim:.4g}"))
         was_saturated = sat
@@ -490,36 +487,43 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
                 qa, va = integrate(ta, ti, qa, va, sub, a1)
                 ta = ti
             a1 = None
-            va = ker.velocity_jump(qa, va, p)
-            events.append(SimulationEvent(ti, "impulse", f"p = {np.round(p, 6).tolist()}"))
+            va = kick(ti, qa, va, p)
             k_kick += 1
         if tb > ta:
             qa, va = integrate(ta, tb, qa, va, sub, a1)
         k += 1
-        xa = ker.to_abs(qa, va)
+        xa = to_abs(qa, va)
         stop = check(tb, xa)
         if stop is None:
             x, q, v, t = xa, qa, va, tb
     if stop is not None:
         events.append(stop)
-    if not ts:  # the initial state itself failed a guard
-        ts, xs, us, fs, sats = [t0], [x], [math.nan], [math.nan], [False]
+    if not out.t:  # the initial state itself failed a guard
+        out.t, out.x, out.u, out.force, out.saturated = [t0], [x], [math.nan], [math.nan], [False]
+    out.stop = stop
+    return out
 
-    T_arr = np.asarray(ts)
-    X = np.asarray(xs)
+
+def _assemble(samples: _Samples, controller: Any, run: _Run, n_links: int) -> SimulationResult:
+    """The :class:`SimulationResult` of a run, with the controller's reference and the wrapped errors."""
+    T_arr = np.asarray(samples.t)
+    X = np.asarray(samples.x)
     R = np.full_like(X, np.nan)
     E = np.full_like(X, np.nan)
-    if refs_fn is not None:
+    refs_fn = getattr(controller, "reference_states", None)
+    ref_fn = getattr(controller, "reference_state", None)
+    if callable(refs_fn):
         R = as_array("controller.reference_states(t)", refs_fn(T_arr), X.shape)
-        E = wrap_angle_error(X - R, n)
-    elif ref_fn is not None:
-        R = np.array([as_vector("controller.reference_state(t)", ref_fn(ti), nx) for ti in T_arr])
-        E = wrap_angle_error(X - R, n)
-    success = stop is None
-    if success:
+        E = wrap_angle_error(X - R, n_links)
+    elif callable(ref_fn):
+        R = np.array([as_vector("controller.reference_state(t)", ref_fn(ti), X.shape[1]) for ti in T_arr])
+        E = wrap_angle_error(X - R, n_links)
+    stop = samples.stop
+    if stop is None:
         message = f"reached t = {T_arr[-1]:.6g} s"
     else:
         message = f"stopped at t = {stop.time:.6g} s: {stop.kind} ({stop.detail})"
-    return SimulationResult(t=T_arr, x=X, u=np.asarray(us, float), force=np.asarray(fs, float),
-                            saturated=np.asarray(sats, bool), reference=R, error=E, events=events,
-                            success=success, message=message, input=input, n_links=n)
+    return SimulationResult(t=T_arr, x=X, u=np.asarray(samples.u, float), force=np.asarray(samples.force, float),
+                            saturated=np.asarray(samples.saturated, bool), reference=R, error=E,
+                            events=samples.events, success=stop is None, message=message, input=run.input,
+                            n_links=n_links)

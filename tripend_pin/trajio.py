@@ -25,7 +25,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from ._io import atomic_write_bytes
+from ._io import atomic_write_bytes, json_dumps
 from .errors import ArgumentError, TrajectoryFileError, TripendError
 from .design.maneuver import Maneuver
 from .design.sequence import ManeuverSequence
@@ -62,7 +62,14 @@ class SimulationRecord:
     force: np.ndarray
     info: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def duration(self) -> float:
+        """Time spanned by ``t`` [s] (0 for fewer than two samples); part of the :class:`Trajectory` protocol."""
+        t = np.asarray(self.t)
+        return float(t[-1] - t[0]) if t.size > 1 else 0.0
 
+
+#: What a trajectory file holds: one of the three :class:`~tripend_pin.trajectory.Trajectory` classes.
 Saveable = Union[Maneuver, ManeuverSequence, SimulationRecord]
 
 
@@ -82,8 +89,8 @@ def _robot_meta(robot: CartPendulum) -> dict[str, Any]:
 
 def _phase_entries(i: int, name: str, start: float, m: Maneuver, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     arrays[f"phase{i}_p"] = m.p
-    arrays[f"phase{i}_t"] = m._t
-    arrays[f"phase{i}_y"] = m._y
+    arrays[f"phase{i}_t"] = m.t
+    arrays[f"phase{i}_y"] = m.grid_states
     arrays[f"phase{i}_offset"] = m.offset
     s = m.series
     return {"name": name, "start": start, "maneuver_name": m.name, "settings": m.settings, "stats": m.stats,
@@ -128,22 +135,14 @@ def save(obj: Saveable, path: str | os.PathLike, settings: dict[str, Any] | None
         raise ArgumentError(f"cannot save a {type(obj).__name__}: expected Maneuver, ManeuverSequence or a record with robot, t, x")
     info = dict(getattr(obj, "info", {}) or {})
     info.update(settings or {})
-    meta = json.dumps({"format": FORMAT, "version": FORMAT_VERSION, "kind": kind, "package_version": __version__,
-                       "robot": _robot_meta(robot), "phases": phases, "info": info}, default=_json_default)
+    meta = json_dumps({"format": FORMAT, "version": FORMAT_VERSION, "kind": kind, "package_version": __version__,
+                       "robot": _robot_meta(robot), "phases": phases, "info": info})
     arrays = {k: np.asarray(v) for k, v in arrays.items()}
     import io
 
     buf = io.BytesIO()
     np.savez(buf, meta=np.array(meta), checksum=np.array(_checksum(meta, arrays)), **arrays)
     return atomic_write_bytes(path, buf.getvalue())
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    raise ArgumentError(f"cannot store {type(value).__name__} in a trajectory file")
 
 
 def _array(arrays: dict[str, np.ndarray], key: str, ndim: int, path: Path) -> np.ndarray:

@@ -139,6 +139,12 @@ class ChainTopology:
         True when a default cart was added.
     extra : dict
         Attributes of the ``<tripend>`` element, if present.
+    locked : tuple of (str, float, float)
+        ``(joint, lower, upper)`` of each ``revolute`` or ``prismatic`` joint of the
+        chain whose ``<limit>`` has ``lower >= upper`` (missing bounds count as 0,
+        as in the URDF specification): a limit that locks the joint for tools that
+        enforce limits.  tripend-pin treats such revolute joints as free and gives
+        such a cart the default track; :func:`tripend_pin.loader.load_chain` warns.
     """
 
     xml: str
@@ -147,6 +153,7 @@ class ChainTopology:
     tip_link: str | None
     mounted: bool
     extra: dict[str, str]
+    locked: tuple[tuple[str, float, float], ...] = ()
 
 
 def _parse(text: str, source: str) -> ET.Element:
@@ -261,6 +268,7 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
     fixed_children = [joints[j].find("child").get("link") for j in children[last] if joints[j].get("type") == "fixed"]
     tip = fixed_children[0] if fixed_children else None
 
+    locked = tuple(lock for lock in (_locking_limit(j, joints[j], source) for j in chain) if lock is not None)
     for j in revolute:
         el = joints[j]
         if el.get("type") == "continuous":
@@ -300,7 +308,24 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
         tip_link=tip,
         mounted=mounted,
         extra=extra,
+        locked=locked,
     )
+
+
+def _locking_limit(name: str, el: ET.Element, source: str) -> tuple[str, float, float] | None:
+    """``(name, lower, upper)`` when the joint's ``<limit>`` leaves it no range of motion, else None.
+
+    ``continuous`` joints have no position limits (URDF ignores their bounds);
+    ``lower`` and ``upper`` default to 0 as in the URDF specification.
+    """
+    lim = el.find("limit")
+    if el.get("type") == "continuous" or lim is None:
+        return None
+    try:
+        lower, upper = float(lim.get("lower", "0")), float(lim.get("upper", "0"))
+    except ValueError as exc:
+        raise URDFError(f"{source}: joint {name!r} has a non-numeric <limit> lower/upper") from exc
+    return (name, lower, upper) if lower >= upper else None
 
 
 def _link_mass(el: ET.Element, source: str) -> float:

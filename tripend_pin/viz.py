@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import html as htmllib
 import io
 import re
 import time
@@ -35,16 +36,61 @@ import numpy as np
 import pinocchio as pin
 
 from ._io import atomic_write_text
-from ._validate import as_array, positive
-from .errors import ArgumentError, ShapeError, URDFError
+from ._validate import as_array, as_count, positive
+from .errors import ArgumentError, ShapeError, TripendError, URDFError
 from .model import CartPendulum, check_robot
 from .state import split_state
 
-__all__ = ["RobotAnimation", "Replay", "animate", "write_html", "replay"]
+__all__ = ["RobotAnimation", "Replay", "animate", "write_html", "replay", "show", "show_figure",
+           "MissingDependencyError"]
 
 ROOT = ("meshcat", "tripend")
 _UP = np.array([0.0, 0.0, 1.0])
-_TRACE_COLOR = 0x7F3FBF
+
+# Scene constants (metres unless stated; colours RGBA in [0, 1]), named like Pinocchio's
+# meshcat_visualizer names FORCE_SCALE and CAMERA_PRESETS.
+#: Drop of the stand-in rail below the cart joint's zero position (the generated URDF's rail sits there too).
+RAIL_DROP = 0.06
+#: Stand-in rail length beyond the track: ``2 x_max + RAIL_MARGIN`` (as the generated URDF's rail).
+RAIL_MARGIN = 0.3
+#: Stand-in rail cross-section: width across the plane of motion, height.
+RAIL_SECTION = (0.04, 0.02)
+#: Colour of the stand-in rail.
+RAIL_RGBA = (0.6, 0.6, 0.6, 1.0)
+#: Stand-in cart box: length along the track, width across the plane, height (the generated URDF's cart).
+CART_BOX = (0.16, 0.08, 0.06)
+#: Colour of the stand-in cart.
+CART_RGBA = (0.2, 0.2, 0.2, 1.0)
+#: Radius of the stand-in stick drawn for a link without visuals.
+STICK_RADIUS = 0.012
+#: Colour of the stand-in sticks.
+STICK_RGBA = (0.53, 0.53, 0.53, 1.0)
+#: Length of the force arrow for the largest force of the trajectory, when no ``force_scale`` is given.
+FORCE_ARROW_LENGTH = 0.4
+#: Distance of the force arrow in front of the cart, towards the camera (along the plane normal).
+FORCE_ARROW_OFFSET = 0.16
+#: Shortest drawn force shaft (a zero scale would make three.js's matrices singular).
+FORCE_ARROW_MIN = 1e-4
+#: Radius of the force arrow's shaft.
+FORCE_SHAFT_RADIUS = 0.008
+#: Force arrow head: cone length and base radius.
+FORCE_HEAD = (0.05, 0.02)
+#: Colour of the force arrow.
+FORCE_RGBA = (0.84, 0.15, 0.16, 1.0)
+#: Colour (0xRRGGBB) and line width [px] of the tip trace.
+TRACE_COLOR, TRACE_WIDTH = 0x7F3FBF, 2
+#: Half of the vertical field of view of meshcat's default camera (75 degrees) [deg].
+CAMERA_HALF_FOV = 37.5
+#: Width / height of the window the camera frames (meshcat's default pane is about 4:3).
+CAMERA_ASPECT = 1.33
+#: Framed half height as a multiple of the chain length ``sum(l)``.
+CAMERA_HEIGHT_MARGIN = 1.15
+#: Framed half width as a multiple of ``x_max + CAMERA_TRACK_MARGIN``.
+CAMERA_WIDTH_MARGIN = 1.1
+#: Half width added to ``x_max`` so that the cart at the track end stays in view.
+CAMERA_TRACK_MARGIN = 0.15
+#: Height of the camera above the cart joint's plane.
+CAMERA_LIFT = 0.1
 
 
 # ---------------------------------------------------------------------------------------- results
@@ -116,26 +162,31 @@ class Replay:
         ``http://127.0.0.1:PORT/static/`` of the live meshcat server, None when no server was started.
     html : Path or None
         The standalone HTML file written, if any.
+    visualizer : meshcat.Visualizer or None
+        The client connected to the live server (send your own meshcat commands
+        with it, e.g. ``rep.visualizer["extra"].set_object(...)``); None when no
+        server was started, and again after :meth:`close`.
     """
 
     animation: RobotAnimation
     url: str | None
     html: Path | None
-    _visualizer: Any = field(default=None, repr=False)
+    visualizer: Any = field(default=None, repr=False)
 
     @property
     def running(self) -> bool:
         """True while the meshcat server subprocess is alive."""
-        proc = self._server_process
+        proc = self.server_process
         return proc is not None and proc.poll() is None
 
     @property
-    def _server_process(self) -> Any:
-        return getattr(getattr(self._visualizer, "window", None), "server_proc", None)
+    def server_process(self) -> Any:
+        """The meshcat server's ``subprocess.Popen`` (None without a server or after :meth:`close`)."""
+        return getattr(getattr(self.visualizer, "window", None), "server_proc", None)
 
     def close(self) -> None:
         """Stop the meshcat server subprocess (``Visualizer.close`` is broken in meshcat 0.3.2)."""
-        vis, self._visualizer = self._visualizer, None
+        vis, self.visualizer = self.visualizer, None
         if vis is None:
             return
         window = vis.window
@@ -332,7 +383,8 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
     speed : float
         Playback speed factor (2 = twice real time).
     force_scale : float, optional
-        Arrow length per newton [m/N]; default: the largest force gives 0.4 m.
+        Arrow length per newton [m/N]; default: the largest force gives
+        :data:`FORCE_ARROW_LENGTH` (0.4 m).
     package_dirs : sequence of path, optional
         Extra folders to resolve ``package://`` mesh file names.
 
@@ -372,15 +424,16 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
         drawn.add(j)
     p = robot.parameters
     if 0 not in drawn:  # rail along the track at the cart's zero position
-        off = _translation(kin.origin0 - 0.06 * _UP, np.column_stack([kin.e_c, np.cross(_UP, kin.e_c), _UP]))
-        put(path("world", "rail_standin"), mg.Box([2 * p.x_max + 0.3, 0.04, 0.02]), _material((0.6, 0.6, 0.6, 1)), off)
+        off = _translation(kin.origin0 - RAIL_DROP * _UP, np.column_stack([kin.e_c, np.cross(_UP, kin.e_c), _UP]))
+        put(path("world", "rail_standin"), mg.Box([2 * p.x_max + RAIL_MARGIN, *RAIL_SECTION]), _material(RAIL_RGBA),
+            off)
     if 1 not in drawn:
-        put(path(*groups[1], "cart_standin"), mg.Box([0.16, 0.08, 0.06]), _material((0.2, 0.2, 0.2, 1)), np.eye(4))
+        put(path(*groups[1], "cart_standin"), mg.Box(list(CART_BOX)), _material(CART_RGBA), np.eye(4))
     for i, end in enumerate(kin.link_ends):
         if i + 2 not in drawn:
             off = _translation(end / 2, _axis_rotation(end / np.linalg.norm(end)))
-            put(path(*groups[i + 2], "stick"), mg.Cylinder(float(np.linalg.norm(end)), 0.012),
-                _material((0.53, 0.53, 0.53, 1)), off)
+            put(path(*groups[i + 2], "stick"), mg.Cylinder(float(np.linalg.norm(end)), STICK_RADIUS),
+                _material(STICK_RGBA), off)
 
     # --- frames
     k, times = _frames(t, fps, speed)
@@ -390,8 +443,11 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
     tips = np.empty((times.size, 3))
     carts = np.empty((times.size, 3))
     peak = float(np.max(np.abs(f))) if force is not None else 0.0
-    scale = positive("force_scale", force_scale) if force_scale is not None else (0.4 / peak if peak > 0 else 0.0)
-    arrow_origin = 0.16 * kin.normal  # in front of the links, towards the camera
+    if force_scale is not None:
+        scale = positive("force_scale", force_scale)
+    else:
+        scale = FORCE_ARROW_LENGTH / peak if peak > 0 else 0.0
+    arrow_origin = FORCE_ARROW_OFFSET * kin.normal  # in front of the links, towards the camera
     for i, (frame, x) in enumerate(zip(k, states)):
         oMi = kin.placements(x)
         fv = AnimationFrameVisualizer(anim, MPath(()), float(frame))
@@ -401,25 +457,25 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
         carts[i] = oMi[1][:3, 3]
         if force is not None:
             d = kin.e_c if f[i] >= 0 else -kin.e_c
-            length = max(abs(f[i]) * scale, 1e-4)
+            length = max(abs(f[i]) * scale, FORCE_ARROW_MIN)
             R = _axis_rotation(d)
             fv[path("force", "shaft").lower()].set_transform(_translation(carts[i] + arrow_origin, R))
             fv[path("force", "shaft").lower()].set_property("scale", "vector3", [1.0, length, 1.0])
             fv[path("force", "head").lower()].set_transform(_translation(carts[i] + arrow_origin + length * d, R))
     if force is not None:
-        red = _material((0.84, 0.15, 0.16, 1))  # unit shaft along y from the group origin, scaled per frame
-        put(path("force", "shaft", "geometry"), mg.Cylinder(1.0, 0.008), red, _translation([0, 0.5, 0]))
-        put(path("force", "head", "geometry"), mg.Cylinder(0.05, radiusTop=0.0, radiusBottom=0.02), red,
-            _translation([0, 0.025, 0]))
+        red = _material(FORCE_RGBA)  # unit shaft along y from the group origin, scaled per frame
+        put(path("force", "shaft", "geometry"), mg.Cylinder(1.0, FORCE_SHAFT_RADIUS), red, _translation([0, 0.5, 0]))
+        head_length, head_radius = FORCE_HEAD
+        put(path("force", "head", "geometry"), mg.Cylinder(head_length, radiusTop=0.0, radiusBottom=head_radius), red,
+            _translation([0, head_length / 2, 0]))
     if trace and times.size > 1:
         line = mg.PointsGeometry(tips.T.astype(np.float32))
-        put(path("trace"), line, mg.LineBasicMaterial(color=_TRACE_COLOR, linewidth=2), np.eye(4))
-    # Camera on the side from which +theta turns counter-clockwise, framing track and links
-    # (meshcat's default camera: 75 degree vertical field of view, about 4:3 windows).
-    half_height = 1.15 * float(np.sum(p.l))
-    half_width = 1.1 * (p.x_max + 0.15)
-    distance = max(half_height, half_width / 1.33) / np.tan(np.radians(37.5))
-    cam = distance * kin.normal + 0.1 * _UP
+        put(path("trace"), line, mg.LineBasicMaterial(color=TRACE_COLOR, linewidth=TRACE_WIDTH), np.eye(4))
+    # Camera on the side from which +theta turns counter-clockwise, framing track and links.
+    half_height = CAMERA_HEIGHT_MARGIN * float(np.sum(p.l))
+    half_width = CAMERA_WIDTH_MARGIN * (p.x_max + CAMERA_TRACK_MARGIN)
+    distance = max(half_height, half_width / CAMERA_ASPECT) / np.tan(np.radians(CAMERA_HALF_FOV))
+    cam = distance * kin.normal + CAMERA_LIFT * _UP
     cmds.append(SetProperty("position", [float(cam[0]), float(cam[2]), float(-cam[1])],
                             MPath(("Cameras", "default", "rotated", "<object>"))))
     cmds.append(SetProperty("visible", False, MPath(("Grid",))))
@@ -521,6 +577,13 @@ def _unpack(obj: Any, robot: CartPendulum | None) -> tuple[CartPendulum, np.ndar
     return robot, t, X, force
 
 
+def _animation_of(obj: Any, robot: CartPendulum | None, *, speed: float, fps: float, trace: bool,
+                  show_force: bool, package_dirs: Sequence[str | Path] | None) -> RobotAnimation:
+    robot, t, X, force = _unpack(obj, robot)
+    return animate(robot, t, X, force=force if show_force else None, trace=trace, fps=fps, speed=speed,
+                   package_dirs=package_dirs)
+
+
 def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, html: str | Path | None = None,
            serve: bool | None = None, open_browser: bool = False, fps: float = 30.0, trace: bool = True,
            show_force: bool = True, package_dirs: Sequence[str | Path] | None = None) -> Replay:
@@ -552,9 +615,8 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
     -------
     Replay
     """
-    robot, t, X, force = _unpack(obj, robot)
-    anim = animate(robot, t, X, force=force if show_force else None, trace=trace, fps=fps, speed=speed,
-                   package_dirs=package_dirs)
+    anim = _animation_of(obj, robot, speed=speed, fps=fps, trace=trace, show_force=show_force,
+                         package_dirs=package_dirs)
     out = None
     if html is not None:
         out = Path(html)
@@ -565,7 +627,7 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
 
         with contextlib.redirect_stdout(io.StringIO()):
             vis = meshcat.Visualizer()
-        result._visualizer = vis
+        result.visualizer = vis
         try:
             anim.send(vis)
         except BaseException:
@@ -578,3 +640,114 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
         if target is not None:
             webbrowser.open(target, new=2)
     return result
+
+
+# ---------------------------------------------------------------------------------------- Jupyter
+class MissingDependencyError(TripendError, ImportError):
+    """An optional package needed by the function called is not installed (e.g. IPython for :func:`show`)."""
+
+
+def _ipython_display() -> Any:
+    """``IPython.display``, or a :class:`MissingDependencyError` saying what to install."""
+    try:
+        from IPython import display
+    except ImportError as exc:
+        raise MissingDependencyError(
+            "inline display needs IPython (it comes with Jupyter): pip install ipython, or use "
+            "viz.write_html / viz.replay outside a notebook"
+        ) from exc
+    return display
+
+
+def show(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, fps: float = 30.0, trace: bool = True,
+         show_force: bool = True, height: int = 480, package_dirs: Sequence[str | Path] | None = None) -> Any:
+    """Display the standalone replay inline in a Jupyter notebook (no server, no network).
+
+    The page is the one :func:`write_html` writes (:meth:`RobotAnimation.html`,
+    meshcat's viewer embedded), placed in an ``<iframe srcdoc=...>``, so the
+    notebook keeps working offline and the replay stays in the saved notebook.
+
+    Parameters
+    ----------
+    obj : object or RobotAnimation
+        What :func:`replay` accepts (``.t``, ``.x``, optionally ``.robot``,
+        ``.force`` or ``.u``), or an animation from :func:`animate`.
+    robot : CartPendulum, optional
+        Robot to draw (overrides ``obj.robot``).
+    speed, fps, trace, show_force, package_dirs
+        As in :func:`replay` (ignored for a ``RobotAnimation``).
+    height : int
+        Height of the inline view [px]; it takes the cell's full width.
+
+    Returns
+    -------
+    IPython.display.HTML
+        Shows itself as the last expression of a cell (or pass it to
+        ``IPython.display.display``); its ``.data`` is the ``<iframe>`` HTML.
+
+    Raises
+    ------
+    MissingDependencyError
+        If IPython is not installed.
+    """
+    display = _ipython_display()
+    pixels = as_count("height", height, 1)
+    if isinstance(obj, RobotAnimation):
+        anim = obj
+    else:
+        anim = _animation_of(obj, robot, speed=speed, fps=fps, trace=trace, show_force=show_force,
+                             package_dirs=package_dirs)
+    page = htmllib.escape(anim.html(), quote=True)
+    # sandbox: the page's scripts run in an opaque origin, without access to the notebook's page
+    return display.HTML(f'<div class="tripend-replay"><iframe sandbox="allow-scripts" srcdoc="{page}" '
+                        f'title="tripend-pin replay" style="width: 100%; height: {pixels}px; border: 0;"></iframe></div>')
+
+
+def show_figure(figure: Any, *, dpi: int = 110) -> Any:
+    """Display figures inline in a Jupyter notebook.
+
+    The package's figure functions (:mod:`tripend_pin.figures.trajectory`,
+    :mod:`tripend_pin.figures.ceic`) write PNG files and return their paths;
+    they draw on a bare :class:`matplotlib.figure.Figure`, which Jupyter shows
+    only as text.  This embeds the images in the notebook.
+
+    Parameters
+    ----------
+    figure : matplotlib Figure, path, or sequence of them
+        A figure (rendered to PNG at ``dpi``) or the path of a PNG file, or
+        several (e.g. the list :func:`tripend_pin.figures.trajectory.plot_trajectory` returns).
+    dpi : int
+        Resolution of rendered figures [dots per inch].
+
+    Returns
+    -------
+    IPython.display.Image or IPython.display.HTML
+        The image of one figure; for several, one HTML block with each image embedded.
+
+    Raises
+    ------
+    MissingDependencyError
+        If IPython is not installed.
+    ArgumentError
+        For something that is neither a figure nor the path of a file.
+    """
+    display = _ipython_display()
+    items = list(figure) if isinstance(figure, (list, tuple)) else [figure]
+    if not items:
+        raise ArgumentError("show_figure needs at least one figure or PNG path")
+    dots = as_count("dpi", dpi, 1)
+    images = []
+    for item in items:
+        if hasattr(item, "savefig"):
+            buf = io.BytesIO()
+            item.savefig(buf, format="png", dpi=dots)
+            images.append(buf.getvalue())
+        elif isinstance(item, (str, Path)) and Path(item).is_file():
+            images.append(Path(item).read_bytes())
+        else:
+            raise ArgumentError(f"show_figure needs matplotlib figures or paths of PNG files, got {item!r}")
+    if len(images) == 1:
+        return display.Image(data=images[0], format="png")
+    tags = "".join(f'<img src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}" '
+                   'style="display: block; max-width: 100%;"/>' for png in images)
+    return display.HTML(f"<div>{tags}</div>")

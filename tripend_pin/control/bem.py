@@ -151,7 +151,8 @@ class BEMSolver:
         self.max_iter = int(max_iter)
         if self.max_iter < 1:
             raise ArgumentError(f"max_iter must be >= 1, got {max_iter}")
-        self._data = robot.model.createData()
+        self.kernels = robot.kernels()  # this solver's own workspace (Pinocchio data)
+        maps = robot.maps
         self._warm: dict[int, list[float]] = {}
         nq = robot.nq
         self._e0 = np.zeros(nq)
@@ -167,46 +168,53 @@ class BEMSolver:
         self._D0 = robot.damping_matrix()[0].copy()
         self.last_iterations = 0
         qt = np.linspace(0.1, 0.4, nq)
-        da = pin.computeRNEADerivatives(robot.model, self._data, qt, qt, qt)[2]
-        self._zeros = np.zeros(nq)
-        self._Tinv_low = [np.ascontiguousarray(robot._Tinv[:, :k + 1]) for k in range(nq)]
+        da = pin.computeRNEADerivatives(robot.model, self.kernels.data, qt, qt, qt)[2]
         self._full_da = bool(np.allclose(da, da.T, rtol=0.0, atol=1e-14) and abs(da[-1, 0]) > 0.0)
         # plain floats of the Newton hot path (see _newton): T^-1 = diag(1, L^-1) is lower bidiagonal
-        # (relative angle = difference of absolute angles) and the damping is diagonal
-        Ti = robot._Tinv
+        # (relative angle = difference of absolute angles); the damping is diagonal (CoordinateMaps.damping)
+        Ti = maps.Tinv
         if not (np.array_equal(Ti, np.tril(np.triu(Ti, -1))) and np.array_equal(Ti[0], self._e0)
-                and np.array_equal(Ti[:, 0], self._e0) and robot._phi[0] == 0.0
-                and np.array_equal(robot._D_rel, np.diag(np.diag(robot._D_rel)))):
-            raise ControlError("the BEM solver needs T^-1 = diag(1, L^-1) lower bidiagonal and diagonal damping")
+                and np.array_equal(Ti[:, 0], self._e0) and maps.phi[0] == 0.0):
+            raise ControlError("the BEM solver needs T^-1 = diag(1, L^-1) lower bidiagonal")
         self._td = np.diag(Ti).tolist()  # T^-1[k, k]
         self._ts = np.diag(Ti, -1).tolist()  # T^-1[k + 1, k]
-        self._dd = np.diag(robot._D_rel).tolist()
-        self._phi = robot._phi.tolist()
-        self._tau = self._data.tau  # a view, refreshed by every RNEA call
+        self._dd = maps.damping.tolist()
+        self._phi = maps.phi.tolist()
+        self._tau = self.kernels.data.tau  # a view, refreshed by every RNEA call
         self._buffers = [(np.zeros(nq), np.zeros(nq), np.zeros(nq)) for _ in range(nq)]  # Pinocchio inputs
         # a residual below which Newton's next residual is expected under tol (quadratic convergence):
         # that one is first evaluated with plain RNEA, a third of the derivative call
-        self._rnea_below = 10.0 * math.sqrt(self.tol)
+        self.rnea_below = 10.0 * math.sqrt(self.tol)
 
     def reset(self) -> None:
         """Forget the warm starts."""
         self._warm.clear()
 
     # ------------------------------------------------------------------ residual and Jacobians
-    def _terms(self, q: np.ndarray, v: np.ndarray, a: np.ndarray):
-        """F-part ``M a + h`` and its derivatives in absolute coordinates (no validation)."""
-        r = self.robot
-        qr, vr, ar = r._pin_q(q), r._Tinv @ v, r._Tinv @ a
-        dq, dv, da = pin.computeRNEADerivatives(r.model, self._data, qr, vr, ar)
-        tau = r._TinvT @ (self._data.tau + r._D_rel @ vr)
-        Fq = r._TinvT @ dq @ r._Tinv
-        Fv = r._TinvT @ (dv + r._D_rel) @ r._Tinv
-        if not self._full_da:
-            da = np.triu(da) + np.triu(da, 1).T
-        M = r._TinvT @ da @ r._Tinv
-        return tau, Fq, Fv, M
+    def residual(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        """The BEM equations of ``level`` at the stacked unknowns ``y`` (the module docstring's ``F``).
 
-    def _unpack(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
+        The array reference of the float Newton in :meth:`solve_stacked` (which a test ties to it)
+        and the residual of the fallback and of :meth:`rate`; no validation.
+
+        Parameters
+        ----------
+        level : int
+        y : ndarray, shape (nq,)
+            ``(a[:i], tau, q[i+1:])``.
+        q, v : ndarray, shape (nq,)
+            Present state (absolute).
+        w : float
+            Virtual acceleration of ``q_level``.
+
+        Returns
+        -------
+        F : ndarray, shape (nq,)
+        J : ndarray, shape (nq, nq)
+            ``dF/dy``.
+        Fq, Fv, M : ndarray, shape (nq, nq)
+            Partial derivatives of ``M a + h`` in ``q``, ``v`` and ``a`` (absolute coordinates).
+        """
         nq = self.robot.nq
         qe = q.copy()
         qe[level + 1:] = y[level + 1:]
@@ -215,38 +223,21 @@ class BEMSolver:
         a = np.zeros(nq)
         a[:level] = y[:level]
         a[level] = w
-        return qe, ve, a
-
-    def _residual(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
-        """F, its Jacobian J in y, and the partial derivatives Fq, Fv, M (for the rates)."""
-        qe, ve, a = self._unpack(level, y, q, v, w)
-        tau, Fq, Fv, M = self._terms(qe, ve, a)
-        F = tau - self._e0 * y[level]
-        J = np.empty((self.robot.nq, self.robot.nq))
+        k, m = self.kernels, self.kernels.maps
+        vr = m.Tinv @ ve
+        dq, dv, da = pin.computeRNEADerivatives(k.model, k.data, k.q_rel(qe), vr, m.Tinv @ a)
+        if not self._full_da:
+            da = np.triu(da) + np.triu(da, 1).T
+        F = m.TinvT @ (k.data.tau + m.damping * vr)
+        F[0] -= y[level]
+        Fq = m.TinvT @ dq @ m.Tinv
+        Fv = m.TinvT @ (dv + np.diag(m.damping)) @ m.Tinv
+        M = m.TinvT @ da @ m.Tinv
+        J = np.empty((nq, nq))
         J[:, :level] = M[:, :level]
         J[:, level] = -self._e0
         J[:, level + 1:] = Fq[:, level + 1:]
         return F, J, Fq, Fv, M
-
-    def _fj(self, level: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
-        """F and J only, in the fewest operations (hot path of Newton)."""
-        r = self.robot
-        nq = r.nq
-        qe = np.concatenate((q[:level + 1], y[level + 1:]))
-        vr = self._Tinv_low[level] @ v[:level + 1]
-        a = self._zeros.copy()
-        a[:level] = y[:level]
-        a[level] = w
-        dq, _, da = pin.computeRNEADerivatives(r.model, self._data, r._Tinv @ (qe - r._phi), vr, r._Tinv @ a)
-        if not self._full_da:
-            da = np.triu(da) + np.triu(da, 1).T
-        F = r._TinvT @ (self._data.tau + r._D_rel @ vr)
-        F[0] -= y[level]
-        J = np.empty((nq, nq))
-        J[:, :level] = r._TinvT @ (da @ r._Tinv[:, :level])
-        J[:, level] = -self._e0
-        J[:, level + 1:] = r._TinvT @ (dq @ r._Tinv[:, level + 1:])
-        return F, J
 
     # ------------------------------------------------------------------ solvers
     def closed_form(self, q: np.ndarray, v: np.ndarray, w: float) -> BEMSolution:
@@ -265,8 +256,8 @@ class BEMSolver:
         tau = self._M00 * w + self._D0[0] * v[0]
         return BEMSolution(0, th, float(tau), np.zeros(0), 0.0, 0)
 
-    def _first_angle(self, q: np.ndarray, w: float) -> float:
-        """Level-0 BEM angle of link 1 only (hot path of the controller)."""
+    def first_angle(self, q: Sequence[float], w: float) -> float:
+        """Level-0 BEM angle of link 1 only, nearest to ``q[1]`` (hot path of the controller; no validation)."""
         P, Q = self._P[0], self._Q[0]
         th = math.atan2(w * P + self.g0 * Q, w * Q - self.g0 * P)
         return th + 2.0 * math.pi * round((q[1] - th) / (2.0 * math.pi))
@@ -289,7 +280,7 @@ class BEMSolver:
         """
         i = level
         n = len(q)
-        model, data, tol, tau_rel = self.robot.model, self._data, self.tol, self._tau
+        model, data, tol, tau_rel = self.kernels.model, self.kernels.data, self.tol, self._tau
         td, ts, phi, dd = self._td, self._ts, self._phi, self._dd
         # Pinocchio's inputs: relative coordinates of qe = [q[:i+1], y[i+1:]], ve = [v[:i+1], 0] and
         # ae = [a[:i], w, 0] (T^-1 bidiagonal, td[0] = 1, phi[0] = 0; the entries of ve, ae past row i+1 stay 0)
@@ -363,7 +354,7 @@ class BEMSolver:
                 for k in range(1, i + 1):
                     abuf[k] = td[k] * ae[k] + ts[k - 1] * ae[k - 1]
             it += 1
-            cheap = res < self._rnea_below
+            cheap = res < self.rnea_below
         if it == 0:
             return y0, res, (0 if ok else -1)
         y = a_low + [tau]
@@ -375,10 +366,10 @@ class BEMSolver:
 
     def _fallback(self, level: int, y0: np.ndarray, q: np.ndarray, v: np.ndarray, w: float):
         def fun(y):
-            return self._fj(level, y, q, v, w)
+            return self.residual(level, y, q, v, w)[:2]
 
         sol = optimize.root(fun, y0, jac=True, method="hybr", tol=1e-14)
-        F = self._fj(level, sol.x, q, v, w)[0]
+        F = self.residual(level, sol.x, q, v, w)[0]
         return sol.x, float(np.max(np.abs(F)))
 
     def solve(self, level: int, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
@@ -404,7 +395,8 @@ class BEMSolver:
         v = as_vector("v", v, nq)
         w = as_scalar("w", w)
         y0 = as_vector("guess", guess, nq) if guess is not None else None
-        return self._solve(level, q, v, w, y0)
+        y, res, it = self.solve_stacked(level, q, v, w, y0)
+        return BEMSolution(level, np.array(y[level + 1:]), float(y[level]), np.array(y[:level]), res, it)
 
     def _initial_guess(self, level: int, q: np.ndarray, v: np.ndarray, w: float) -> np.ndarray:
         c = self.closed_form(q, v, 0.0)
@@ -413,14 +405,14 @@ class BEMSolver:
         y0[level + 1:] = q[level + 1:]
         return y0
 
-    def _solve(self, level: int, q: np.ndarray, v: np.ndarray, w: float, y0: np.ndarray | None = None) -> BEMSolution:
-        """Solve without validation; ``y0`` None = warm start."""
-        y, res, it = self._solve_y(level, q, v, w, y0)
-        return BEMSolution(level, np.array(y[level + 1:]), float(y[level]), np.array(y[:level]), res, it)
+    def solve_stacked(self, level: int, q: np.ndarray, v: np.ndarray, w: float,
+                      y0: np.ndarray | None = None) -> tuple[list[float], float, int]:
+        """:meth:`solve` without validation (hot path of the controller).
 
-    def _solve_y(self, level: int, q: np.ndarray, v: np.ndarray, w: float,
-                 y0: np.ndarray | None = None) -> tuple[list[float], float, int]:
-        """Hot path of the controller: the stacked solution ``y`` (a list), its residual and the iterations."""
+        ``q, v`` float arrays (nq,), ``w`` a float, ``y0`` None (warm start) or an array (nq,).
+        Returns the stacked solution ``y = (a[:i], tau, q[i+1:])`` as a list, its residual
+        ``max |F|`` and the Newton iterations (``max_iter`` when the fallback was used).
+        """
         if y0 is None:
             y0 = self._warm.get(level)
             if y0 is None:
@@ -485,11 +477,12 @@ class BEMSolver:
         q = as_vector("q", q, nq)
         v = as_vector("v", v, nq)
         a_low = as_vector("a_low", a_low, i + 1)
-        return self._rate(i, solution.y, q, v, as_scalar("w", w), a_low, as_scalar("w_dot", w_dot))
+        return self.stacked_rate(i, solution.y, q, v, as_scalar("w", w), a_low, as_scalar("w_dot", w_dot))
 
-    def _rate(self, i: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float,
-              a_low: np.ndarray, w_dot: float) -> np.ndarray:
-        _, J, Fq, Fv, M = self._residual(i, y, q, v, w)
+    def stacked_rate(self, i: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float,
+                     a_low: np.ndarray, w_dot: float) -> np.ndarray:
+        """:meth:`rate` without validation, for the stacked unknowns ``y`` (nq,) of level ``i``."""
+        _, J, Fq, Fv, M = self.residual(i, y, q, v, w)
         s_dot = Fq[:, :i + 1] @ v[:i + 1] + Fv[:, :i + 1] @ a_low + M[:, i] * w_dot
         return -np.linalg.solve(J, s_dot)
 

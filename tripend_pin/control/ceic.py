@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-import pinocchio as pin
 from scipy import linalg
 
 from .._validate import as_scalar, as_vector, fast_vector
@@ -207,10 +206,10 @@ class CEIC:
         self.gains = gains
         self.bem_rates = bool(bem_rates)
         self.solver = BEMSolver(robot, tol=bem_tol)
-        self._data = robot.model.createData()
+        self.kernels = robot.kernels()  # this controller's own workspace
         self._kp = list(gains.kp)
         self._kd = list(gains.kd)
-        self._T_top = robot._T[-1].copy()
+        self._T_top = robot.maps.T[-1].copy()
 
     def reset(self) -> None:
         """Forget the BEM warm starts (call before a new simulation)."""
@@ -249,15 +248,15 @@ class CEIC:
         S = self.solver
         for i in range(nq - 1):
             if i == 0:
-                r[1] = S._first_angle(ql, w[0])
+                r[1] = S.first_angle(ql, w[0])
                 if record:
                     bem[0] = S.closed_form(q, v, w[0]).q_u
             else:
-                y = S._solve_y(i, q, v, w[i])[0]
+                y = S.solve_stacked(i, q, v, w[i])[0]
                 r[i + 1] = y[i + 1]
                 if self.bem_rates:
                     a_low = np.array(y[:i] + [w[i]])
-                    rd[i + 1] = float(S._rate(i, np.array(y), q, v, w[i], a_low, 0.0)[i + 1])
+                    rd[i + 1] = float(S.stacked_rate(i, np.array(y), q, v, w[i], a_low, 0.0)[i + 1])
                 if record:
                     bem[i, i:] = y[i + 1:]
             w[i + 1] = kd[i + 1] * (rd[i + 1] - vl[i + 1]) + kp[i + 1] * (r[i + 1] - ql[i + 1])
@@ -271,11 +270,10 @@ class CEIC:
         (tau = 0) and ``b = (M^-1)_{n,0} = B^(n) / D^(n)``; the cart force maps to
         the same first component in URDF coordinates.
         """
-        rob = self.robot
-        qr, vr = rob._pin_q(q), rob._Tinv.dot(v)
-        a_free = pin.aba(rob.model, self._data, qr, vr, rob._negd * vr)  # D_rel is diagonal
-        Minv = pin.computeMinverse(rob.model, self._data, qr)
-        b = float(self._T_top.dot(Minv[0]))
+        k = self.kernels
+        qr, vr = k.q_rel(q), k.maps.Tinv.dot(v)
+        a_free, m0, _ = k.affine_in_force(qr, vr, vr * k.maps.negd, 0.0)  # a(f) = a_free + f M^-1 e_0
+        b = float(self._T_top.dot(m0))
         if abs(b) < 1e-12:
             raise ControlError(f"the cart force does not act on the top link at q = {q} (B^(n) = {b:.3g})")
         return (w_top - float(self._T_top.dot(a_free))) / b

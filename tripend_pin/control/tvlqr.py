@@ -151,11 +151,6 @@ def _time(t: Any) -> float:
     return out
 
 
-def _force_kernel(robot: CartPendulum) -> Callable[[np.ndarray, float], float]:
-    """``(x, u) -> robot.cart_force(x, u)`` without validation (the model's own kernel)."""
-    return robot._cart_force_fast
-
-
 def _weights(robot: CartPendulum, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
     Q0, R0 = default_weights(robot.n_links)
     return check_weights(Q0 if Q is None else Q, R0 if R is None else R, robot.nx, 1)
@@ -200,7 +195,7 @@ class BalancingLQR:
         self.K, self.X, self.eigenvalues = sol.K, sol.X, sol.eigenvalues
         self._k = sol.K[0].copy()
         self._reference = reference
-        self._force = _force_kernel(robot)
+        self._force = robot.kernels().cart_force  # unchecked, on this controller's own workspace
 
     def _ref(self, t: float) -> tuple[np.ndarray, float]:
         xs = np.zeros(self.robot.nx)
@@ -281,7 +276,7 @@ class TVLQR:
         tj = np.linspace(0.0, T, 2 * N + 1)
         Xs = as_array("maneuver.states(ts)", maneuver.states(tj), (2 * N + 1, nx))
         us = as_array("maneuver.controls(ts)", maneuver.controls(tj), (2 * N + 1,))
-        A, B = robot._linearize_acc_batch(Xs, us)
+        A, B = robot.kernels().linearize_batch(Xs, us)
         self._A, self._B = A, B
         self.riccati_changes = np.empty(0)
         self.riccati_converged = True
@@ -313,7 +308,7 @@ class TVLQR:
         self._floquet: dict[str, np.ndarray] = {}
         self._angles = slice(1, 1 + robot.n_links)
         self._angle_idx = tuple(range(1, 1 + robot.n_links))
-        self._force = _force_kernel(robot)
+        self._force = robot.kernels().cart_force  # unchecked, on this controller's own workspace
 
     def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         nx = self.robot.nx

@@ -21,25 +21,26 @@ from scipy.integrate import solve_bvp, solve_ivp
 from .._validate import as_array, as_scalar, as_vector
 from ..errors import DesignError
 from .maneuver import Maneuver
+from ..kernels import Kernels
 from ..model import CartPendulum, check_robot
 from .series import CartSeries
 
 __all__ = ["design", "continuation_step", "BVPProblem", "initial_mesh"]
 
 
-def _node_terms(robot: CartPendulum, y: np.ndarray, u: np.ndarray, jac: bool):
+def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
     """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,).
 
     Returns ``acc (n, m)``, ``dy (n, 2n, m)`` and ``du (n, m)`` (None without ``jac``);
-    one Pinocchio pass per node (:meth:`CartPendulum._internal_batch`), the rest vectorised.
+    one Pinocchio pass per node (:meth:`Kernels.link_accelerations`), the rest vectorised.
     """
-    n, nq = robot.n_links, robot.nq
+    n, nq = kernels.n_links, kernels.nq
     m = y.shape[1]
     Q = np.zeros((m, nq))
     V = np.zeros((m, nq))
     Q[:, 1:] = y[:n].T
     V[:, 1:] = y[n:].T
-    acc, dq, dv, du = robot._internal_batch(Q, V, np.asarray(u, float), jac)
+    acc, dq, dv, du = kernels.link_accelerations(Q, V, np.asarray(u, float), jac)
     if not jac:
         return acc.T, None, None
     dy = np.empty((n, 2 * n, m))
@@ -73,16 +74,17 @@ class BVPProblem:
     def __init__(self, robot: CartPendulum, series: CartSeries, ya: np.ndarray, yb: np.ndarray) -> None:
         self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
         self.n = robot.n_links
+        self.kernels = robot.kernels()  # this problem's own workspace
 
     def fun(self, t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
         u = self.series.evaluate(t, p, 2)
-        acc, _, _ = _node_terms(self.robot, y, u, False)
+        acc, _, _ = _node_terms(self.kernels, y, u, False)
         return np.vstack([y[self.n:], acc])
 
     def fun_jac(self, t: np.ndarray, y: np.ndarray, p: np.ndarray):
         n, m, k = self.n, y.shape[1], len(p)
         u = self.series.evaluate(t, p, 2)
-        _, dy, du = _node_terms(self.robot, y, u, True)
+        _, dy, du = _node_terms(self.kernels, y, u, True)
         df_dy = np.zeros((2 * n, 2 * n, m))
         df_dy[:n, n:, :] = np.eye(n)[:, :, None]
         df_dy[n:] = dy
@@ -103,11 +105,11 @@ class BVPProblem:
     def rhs(self, p: np.ndarray):
         """``(t, y) -> dy/dt`` for fixed ``p`` (y of shape (2n,)), for :func:`scipy.integrate.solve_ivp`."""
         w, a, _, sine = self.series.acceleration_kernel(p)
-        robot, n = self.robot, self.n
+        link_acc, n = self.kernels.link_acceleration, self.n
         trig = np.sin if sine else np.cos
 
         def f(t: float, y: np.ndarray) -> np.ndarray:
-            return np.concatenate((y[n:], robot._link_acc(y[:n], y[n:], float(a.dot(trig(w * t))))))
+            return np.concatenate((y[n:], link_acc(y[:n], y[n:], float(a.dot(trig(w * t))))))
 
         return f
 
@@ -131,12 +133,12 @@ class BVPProblem:
         ``z = [y (N); W (N, N + k) row-major]``, ``W = [dy/dy0 | dy/dp]``.
         """
         w, a, G, sine = self.series.acceleration_kernel(p)
-        robot, n, N, k = self.robot, self.n, 2 * self.n, len(p)
+        link_jac, n, N, k = self.kernels.link_jacobian, self.n, 2 * self.n, len(p)
         trig = np.sin if sine else np.cos
 
         def f(t: float, z: np.ndarray) -> np.ndarray:
             s = trig(w * t)
-            J, acc, du = robot._link_jac(z[:n], z[n:N], float(a.dot(s)))
+            J, acc, du = link_jac(z[:n], z[n:N], float(a.dot(s)))
             W = z[N:].reshape(N, N + k)
             dW = np.empty((N, N + k))
             dW[:n] = W[n:]

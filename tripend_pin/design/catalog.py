@@ -10,7 +10,9 @@ on the default robot; docs/design.md explains the choice and the measured number
 
 from __future__ import annotations
 
-from typing import Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -20,9 +22,14 @@ from ..errors import DesignError
 from .maneuver import Maneuver
 from ..model import CartPendulum
 
-__all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns"]
+__all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
+           "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
 
 TWO_PI = 2.0 * np.pi
+
+#: Default duration (the period for ``"periodic"``) of each manoeuvre [s]: the functions' defaults.
+DEFAULT_DURATIONS: Mapping[str, float] = MappingProxyType(
+    {"periodic": 1.096, "swing_up": 2.1, "swing_down": 2.1, "entry": 1.5, "defuse": 1.6})
 
 
 def default_rates(n_links: int, rate: float = 1.89) -> np.ndarray:
@@ -50,7 +57,7 @@ def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.n
     return d
 
 
-def periodic_orbit(robot: CartPendulum, period: float = 1.096, theta_dot0: Sequence[float] | None = None,
+def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["periodic"], theta_dot0: Sequence[float] | None = None,
                    turns: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
     """The report's periodic orbit: links start upright with rates ``theta_dot0`` and come back after ``period``.
 
@@ -79,7 +86,7 @@ def periodic_orbit(robot: CartPendulum, period: float = 1.096, theta_dot0: Seque
                   name="periodic")
 
 
-def swing_up(robot: CartPendulum, duration: float = 2.1, directions: Sequence[float] | None = None,
+def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"], directions: Sequence[float] | None = None,
              guess: float | Sequence[float] = 0.01) -> Maneuver:
     """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
 
@@ -91,7 +98,7 @@ def swing_up(robot: CartPendulum, duration: float = 2.1, directions: Sequence[fl
     return design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
 
 
-def swing_down(robot: CartPendulum, duration: float = 2.1, directions: Sequence[float] | None = None,
+def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_down"], directions: Sequence[float] | None = None,
                guess: float | Sequence[float] = 0.01) -> Maneuver:
     """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
 
@@ -177,7 +184,7 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     return design(robot, T, *bcs(1.0), initial=seed, name=kind)
 
 
-def defuse(robot: CartPendulum, duration: float = 1.6, theta_dot0: Sequence[float] | None = None,
+def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"], theta_dot0: Sequence[float] | None = None,
            orbit: Maneuver | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
@@ -189,7 +196,7 @@ def defuse(robot: CartPendulum, duration: float = 1.6, theta_dot0: Sequence[floa
     return _from_orbit(robot, duration, theta_dot0, "defuse", orbit)
 
 
-def entry(robot: CartPendulum, duration: float = 1.5, theta_dot0: Sequence[float] | None = None,
+def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"], theta_dot0: Sequence[float] | None = None,
           orbit: Maneuver | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
@@ -198,3 +205,48 @@ def entry(robot: CartPendulum, duration: float = 1.5, theta_dot0: Sequence[float
     :func:`periodic_orbit`; ``orbit`` as in :func:`defuse`.
     """
     return _from_orbit(robot, duration, theta_dot0, "entry", orbit)
+
+
+# ---------------------------------------------------------------------------- registry
+@dataclass(frozen=True)
+class ManeuverSpec:
+    """One entry of the manoeuvre catalogue :data:`MANEUVERS`.
+
+    Attributes
+    ----------
+    name : str
+        Registry key (also the designed manoeuvre's ``name``).
+    function : callable
+        ``function(robot, duration, **options) -> Maneuver``; the duration (the
+        period for ``"periodic"``) is its second positional argument.
+    duration : float
+        Default duration [s], the function's own default (:data:`DEFAULT_DURATIONS`).
+    options : tuple of str
+        Keyword options of ``function`` that :meth:`design` passes on.
+    """
+
+    name: str
+    function: Callable[..., Maneuver]
+    duration: float
+    options: tuple[str, ...] = ()
+
+    def design(self, robot: CartPendulum, duration: float | None = None, **options: Any) -> Maneuver:
+        """Design the manoeuvre: ``function(robot, duration, **options)``.
+
+        ``duration`` None means :attr:`duration`.  Options that are None or that
+        the manoeuvre does not take (not in :attr:`options`) are left out, so the
+        function's defaults apply.
+        """
+        kw = {k: v for k, v in options.items() if k in self.options and v is not None}
+        return self.function(robot, self.duration if duration is None else duration, **kw)
+
+
+#: The report's manoeuvres by name (read-only): what the CLI, :func:`~tripend_pin.design.search.search`
+#: and the robustness study design.
+MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for spec in (
+    ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"], ("theta_dot0", "turns", "guess")),
+    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"], ("directions", "guess")),
+    ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"], ("directions", "guess")),
+    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"], ("theta_dot0", "orbit")),
+    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"], ("theta_dot0", "orbit")),
+)})

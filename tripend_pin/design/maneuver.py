@@ -133,7 +133,7 @@ class Maneuver:
             V = np.zeros_like(Q)
             Q[:, 1:], V[:, 1:] = self._y[ok, :n], self._y[ok, n:]
             with np.errstate(over="ignore", invalid="ignore"):  # a diverged design may overflow: kept inspectable
-                acc[ok] = robot._internal_batch(Q, V, u[ok], False)[0]
+                acc[ok] = robot.kernels().link_accelerations(Q, V, u[ok])[0]
         # Splines need finite data; an unconverged design (success False) is kept inspectable.
         y, acc = np.nan_to_num(self._y), np.nan_to_num(acc)
         with np.errstate(over="ignore", invalid="ignore"):  # diverged iterates may hold huge values
@@ -190,7 +190,7 @@ class Maneuver:
         U = self.controls(ts)
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):  # let cart_force name the bad value
             return np.array([self.robot.cart_force(x, u) for x, u in zip(X, U)])
-        return self.robot._cart_force_batch(X, U)
+        return self.robot.kernels().cart_forces(X, U)
 
     def force(self, t: float) -> float:
         """Cart force along the reference at time ``t`` [N]."""
@@ -200,6 +200,15 @@ class Maneuver:
     def t(self) -> np.ndarray:
         """Dense time grid [s], shape (N,)."""
         return self._t.copy()
+
+    @property
+    def grid_states(self) -> np.ndarray:
+        """The link states ``[eta, eta_dot]`` on :attr:`t` as designed (without :attr:`offset`), shape (N, 2n).
+
+        Together with :attr:`p`, :attr:`t` and :attr:`series` they define the manoeuvre
+        (what a trajectory file stores).
+        """
+        return self._y.copy()
 
     @property
     def x(self) -> np.ndarray:

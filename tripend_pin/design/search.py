@@ -96,16 +96,11 @@ def _robot(urdf: str) -> CartPendulum:
 def _evaluate(urdf: str, kind: str, duration: float, guess: float, directions: tuple[float, ...] | None,
               verify: bool) -> Candidate:
     """Design one grid point (runs in a worker process)."""
-    from . import catalog
+    from .catalog import MANEUVERS
 
     robot = _robot(urdf)
-    try:
-        if kind == "periodic":
-            m = catalog.periodic_orbit(robot, period=duration, guess=guess)
-        elif kind == "swing_up":
-            m = catalog.swing_up(robot, duration=duration, directions=directions, guess=guess)
-        else:
-            m = catalog.swing_down(robot, duration=duration, directions=directions, guess=guess)
+    try:  # directions is None for the periodic orbit (which takes none)
+        m = MANEUVERS[kind].design(robot, duration, directions=directions, guess=guess)
     except DesignError as exc:
         return Candidate(kind, duration, guess, directions, False, False, message=str(exc).splitlines()[0][:200])
     feas = m.feasibility()

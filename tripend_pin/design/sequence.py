@@ -8,7 +8,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .._validate import as_scalar, as_times
+from .._validate import as_count, as_scalar, as_times
 from ..errors import DesignError
 from ..model import CartPendulum
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
@@ -105,6 +105,10 @@ class ManeuverSequence:
         """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`)."""
         return self._per_phase(ts, Maneuver.controls, None)
 
+    def forces(self, ts: np.ndarray) -> np.ndarray:
+        """Cart force along the reference by inverse dynamics [N], shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        return self._per_phase(ts, Maneuver.forces, None)
+
     def state(self, t: float) -> np.ndarray:
         """Reference state at time ``t``, shape (nx,)."""
         return self.states(np.array([as_scalar("t", t)]))[0]
@@ -148,8 +152,7 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     designed once and repeated.  ``progress(name, seconds)``
     is called after each design.
     """
-    if int(cycles) != cycles or cycles < 0:
-        raise DesignError(f"cycles must be a non-negative integer, got {cycles!r}")
+    cycles = as_count("cycles", cycles, 0, DesignError)
     made: dict[str, Maneuver] = {}
     # the orbit first: entry and defuse are continued from it instead of designing it twice more
     makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
@@ -161,6 +164,6 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         made[name] = maker()
         if progress is not None:
             progress(name, time.perf_counter() - t0)
-    parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * int(cycles) + [made["defuse"], made["swing_down"]]
-    names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(int(cycles))] + ["defuse", "swing_down"]
+    parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * cycles + [made["defuse"], made["swing_down"]]
+    names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(cycles)] + ["defuse", "swing_down"]
     return ManeuverSequence(parts, names)

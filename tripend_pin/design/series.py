@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import as_scalar, as_vector
+from .._validate import as_count, as_scalar, as_vector
 from ..errors import DesignError
 
 __all__ = ["CartSeries", "BASES"]
@@ -64,8 +64,7 @@ class CartSeries:
         T = as_scalar("duration", self.duration)
         if T <= 0:
             raise DesignError(f"duration must be > 0, got {T}")
-        if int(self.n_params) != self.n_params or self.n_params < 0:
-            raise DesignError(f"n_params must be a non-negative integer, got {self.n_params!r}")
+        object.__setattr__(self, "n_params", as_count("n_params", self.n_params, 0, DesignError))
         if self.basis == "cosine" and (self.v0 != 0.0 or self.vT != 0.0):
             raise DesignError("the cosine basis has zero cart velocity at both ends; use basis='sine' for v0, vT != 0")
         K = self.n_params + 2

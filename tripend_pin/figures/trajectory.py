@@ -30,7 +30,7 @@ __all__ = [
     "plot_overview",
     "plot_trajectory",
     "plot_gains",
-    "periodicity_error",
+    "signal_period_change",
     "plot_periodicity_error",
 ]
 
@@ -342,8 +342,11 @@ def plot_gains(t: Sequence[float] | np.ndarray, K: Any, path: str | Path, *, lab
     return _save(fig, path)
 
 
-def periodicity_error(t: Sequence[float] | np.ndarray, K: Any, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """Change of a signal over one period: ``e(s) = K(s + T) - K(s)``.
+def signal_period_change(t: Sequence[float] | np.ndarray, K: Any, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Change of a sampled signal over one period: ``e(s) = K(s + T) - K(s)``.
+
+    Not :meth:`tripend_pin.control.TVLQR.periodicity_error`, which runs one more
+    backward Riccati period; this compares the samples of one signal ``T`` apart.
 
     Parameters
     ----------
@@ -380,7 +383,7 @@ def plot_periodicity_error(t: Sequence[float] | np.ndarray, error: Any, path: st
     ----------
     t : array_like, shape (M,)
     error : array_like, shape (M, m)
-        For instance the output of :func:`periodicity_error`.
+        For instance the output of :func:`signal_period_change`.
     path : path
         PNG file to write.
     labels : sequence of str, length m, optional

@@ -1,0 +1,422 @@
+"""The kernel layer: unchecked fast paths of one robot, each with its own scratch workspace.
+
+This is the model layer's public API for code that calls the dynamics in a loop
+(the simulator, the BVP designer, the TV-LQR, the BEM solver of the CEIC, a
+user's own integrator).  It follows Pinocchio's Model/Data split:
+
+* :class:`CoordinateMaps` are the constant maps between the report's absolute
+  angles and the URDF's relative joint coordinates (one per robot, read-only,
+  shared by every workspace and every thread);
+* :class:`Kernels` is one *workspace*: a Pinocchio ``Data`` and work arrays of
+  its own, plus the kernels that use them.  Get one with
+  :meth:`tripend_pin.model.CartPendulum.kernels`; use one per thread (a
+  :class:`~tripend_pin.model.CartPendulum` itself is shareable between threads:
+  its validated methods use a workspace per thread).
+
+Coordinates
+-----------
+With the constant matrix ``T = blockdiag(1, L)``, ``L[i, j] = s_j`` for ``j <= i``
+(``s_j = +-1`` the joint-axis signs) and the zero-configuration angles ``phi``
+(shape (nq,), ``phi[0] = 0``)::
+
+    q_abs = phi + T q_rel,   v_abs = T v_rel,   a_abs = T a_rel,
+    tau_abs = T^-T tau_rel,  M_abs = T^-T M_rel T^-1.
+
+Suffix-free names below are absolute (report) coordinates; ``qr, vr, ar, tr`` are
+relative (URDF, Pinocchio) positions, velocities, accelerations and generalised
+forces.  ``T`` leaves the cart coordinate alone, so the cart force is ``tr[0]``.
+URDF joint damping is viscous and diagonal in relative coordinates:
+``tr_damping = negd * vr`` (``pin.aba`` ignores URDF damping; every kernel adds it).
+
+Contract
+--------
+No kernel checks its arguments: arrays must be float64 of the documented shape
+and finite, scalars Python floats.  A wrong shape raises whatever numpy or
+Pinocchio raises; NaN propagates.  Results are new arrays unless a docstring
+says "view": a view into the workspace is valid until the next call on the same
+workspace.  The ``checked_*`` maps are the one exception: they validate (as
+:func:`tripend_pin._validate.as_vector` does) while they map, which is how the
+validated API of :class:`~tripend_pin.model.CartPendulum` stays within a few
+tenths of a microsecond of raw Pinocchio.
+
+Examples
+--------
+>>> import numpy as np
+>>> from tripend_pin import CartPendulum
+>>> robot = CartPendulum.default()
+>>> k = robot.kernels()
+>>> qr, vr = k.state_rel(robot.upright_state())
+>>> a, tau = k.acceleration_cart(qr, vr, 1.0)
+>>> bool(np.isclose(tau, robot.cart_force(robot.upright_state(), 1.0)))
+True
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ._validate import mapped_vector
+
+__all__ = ["CoordinateMaps", "Kernels"]
+
+_WORLD = pin.Convention.WORLD  # the faster ABA convention (same accelerations)
+
+
+class CoordinateMaps:
+    """Constant maps between absolute and relative coordinates of one robot (read-only arrays).
+
+    Parameters
+    ----------
+    signs : ndarray, shape (n,)
+        Joint axis signs ``s_j``.
+    phi_links : ndarray, shape (n,)
+        Absolute link angles at zero URDF joint angles.
+    damping : ndarray, shape (nq,)
+        Viscous damping coefficients of the joints (relative coordinates, cart first).
+
+    Attributes
+    ----------
+    n_links, nq, nx : int
+    T, Tinv : ndarray, shape (nq, nq)
+        ``v_abs = T v_rel``; ``T^-1`` is lower bidiagonal.
+    TT, TinvT : ndarray, shape (nq, nq)
+        ``T^T`` and ``T^-T`` (C-contiguous).
+    L : ndarray, shape (n, n)
+        The link block of ``T``.
+    phi : ndarray, shape (nq,)
+        ``[0, phi_links]``.
+    phi_zero : bool
+        ``phi`` is all zeros (then position maps skip the offset).
+    damping : ndarray, shape (nq,)
+        Joint damping (relative coordinates); ``negd = -damping``.
+    D_abs : ndarray, shape (nq, nq)
+        Damping matrix in absolute coordinates, ``T^-T diag(damping) T^-1``.
+    """
+
+    def __init__(self, signs: np.ndarray, phi_links: np.ndarray, damping: np.ndarray) -> None:
+        n = len(signs)
+        nq = n + 1
+        self.n_links, self.nq, self.nx = n, nq, 2 * nq
+        T = np.eye(nq)
+        T[1:, 1:] = np.tril(np.ones((n, n))) * np.asarray(signs, float)[None, :]
+        self.T = T
+        self.Tinv = np.linalg.inv(T)
+        self.TT = np.ascontiguousarray(T.T)
+        self.TinvT = np.ascontiguousarray(self.Tinv.T)
+        self.L = np.ascontiguousarray(T[1:, 1:])
+        self.phi = np.concatenate([[0.0], np.asarray(phi_links, float)])
+        self.phi_zero = not np.any(self.phi)
+        self.damping = np.asarray(damping, float).copy()
+        self.negd = -self.damping
+        self.D_abs = self.TinvT @ np.diag(self.damping) @ self.Tinv
+        # templates of the kernels below
+        z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self.Tinv
+        negdTinv = np.diag(self.negd) @ Ti
+        #: ``[0 | L]``: absolute link accelerations from relative accelerations (drops the cart entry)
+        self.LP0 = np.hstack([np.zeros((n, 1)), self.L])
+        self.nLP0 = -self.LP0
+        #: ``vec_row(T^-T M T^-1) = vec_row(M) kron(T^-1, T^-1)``
+        self.Kmass = np.kron(Ti, Ti)
+        self.Ti_links = np.ascontiguousarray(Ti[:, 1:])
+        self.q_off = Ti.dot(self.phi)
+        Tinv2 = np.kron(np.eye(2), Ti)
+        links = np.r_[1:nq, nq + 1:self.nx]
+        # right factors of the ABA-derivative products [dq | dv | M^-1] (damping folded in)
+        self.right_all = np.vstack([Tinv2, np.diag(self.negd) @ Tinv2[nq:]])
+        tl = Tinv2[:, links]
+        self.right_links = np.vstack([tl, np.diag(self.negd) @ tl[nq:]])
+        # fused validating maps (last row all ones: the last output is the sum, i.e. the finiteness test)
+        self.Mq, self.Mv = np.vstack([Ti, ones]), np.vstack([Ti, negdTinv, ones])
+        self.Mx = np.block([[Ti, z], [z, Ti], [z, negdTinv], [ones, ones]])
+        Tl, ones_l = self.Ti_links, np.ones((1, n))
+        self.Meq, self.Mev = np.vstack([Tl, ones_l]), np.vstack([Tl, np.diag(self.negd) @ Tl, ones_l])
+        self.x_off = None if self.phi_zero else np.concatenate([self.phi, np.zeros(nq)])
+        # left factors of the linearisations: A = [[0, I], [T, 0]] [G; 0 I] (force input), B = [0; T] w
+        self.Af, self.Tpad = np.block([[z, eye], [T, z]]), np.vstack([z, T])
+        for value in vars(self).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+
+
+class Kernels:
+    """One workspace of a robot's unchecked kernels (see the module docstring for the contract).
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The robot's model (shared, never modified).
+    maps : CoordinateMaps
+        The robot's coordinate maps (shared).
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+    data : pinocchio.Data
+        This workspace's own Pinocchio data.
+    maps : CoordinateMaps
+    nq, nx, n_links : int
+    """
+
+    def __init__(self, model: pin.Model, maps: CoordinateMaps) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.maps = maps
+        nq, nx = maps.nq, maps.nx
+        self.nq, self.nx, self.n_links = nq, nx, maps.n_links
+        # work arrays of the checked maps and views into them
+        self._yq, self._yv, self._yx = np.empty(nq + 1), np.empty(2 * nq + 1), np.empty(3 * nq + 1)
+        self._ye, self._yev = np.empty(nq + 1), np.empty(2 * nq + 1)
+        z, eye = np.zeros((nq, nq)), np.eye(nq)
+        # G = [d a_rel / d x; 0 I] (top rows rewritten per call); PT = transposed left factor of linearize
+        self._G = np.block([[np.zeros((nq, nx))], [z, eye]])
+        self._G_top = self._G[:nq]
+        PT = np.block([[np.zeros((nq, nq + 1)), maps.LP0.T], [eye, z]])
+        self._P = PT.T
+        self._P_col = PT[0, nq + 1:]  # = P[:, 0], rewritten per call
+        self._w = np.empty((nq, 1))
+        self._w_flat = self._w[:, 0]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as its model and maps: the copy gets a fresh workspace."""
+        return (Kernels, (self.model, self.maps))
+
+    # ------------------------------------------------------------------ checked maps (validate while mapping)
+    def checked_q(self, q: Any) -> np.ndarray:
+        """Validated ``q_rel`` of positions ``q`` (nq,); view.  Raises ShapeError / NonFiniteError naming ``q``."""
+        m = self.maps
+        y = mapped_vector("q", q, self.nq, m.Mq, self._yq, None if m.phi_zero else m.phi)
+        return y[:self.nq]
+
+    def checked_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validated ``(q_rel, v_rel, negd * v_rel)``; views."""
+        nq = self.nq
+        qr = self.checked_q(q)
+        y = mapped_vector("v", v, nq, self.maps.Mv, self._yv, None)
+        return qr, y[:nq], y[nq:2 * nq]
+
+    def checked_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validated ``(q_rel, v_rel, negd * v_rel)`` of a state ``x`` (nx,); views."""
+        nq = self.nq
+        y = mapped_vector("x", x, self.nx, self.maps.Mx, self._yx, self.maps.x_off)
+        return y[:nq], y[nq:2 * nq], y[2 * nq:3 * nq]
+
+    def checked_eta(self, eta: Any, eta_dot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validated ``(q_rel, v_rel, negd * v_rel)`` of link angles and rates (n,) with the cart at 0; views."""
+        m, n, nq = self.maps, self.n_links, self.nq
+        yq = mapped_vector("eta", eta, n, m.Meq, self._ye, None if m.phi_zero else m.phi[1:])
+        yv = mapped_vector("eta_dot", eta_dot, n, m.Mev, self._yev, None)
+        return yq[:nq], yv[:nq], yv[nq:2 * nq]
+
+    # ------------------------------------------------------------------ coordinate maps
+    def q_rel(self, q: np.ndarray) -> np.ndarray:
+        """Relative positions of absolute positions ``q`` (nq,)."""
+        m = self.maps
+        return m.Tinv.dot(q) if m.phi_zero else m.Tinv.dot(q - m.phi)
+
+    def state_rel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,)."""
+        nq = self.nq
+        return self.q_rel(x[:nq]), self.maps.Tinv.dot(x[nq:])
+
+    def state_abs(self, qr: np.ndarray, vr: np.ndarray) -> np.ndarray:
+        """``(q_rel, v_rel)`` -> absolute state, shape (nx,)."""
+        m, nq = self.maps, self.nq
+        x = np.empty(self.nx)
+        m.T.dot(qr, x[:nq])
+        if not m.phi_zero:
+            x[:nq] += m.phi
+        m.T.dot(vr, x[nq:])
+        return x
+
+    # ------------------------------------------------------------------ dynamics in relative coordinates
+    def acceleration_force(self, qr: np.ndarray, vr: np.ndarray, tau: float,
+                           ext: np.ndarray | None = None) -> np.ndarray:
+        """Relative accelerations (nq,) for the cart force ``tau``, damping and ``ext`` (relative forces or None)."""
+        tr = vr * self.maps.negd
+        tr[0] += tau
+        if ext is not None:
+            tr += ext
+        return pin.aba(self.model, self.data, qr, vr, tr, _WORLD)
+
+    def affine_in_force(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray,
+                        u: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(a(0), M^-1 e_0, f)``: relative accelerations at zero cart force, ``M_rel^-1 e_0``, and the
+        cart force ``f`` that gives the cart acceleration ``u``.
+
+        ``tr`` are the other generalised forces (damping, disturbances).  The
+        accelerations are affine in the cart force, ``a(f) = a(0) + f M^-1 e_0``, so
+        ``f = (u - a_0(0)) / (M^-1)_00``: one ABA pass and the first row of ``M^-1``
+        (symmetric) from that pass, no linear solve.  ``M^-1 e_0`` is a view into ``data``.
+        """
+        a = pin.aba(self.model, self.data, qr, vr, tr, _WORLD)
+        m0 = pin.computeMinverse(self.model, self.data)[0]
+        return a, m0, (u - a.item(0)) / m0.item(0)
+
+    def acceleration_cart(self, qr: np.ndarray, vr: np.ndarray, u: float,
+                          ext: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """Relative accelerations (nq,) for the cart acceleration ``u``, and the cart force that produces it."""
+        tr = vr * self.maps.negd
+        if ext is not None:
+            tr += ext
+        a, m0, tau = self.affine_in_force(qr, vr, tr, u)
+        a += tau * m0
+        a[0] = u
+        return a, tau
+
+    def velocity_jump(self, qr: np.ndarray, vr: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Relative velocity after the generalised impulse ``p`` (absolute coordinates): ``vr + M_rel^-1 T^T p``."""
+        return vr + np.linalg.solve(pin.crba(self.model, self.data, qr), self.maps.TT.dot(p))
+
+    # ------------------------------------------------------------------ absolute coordinates
+    def cart_force(self, x: np.ndarray, u: float) -> float:
+        """Cart force giving cart acceleration ``u`` in state ``x`` (nx,)."""
+        m = self.maps
+        y = self._yx
+        m.Mx.dot(x if m.x_off is None else x - m.x_off, y)
+        nq = self.nq
+        return self.affine_in_force(y[:nq], y[nq:2 * nq], y[2 * nq:3 * nq], u)[2]
+
+    def cart_forces(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """:meth:`cart_force` at m states ``X`` (m, nx) and accelerations ``U`` (m,), shape (m,)."""
+        m, nq = self.maps, self.nq
+        Qr = (X[:, :nq] if m.phi_zero else X[:, :nq] - m.phi).dot(m.TinvT)
+        Vr = X[:, nq:].dot(m.TinvT)
+        negd = m.negd
+        return np.array([self.affine_in_force(q, v, v * negd, u)[2] for q, v, u in zip(Qr, Vr, U.tolist())])
+
+    def link_acceleration(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
+        """Absolute link accelerations (n,) for link angles and rates ``eta, eta_dot`` (n,) and cart acceleration ``u``."""
+        m = self.maps
+        qr = m.Ti_links.dot(eta)
+        if not m.phi_zero:
+            qr -= m.q_off
+        vr = m.Ti_links.dot(eta_dot)
+        a, m0, f = self.affine_in_force(qr, vr, vr * m.negd, u)
+        return m.LP0.dot(a + f * m0)
+
+    def link_jacobian(self, eta: np.ndarray, eta_dot: np.ndarray,
+                      u: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(J, eta_dd, d eta_dd / du)``: the Jacobian (n, 2n) of the link accelerations with respect to
+        ``[eta, eta_dot]``, the accelerations (n,) and their derivative in ``u`` (n,).
+
+        With ``w = M^-1 e_0 / (M^-1)_00`` (``w_0 = 1``), the accelerations at the force
+        realising ``a_0 = u`` are ``a + (u - a_0) w``; eliminating the cart row,
+        ``d a_links = (H - w H_0)[1:]`` for the ABA derivatives ``H``.
+        """
+        m = self.maps
+        qr = m.Ti_links.dot(eta)
+        if not m.phi_zero:
+            qr -= m.q_off
+        vr = m.Ti_links.dot(eta_dot)
+        LP0 = m.LP0
+        tr = vr * m.negd
+        a, m0, f = self.affine_in_force(qr, vr, tr, u)
+        w = m0 / m0.item(0)
+        acc = LP0.dot(a + f * m0)
+        tr[0] += f
+        # [dq | dv - M^-1 D] right = [dq | dv | M^-1] [right; -D right_v] (damping folded into one product)
+        G = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), axis=1).dot(m.right_links)
+        Lw = LP0.dot(w)
+        return LP0.dot(G) - Lw[:, None] * G[0], acc, Lw
+
+    def link_accelerations(self, Q: np.ndarray, V: np.ndarray, U: np.ndarray, derivatives: bool = False):
+        """Link accelerations (and their Jacobians) at m points, absolute coordinates.
+
+        Parameters
+        ----------
+        Q, V : ndarray, shape (m, nq)
+            Absolute positions and velocities (the cart position does not enter).
+        U : ndarray, shape (m,)
+            Cart accelerations.
+        derivatives : bool
+            Also return the Jacobians.
+
+        Returns
+        -------
+        eta_dd : ndarray, shape (m, n_links)
+        d_dq, d_dv : ndarray, shape (m, n_links, nq), or None without ``derivatives``
+        d_du : ndarray, shape (m, n_links), or None
+        """
+        model, data, mp, nq = self.model, self.data, self.maps, self.nq
+        m = Q.shape[0]
+        Qr = (Q if mp.phi_zero else Q - mp.phi).dot(mp.TinvT)
+        Vr = V.dot(mp.TinvT)
+        Tr = Vr * mp.negd
+        A = np.empty((m, nq))
+        M0 = np.empty((m, nq))
+        aba, minv = pin.aba, pin.computeMinverse
+        if not derivatives:
+            for j in range(m):
+                A[j] = aba(model, data, Qr[j], Vr[j], Tr[j], _WORLD)
+                M0[j] = minv(model, data)[0]
+            F = (U - A[:, 0]) / M0[:, 0]
+            return (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(mp.L.T), None, None, None
+        Dq = np.empty((m, nq, nq))
+        Dv = np.empty((m, nq, nq))
+        Mi = np.empty((m, nq, nq))
+        abad = pin.computeABADerivatives
+        for j in range(m):
+            qj, vj, tj = Qr[j], Vr[j], Tr[j]
+            a = aba(model, data, qj, vj, tj, _WORLD)
+            m0 = minv(model, data)[0]
+            A[j] = a
+            M0[j] = m0
+            tj[0] += (U[j] - a[0]) / m0[0]
+            Dq[j], Dv[j], Mi[j] = abad(model, data, qj, vj, tj)
+        F = (U - A[:, 0]) / M0[:, 0]
+        L = mp.L
+        acc = (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(L.T)
+        Dv += Mi * mp.negd
+        c = Mi[:, 1:, 0] / Mi[:, :1, 0]  # (m, n)
+        dq = Dq[:, 1:] - c[:, :, None] * Dq[:, :1]
+        dv = Dv[:, 1:] - c[:, :, None] * Dv[:, :1]
+        return acc, L @ dq @ mp.Tinv, L @ dv @ mp.Tinv, c.dot(L.T)
+
+    def linearize_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Jacobians of the cart-acceleration dynamics at m points: ``X`` (m, nx), ``U`` (m,) ->
+        ``A`` (m, nx, nx), ``B`` (m, nx, 1)."""
+        nq, nx = self.nq, self.nx
+        m = X.shape[0]
+        _, dq, dv, du = self.link_accelerations(X[:, :nq], X[:, nq:], U, True)
+        A = np.zeros((m, nx, nx))
+        A[:, :nq, nq:] = np.eye(nq)
+        A[:, nq + 1:, :nq] = dq
+        A[:, nq + 1:, nq:] = dv
+        B = np.zeros((m, nx, 1))
+        B[:, nq, 0] = 1.0
+        B[:, nq + 1:, 0] = du
+        return A, B
+
+    # ------------------------------------------------------------------ linearisations of the validated API
+    def linearize_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray,
+                      u: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(A (nx, nx), B (nx, 1))`` of the cart-acceleration dynamics (absolute) at a relative state.
+
+        ``tr = negd * vr`` (overwritten).  With ``w = M^-1 e_0 / (M^-1)_00`` and ``G = d a_rel / d x`` at
+        the force realising ``a_0 = u``, the link rows of ``A`` are ``L (G - w G_0)[1:] = P G``,
+        ``P = [-L w[1:] | L]``, and ``B = [0; T w]``: ``A`` is one product of two work arrays.
+        """
+        m = self.maps
+        _, m0, f = self.affine_in_force(qr, vr, tr, u)
+        m00 = m0.item(0)
+        tr[0] = tr.item(0) + f
+        G = self._G
+        np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1).dot(m.right_all, self._G_top)
+        np.divide(m0, m00, self._w_flat)
+        m.nLP0.dot(self._w_flat, self._P_col)
+        return self._P.dot(G), m.Tpad.dot(self._w)
+
+    def linearize_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(A (nx, nx), B (nx, 1))`` of the cart-force dynamics (absolute) at a relative state.
+
+        ``tr`` are all generalised forces (damping and cart force) in relative coordinates.
+        """
+        m, nq = self.maps, self.nq
+        H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1)
+        H.dot(m.right_all, self._G_top)
+        B = m.Tpad.dot(H[0, 2 * nq:])
+        B.shape = (self.nx, 1)
+        return m.Af.dot(self._G), B
