@@ -121,7 +121,7 @@ def per_call(robot: CartPendulum, repeat: int, target: float) -> dict[str, Any]:
     tr[0] = tau
     ur = np.zeros(robot.nq)
     ur[0] = u
-    T2 = np.kron(np.eye(2), robot._T)
+    T2 = np.kron(np.eye(2), robot.maps.T)
     T2inv = np.linalg.inv(T2)
 
     def raw_internal() -> np.ndarray:
@@ -185,9 +185,9 @@ def per_call(robot: CartPendulum, repeat: int, target: float) -> dict[str, Any]:
         ops["internal dynamics"]["Drake"] = lambda: drake.internal_dynamics(qd, vd, u)
         try:
             checks["mass matrix"]["Drake"] = _maxdiff(
-                robot._TinvT @ drake.to_pinocchio_matrix(drake.mass_matrix(qd)) @ robot._Tinv, robot.mass_matrix(q))
+                robot.maps.TinvT @ drake.to_pinocchio_matrix(drake.mass_matrix(qd)) @ robot.maps.Tinv, robot.mass_matrix(q))
             checks["forward dynamics"]["Drake"] = _maxdiff(
-                robot._T @ drake.to_pinocchio_vector(drake.forward_dynamics(qd, vd, tau)),
+                robot.maps.T @ drake.to_pinocchio_vector(drake.forward_dynamics(qd, vd, tau)),
                 robot.forward_dynamics(q, v, tau))
             checks["linearisation, force input (A, B)"]["Drake"] = _maxdiff(
                 lin_abs(*drake.linearize_force(qd, vd, tau)), robot.linearize_force(x, tau))

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -23,6 +22,8 @@ from tripend_pin.control import BalancingLQR, tvlqr
 from tripend_pin.control.ceic import CEIC, CEICGains
 from tripend_pin.design.catalog import periodic_orbit, swing_up
 from tripend_pin.simulate import MAX_SAMPLES, simulate
+
+from test_urdf import BAD_URDFS
 
 ADJUSTED = Parameters.preset("adjusted")
 
@@ -51,94 +52,7 @@ class Returns:
 
 
 # ---------------------------------------------------------------- URDF files
-def _edited_urdf(edit) -> str:
-    """The generated default URDF with one XML edit applied."""
-    root = ET.fromstring(generate_urdf(ADJUSTED))
-    edit(root)
-    return ET.tostring(root, encoding="unicode")
-
-
-def _link(root, name):
-    return next(el for el in root.findall("link") if el.get("name") == name)
-
-
-def _joint(root, name):
-    return next(el for el in root.findall("joint") if el.get("name") == name)
-
-
-def _branch(root):  # a second pendulum hanging from the cart: not a serial chain
-    link = ET.SubElement(root, "link", name="extra")
-    inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "mass", value="0.1")
-    ET.SubElement(inertial, "inertia", ixx="0.001", ixy="0", ixz="0", iyy="0.001", iyz="0", izz="0.001")
-    j = ET.SubElement(root, "joint", name="extra_joint", type="continuous")
-    ET.SubElement(j, "parent", link="cart")
-    ET.SubElement(j, "child", link="extra")
-    ET.SubElement(j, "axis", xyz="0 -1 0")
-
-
-def _set_inertia(name, **values):
-    def edit(root):
-        el = _link(root, name).find("inertial/inertia")
-        for k, v in values.items():
-            el.set(k, v)
-    return edit
-
-
-def _set_mass(name, value):
-    def edit(root):
-        _link(root, name).find("inertial/mass").set("value", value)
-    return edit
-
-
-def _drop(path_in_link, name):
-    def edit(root):
-        link = _link(root, name)
-        parent = link if "/" not in path_in_link else link.find(path_in_link.rsplit("/", 1)[0])
-        parent.remove(link.find(path_in_link))
-    return edit
-
-
-def _joint_type(name, jtype):
-    def edit(root):
-        _joint(root, name).set("type", jtype)
-    return edit
-
-
-def _axis(name, xyz):
-    def edit(root):
-        _joint(root, name).find("axis").set("xyz", xyz)
-    return edit
-
-
-def _com_offset(root):
-    _link(root, "link_2").find("inertial/origin").set("xyz", "0.05 0 0.2")
-
-
-URDF_CASES = {
-    "not_xml": ("<robot name='x'><link name='a'></robot", "not well-formed XML"),
-    "not_a_urdf": ("<sdf version='1.6'><model name='m'/></sdf>", "root element is <sdf>"),
-    "branching": (_edited_urdf(_branch), "the chain branches at link 'cart'"),
-    "floating_joint": (_edited_urdf(_joint_type("joint_2", "floating")), "joint 'joint_2' is of type 'floating'"),
-    "second_prismatic": (_edited_urdf(_joint_type("joint_3", "prismatic")), "joint 'joint_3' is prismatic"),
-    "missing_inertia": (_edited_urdf(_drop("inertial/inertia", "link_2")), "'link_2' has a mass but no <inertia>"),
-    "missing_inertial": (_edited_urdf(_drop("inertial", "link_3")), "'link_3' (moved by joint 'joint_3') has no inertial"),
-    "negative_mass": (_edited_urdf(_set_mass("link_1", "-0.653")), "'link_1' has a negative or invalid mass"),
-    "non_numeric_mass": (_edited_urdf(_set_mass("link_1", "heavy")), "'link_1' has a non-numeric mass"),
-    "non_psd_inertia": (_edited_urdf(_set_inertia("link_2", ixy="1.0")), "'link_2' has an inertia matrix that is not positive semi-definite"),
-    "zero_link_inertia": (_edited_urdf(_set_inertia("link_3", ixx="0", iyy="0")), "inertia J of link 3 must be > 0"),
-    "skew_axis": (_edited_urdf(_axis("joint_2", "0 -1 1")), "joint 'joint_2' axis"),
-    "com_off_line": (_edited_urdf(_com_offset), "off the joint-to-joint line"),
-}
-
-
-@pytest.mark.parametrize("case", sorted(URDF_CASES))
-def test_bad_urdf_files(case, tmp_path):
-    text, message = URDF_CASES[case]
-    path = tmp_path / f"{case}.urdf"
-    path.write_text(text)
-    with pytest.raises(URDFError, match=re.escape(message)):
-        CartPendulum.from_urdf(path)
+# The refused URDF files are one table, tests/test_urdf.py::BAD_URDFS (test_bad_urdf_refused_with_named_problem).
 
 
 def test_missing_and_unreadable_urdf(tmp_path):
@@ -463,7 +377,7 @@ CLI_CASES = {
     "bad_preset": (lambda tmp, rec: ["info", "--preset", "nominal"], "invalid choice: 'nominal'"),
     "urdf_missing": (lambda tmp, rec: ["info", "--urdf", str(tmp / "none.urdf")], "URDF file not found"),
     "urdf_not_xml": (lambda tmp, rec: ["info", "--urdf", str(_write(tmp / "bad.urdf", "<robot"))], "not well-formed XML"),
-    "urdf_negative_mass": (lambda tmp, rec: ["info", "--urdf", str(_write(tmp / "neg.urdf", URDF_CASES["negative_mass"][0]))],
+    "urdf_negative_mass": (lambda tmp, rec: ["info", "--urdf", str(_write(tmp / "neg.urdf", BAD_URDFS["negative_mass_link_1"][0]))],
                            "negative or invalid mass"),
     "design_negative_duration": (lambda tmp, rec: ["design", "periodic", "--duration", "-1", "-o", str(tmp / "o.npz")],
                                  "duration must be > 0"),

@@ -105,6 +105,28 @@ def test_plot(capsys, orbit_file, tmp_path):
     assert code == 2 and "not found" in one_line_error(err)
 
 
+def test_plot_sequence_file(capsys, tmp_path):
+    """A sequence file: phases marked, forces from every phase's inverse dynamics, and the overview."""
+    from pathlib import Path
+
+    seq = Path(__file__).resolve().parent.parent / "trajectories" / "sequence.npz"
+    code, out, _ = run(capsys, "plot", str(seq), "-o", str(tmp_path / "fig"))
+    assert code == 0
+    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == [
+        "sequence_cart.png", "sequence_links.png", "sequence_overview.png"]
+
+
+def test_design_choices_and_durations_come_from_the_registry(capsys):
+    from tripend_pin.cli import build_parser
+    from tripend_pin.design import MANEUVERS, periodic_orbit, swing_up
+
+    design = build_parser()._subparsers._group_actions[0].choices["design"]
+    (action,) = [a for a in design._actions if a.dest == "maneuver"]
+    assert list(action.choices) == [*MANEUVERS, "sequence", "custom"]
+    assert MANEUVERS["periodic"].duration == periodic_orbit.__defaults__[0] == 1.096
+    assert MANEUVERS["swing_up"].duration == swing_up.__defaults__[0] == 2.1
+
+
 def test_demo_end_to_end(capsys, tmp_path):
     out = tmp_path / "demo"
     code, text, _ = run(capsys, "demo", "--out", str(out), "--cycles", "1")
@@ -113,6 +135,9 @@ def test_demo_end_to_end(capsys, tmp_path):
     assert summary["success"] and summary["final_state_error"] < 1e-3
     assert [p["name"] for p in summary["phases"]] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down"]
     assert summary["floquet"]["closed_loop_max_modulus"] < 1 < summary["floquet"]["open_loop_max_modulus"]
+    mu = summary["floquet"]["closed_loop"]  # complex multipliers as [re, im] pairs
+    assert len(mu) == 8 and all(len(z) == 2 for z in mu)
+    assert max(np.hypot(*z) for z in mu) == pytest.approx(summary["floquet"]["closed_loop_max_modulus"], rel=1e-12)
     pngs = sorted(out.glob("*.png"))
     assert len(pngs) >= 5
     for p in pngs:

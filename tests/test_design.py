@@ -5,7 +5,7 @@ import pytest
 
 from tripend_pin import CartPendulum, DesignError, Parameters
 from tripend_pin.design import design
-from tripend_pin.design.bvp import BVPProblem
+from tripend_pin.design.bvp import BVPOptions, BVPProblem
 from tripend_pin.design.catalog import periodic_orbit, swing_down, swing_up
 from tripend_pin.design.series import CartSeries
 
@@ -93,9 +93,9 @@ def test_bvp_jacobian_matches_finite_differences(robot, rng):
 def test_unconverged_design_raises_with_result(robot):
     args = (robot, 0.15, [0, 0, 0], [0, 0, 0], [0, 0, 2 * np.pi], [0, 0, 0])
     with pytest.raises(DesignError, match="did not converge") as info:
-        design(*args, max_nodes=300)
+        design(*args, options=BVPOptions(max_nodes=300))
     assert info.value.result is not None and not info.value.result.success
-    res = design(*args, max_nodes=300, allow_unconverged=True)
+    res = design(*args, options=BVPOptions(max_nodes=300, allow_unconverged=True))
     assert not res.success and res.status != 0 and res.message
 
 

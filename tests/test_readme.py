@@ -1,5 +1,6 @@
 """The README's Python examples run as written."""
 
+import pytest
 import re
 from pathlib import Path
 
@@ -8,6 +9,7 @@ import numpy as np
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
+@pytest.mark.filterwarnings("ignore:.*which locks it:UserWarning")  # the tour loads a URDF with locked-joint limits
 def test_readme_tour_runs(tmp_path, monkeypatch):
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
     assert len(blocks) >= 2

@@ -58,3 +58,30 @@ def test_closed_loop_sequence_ends_at_hanging_rest(sequence):
     for ph in run.phases:
         assert ph.max_tracking_error < 0.05, ph
     assert max(p.peak_force for p in run.phases) < robot.parameters.f_max
+
+
+def test_sequence_forces_are_its_phases_forces(sequence):
+    """ManeuverSequence.forces evaluates each phase's inverse dynamics at the phase's local time."""
+    ph = sequence.phases[3]
+    local = np.linspace(0.0, ph.maneuver.duration, 7)[1:-1]
+    np.testing.assert_allclose(sequence.forces(ph.start + local), ph.maneuver.forces(local), rtol=1e-12, atol=1e-12)
+
+
+def test_the_three_trajectory_kinds_share_the_protocol(sequence):
+    from tripend_pin.trajectory import Trajectory
+
+    t = np.linspace(0.0, 2.0, 5)
+    record = trajio.SimulationRecord(sequence.robot, t, np.zeros((5, 8)), np.zeros(5), np.zeros(5))
+    for obj in (sequence, sequence.phases[0].maneuver, record):
+        assert isinstance(obj, Trajectory)
+        assert obj.x.shape == (obj.t.size, 8) and obj.u.shape == obj.t.shape
+    assert record.duration == 2.0
+    assert not isinstance(object(), Trajectory)
+
+
+def test_cycles_must_be_a_count(sequence):
+    from tripend_pin import DesignError
+    from tripend_pin.design.sequence import full_sequence
+
+    with pytest.raises(DesignError, match="cycles must be an integer >= 0, got 1.5"):
+        full_sequence(sequence.robot, cycles=1.5)

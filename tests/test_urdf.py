@@ -2,6 +2,8 @@
 
 import math
 import re
+import xml.etree.ElementTree as ET
+
 import numpy as np
 import pytest
 
@@ -109,9 +111,90 @@ def test_example_robot_data_double_pendulum_on_default_cart(rng):
 BASE = generate_urdf(Parameters.preset("adjusted"))
 LINK = ('<link name="extra"><inertial><mass value="0.1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>'
         '</inertial></link>')
+
+
+def _edited(edit) -> str:
+    """BASE with one XML edit applied (through ElementTree)."""
+    root = ET.fromstring(BASE)
+    edit(root)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _link(root, name):
+    return next(el for el in root.findall("link") if el.get("name") == name)
+
+
+def _joint(root, name):
+    return next(el for el in root.findall("joint") if el.get("name") == name)
+
+
+def _branch(root):  # a second pendulum hanging from the cart: not a serial chain
+    link = ET.SubElement(root, "link", name="extra")
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "mass", value="0.1")
+    ET.SubElement(inertial, "inertia", ixx="0.001", ixy="0", ixz="0", iyy="0.001", iyz="0", izz="0.001")
+    j = ET.SubElement(root, "joint", name="extra_joint", type="continuous")
+    ET.SubElement(j, "parent", link="cart")
+    ET.SubElement(j, "child", link="extra")
+    ET.SubElement(j, "axis", xyz="0 -1 0")
+
+
+def _set_inertia(name, **values):
+    def edit(root):
+        el = _link(root, name).find("inertial/inertia")
+        for k, v in values.items():
+            el.set(k, v)
+    return edit
+
+
+def _set_mass(name, value):
+    def edit(root):
+        _link(root, name).find("inertial/mass").set("value", value)
+    return edit
+
+
+def _drop(path_in_link, name):
+    def edit(root):
+        link = _link(root, name)
+        parent = link if "/" not in path_in_link else link.find(path_in_link.rsplit("/", 1)[0])
+        parent.remove(link.find(path_in_link))
+    return edit
+
+
+def _joint_type(name, jtype):
+    def edit(root):
+        _joint(root, name).set("type", jtype)
+    return edit
+
+
+def _axis(name, xyz):
+    def edit(root):
+        _joint(root, name).find("axis").set("xyz", xyz)
+    return edit
+
+
+def _com_offset(root):
+    _link(root, "link_2").find("inertial/origin").set("xyz", "0.05 0 0.2")
+
+
+# name: (URDF text, part of the URDFError message); the one table of refused URDF files (the CLI cases
+# of tests/test_bad_inputs.py take their bad file from it)
 BAD_URDFS = {
     "not_xml": ("<robot><link name='a'>", "not well-formed XML"),
+    "not_xml_unclosed": ("<robot name='x'><link name='a'></robot", "not well-formed XML"),
     "not_urdf": ("<sdf version='1.6'/>", "not a URDF"),
+    "sdf_root": ("<sdf version='1.6'><model name='m'/></sdf>", "root element is <sdf>"),
+    "branching_at_cart": (_edited(_branch), "the chain branches at link 'cart'"),
+    "floating_link_joint": (_edited(_joint_type("joint_2", "floating")), "joint 'joint_2' is of type 'floating'"),
+    "missing_inertia": (_edited(_drop("inertial/inertia", "link_2")), "'link_2' has a mass but no <inertia>"),
+    "missing_inertial_top": (_edited(_drop("inertial", "link_3")), "'link_3' (moved by joint 'joint_3') has no inertial"),
+    "negative_mass_link_1": (_edited(_set_mass("link_1", "-0.653")), "'link_1' has a negative or invalid mass"),
+    "non_numeric_mass": (_edited(_set_mass("link_1", "heavy")), "'link_1' has a non-numeric mass"),
+    "non_psd_inertia_large": (_edited(_set_inertia("link_2", ixy="1.0")),
+                              "'link_2' has an inertia matrix that is not positive semi-definite"),
+    "zero_link_inertia": (_edited(_set_inertia("link_3", ixx="0", iyy="0")), "inertia J of link 3 must be > 0"),
+    "skew_axis": (_edited(_axis("joint_2", "0 -1 1")), "joint 'joint_2' axis"),
+    "com_off_line_link_2": (_edited(_com_offset), "off the joint-to-joint line"),
     "branching": (BASE.replace("</robot>", LINK + '<joint name="extra_joint" type="continuous"><parent link="link_1"/>'
                                '<child link="extra"/><axis xyz="0 -1 0"/></joint></robot>'), "branches at link 'link_1'"),
     "non_parallel": (_variant(BASE, '<child link="link_2"/><origin xyz="0 0 0.319"/><axis xyz="0 -1 0"/>',

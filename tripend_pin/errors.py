@@ -5,18 +5,32 @@ Each specific class also derives from the builtin exception a caller would
 naturally catch (``ValueError``, ``RuntimeError``, ``OSError``), so that
 ``except ValueError`` keeps working for code that does not know the package.
 
+One class per kind of mistake: a caller's mistake is an ``ArgumentError`` (an
+option outside its allowed set, an object of the wrong kind, e.g. a non-robot
+where a :class:`~tripend_pin.CartPendulum` is expected: every public entry point
+checks it with :func:`tripend_pin.model.check_robot`), a ``ParameterError`` (a
+bad numeric value: a negative duration or tolerance, a weight that is not
+positive definite), a ``ShapeError`` or a ``NonFiniteError``.  ``DesignError``,
+``ControlError`` and ``SimulationError`` are kept for failures at run time (no
+convergence, no stabilising solution, divergence).
+
 =========================  ===========================================  ==================
 class                      raised for                                   builtin base
 =========================  ===========================================  ==================
-``ParameterError``         non-physical or inconsistent parameters      ``ValueError``
+``ParameterError``         non-physical or inconsistent parameters,     ``ValueError``
+                           bad numeric settings (a negative duration
+                           or tolerance, a count below its minimum,
+                           weights not positive (semi)definite)
 ``URDFError``              unreadable file, malformed XML, wrong         ``ValueError``
                            topology, missing or invalid inertials
 ``ShapeError``             array argument with the wrong shape          ``ValueError``
 ``NonFiniteError``         NaN or inf in an array argument              ``ValueError``
 ``DesignError``            a boundary value problem that did not        ``RuntimeError``
                            converge (carries the solver result)
-``ControlError``           Riccati / LQR / CEIC failures, bad weights   ``ValueError``
-``SimulationError``        a simulation that cannot be run              ``RuntimeError``
+``ControlError``           a controller that fails at run time: no      ``ValueError``
+                           stabilising Riccati solution, no balance
+                           equilibrium, an unstable tuning
+``SimulationError``        a simulation that fails at run time          ``RuntimeError``
 ``TrajectoryFileError``    corrupted, truncated or foreign trajectory   ``ValueError``
                            files
 ``ArgumentError``          an option outside its allowed values, or an  ``ValueError``,
@@ -45,7 +59,11 @@ class TripendError(Exception):
 
 
 class ParameterError(TripendError, ValueError):
-    """Physical parameters are non-physical or inconsistent."""
+    """Physical parameters are non-physical or inconsistent, or a numeric setting is out of range.
+
+    E.g. a negative duration or tolerance, a count below its minimum, an LQR
+    weight that is not symmetric positive (semi)definite.
+    """
 
 
 class URDFError(TripendError, ValueError):
@@ -61,7 +79,10 @@ class NonFiniteError(TripendError, ValueError):
 
 
 class DesignError(TripendError, RuntimeError):
-    """A trajectory design (boundary value problem) failed.
+    """A trajectory design (boundary value problem) failed at run time (did not converge).
+
+    Bad design arguments are the caller's mistake: :class:`ParameterError`,
+    :class:`ArgumentError`, :class:`ShapeError` or :class:`NonFiniteError`.
 
     Attributes
     ----------
@@ -76,11 +97,15 @@ class DesignError(TripendError, RuntimeError):
 
 
 class ControlError(TripendError, ValueError):
-    """A controller cannot be built (bad weights, Riccati failure, no equilibrium)."""
+    """A controller failed at run time (no stabilising Riccati solution, no balance equilibrium, unstable tuning).
+
+    Bad weights, gains or references are the caller's mistake: :class:`ParameterError`,
+    :class:`ShapeError`, :class:`NonFiniteError` or :class:`ArgumentError`.
+    """
 
 
 class SimulationError(TripendError, RuntimeError):
-    """A simulation cannot be run with the given settings."""
+    """A simulation failed at run time (bad settings raise :class:`ArgumentError` / :class:`ParameterError`)."""
 
 
 class TrajectoryFileError(TripendError, ValueError):

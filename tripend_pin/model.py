@@ -102,8 +102,13 @@ class CartPendulum:
         """
         return Kernels(self.model, self.maps)
 
-    def _ws(self) -> Kernels:
-        """This thread's workspace of the validated methods."""
+    def workspace(self) -> Kernels:
+        """The calling thread's workspace: the :class:`~tripend_pin.kernels.Kernels` the validated methods use.
+
+        Created on a thread's first call and kept for that thread; use it only from
+        that thread.  A controller that calls the unchecked kernels through it is as
+        shareable between threads as the robot.
+        """
         try:
             return self._local.ws
         except AttributeError:
@@ -113,7 +118,7 @@ class CartPendulum:
     @property
     def data(self) -> pin.Data:
         """The calling thread's Pinocchio ``Data`` (scratch of the validated methods)."""
-        return self._ws().data
+        return self.workspace().data
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k != "_local"}
@@ -250,7 +255,7 @@ class CartPendulum:
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
-        k = self._ws()
+        k = self.workspace()
         # T^-T M T^-1 as one product with the Kronecker matrix on the row-major M
         M = pin.crba(k.model, k.data, k.checked_q(q)).ravel().dot(self.maps.Kmass)
         M.shape = (self.nq, self.nq)
@@ -261,13 +266,13 @@ class CartPendulum:
 
         ``dM/dt - 2 C`` is skew-symmetric and ``C v`` is the velocity-product term.
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, _ = k.checked_qv(q, v)
         return self.maps.TinvT @ pin.computeCoriolisMatrix(k.model, k.data, qr, vr) @ self.maps.Tinv
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        k = self._ws()
+        k = self.workspace()
         return self.maps.TinvT.dot(pin.computeGeneralizedGravity(k.model, k.data, k.checked_q(q)))
 
     def damping_matrix(self) -> np.ndarray:
@@ -276,7 +281,7 @@ class CartPendulum:
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_qv(q, v)
         return self.maps.TinvT.dot(pin.nonLinearEffects(k.model, k.data, qr, vr) - tr)
 
@@ -292,7 +297,7 @@ class CartPendulum:
         tau_ext : array_like, shape (nq,), optional
             Additional generalised forces in absolute coordinates (disturbances).
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_qv(q, v)
         tr[0] = tr.item(0) + _num("tau", tau)
         if tau_ext is not None:
@@ -306,14 +311,14 @@ class CartPendulum:
         The first component is the cart force; the others are the joint
         torques that would be needed (zero along a feasible motion).
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_qv(q, v)
         ar = self.maps.Tinv.dot(_vec("a", a, self.nq))
         return self.maps.TinvT.dot(pin.rnea(k.model, k.data, qr, vr, ar) - tr)
 
     def energy(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential, zero height at the cart axis) [J]."""
-        k = self._ws()
+        k = self.workspace()
         qr, vr, _ = k.checked_qv(q, v)
         kin = pin.computeKineticEnergy(k.model, k.data, qr, vr)
         pot = pin.computePotentialEnergy(k.model, k.data, qr)
@@ -326,7 +331,7 @@ class CartPendulum:
 
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_eta(eta, eta_dot)
         a, m0, f = k.affine_in_force(qr, vr, tr, _num("u", u))
         return self.maps.LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
@@ -334,7 +339,7 @@ class CartPendulum:
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
         nq, T = self.nq, self.maps.T
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_x(x)
         u = _num("u", u)
         a, m0, f = k.affine_in_force(qr, vr, tr, u)
@@ -352,14 +357,14 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_x(x)
         return k.linearize_rel(qr, vr, tr, _num("u", u))
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
         nq, T = self.nq, self.maps.T
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         out = np.empty(self.nx)
@@ -375,14 +380,14 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         return k.linearize_force_rel(qr, vr, tr)
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        k = self._ws()
+        k = self.workspace()
         qr, vr, tr = k.checked_x(x)
         return k.affine_in_force(qr, vr, tr, _num("u", u))[2]
 

@@ -8,9 +8,13 @@ absolute, measured from the upward vertical, positive counter-clockwise.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["join_state", "split_state", "state_labels", "wrap_angle_error"]
+_TWO_PI = 2.0 * math.pi
+
+__all__ = ["join_state", "split_state", "state_labels", "wrap_angle", "wrap_angle_error"]
 
 
 def join_state(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -41,5 +45,17 @@ def wrap_angle_error(dx: np.ndarray, n_links: int) -> np.ndarray:
     """
     out = np.array(dx, dtype=float, copy=True)
     sl = slice(1, 1 + n_links)
-    out[..., sl] = -(np.mod(-out[..., sl] + np.pi, 2.0 * np.pi) - np.pi)
+    out[..., sl] = -(np.mod(np.pi - out[..., sl], _TWO_PI) - np.pi)
     return out
+
+
+def wrap_angle(value: float) -> float:
+    """One angle difference wrapped to (-pi, pi]: the scalar twin of :func:`wrap_angle_error`.
+
+    The same floating-point operations (Python's float ``%`` is numpy's ``mod``),
+    for the per-step feedback laws that work on plain floats.
+
+    >>> wrap_angle(3 * math.pi / 2) == -math.pi / 2
+    True
+    """
+    return -((math.pi - value) % _TWO_PI - math.pi)

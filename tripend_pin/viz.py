@@ -1,4 +1,4 @@
-"""meshcat replay of trajectories: a live server on localhost and standalone HTML files.
+"""meshcat replay of trajectories: a live server on localhost, standalone HTML files, inline in Jupyter.
 
 The robot is drawn from the visual elements of its own URDF (``robot.urdf``,
 read by Pinocchio's geometry builder), so parameter-swapped robots draw with
@@ -17,6 +17,8 @@ trajectory time, so the browser plays the motion at ``speed`` times real time.
 The same list of meshcat commands is either sent to a live server
 (:func:`replay`) or packed into one HTML file that embeds meshcat's JavaScript
 (:func:`write_html`); no server or network is needed to open that file.
+:func:`show` puts that page inline in a Jupyter notebook and :func:`show_figure`
+embeds the package's figures there (both need IPython).
 """
 
 from __future__ import annotations

@@ -35,8 +35,8 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy import linalg
 
-from .._validate import as_scalar, as_vector, fast_vector
-from ..errors import ControlError, ShapeError
+from .._validate import as_scalar, as_vector, fast_vector, positive
+from ..errors import ArgumentError, ControlError, NonFiniteError, ShapeError
 from ..model import CartPendulum, check_robot
 from .bem import BEMSolver
 
@@ -68,6 +68,13 @@ class CEICGains:
     kp, kd : tuple of float, length n_links + 1
         Level 0 acts on the cart [1/s^2, 1/s], level ``i`` on ``theta_i``.  Signs
         are free: the tuned gains of the inner levels can be negative (docs/ceic.md).
+
+    Raises
+    ------
+    ShapeError
+        ``kp`` and ``kd`` of different lengths, or fewer than two levels.
+    NonFiniteError
+        A gain is NaN or inf.
     """
 
     kp: tuple[float, ...]
@@ -77,9 +84,9 @@ class CEICGains:
         kp = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kp, dtype=float)))
         kd = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kd, dtype=float)))
         if len(kp) != len(kd) or len(kp) < 2:
-            raise ControlError(f"kp and kd must have the same length n_links + 1 >= 2, got {len(kp)} and {len(kd)}")
+            raise ShapeError(f"kp and kd must have the same length n_links + 1 >= 2, got {len(kp)} and {len(kd)}")
         if not np.all(np.isfinite(kp + kd)):
-            raise ControlError(f"gains must be finite, got kp={kp}, kd={kd}")
+            raise NonFiniteError(f"gains must be finite, got kp={kp}, kd={kd}")
         object.__setattr__(self, "kp", kp)
         object.__setattr__(self, "kd", kd)
 
@@ -173,11 +180,22 @@ class CEIC:
     bem_tol : float
         BEM residual tolerance [N, N m].
 
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, ``reference`` is not callable, ``gains``
+        is not a :class:`CEICGains` or has another number of levels than ``n_links + 1``.
+        Later, from :meth:`force` and the other evaluations: ``reference(t)`` does not
+        return three numbers (:class:`NonFiniteError` if one is NaN or inf).
+    ParameterError
+        ``bem_tol`` not > 0.
+    ControlError
+        At run time, when a BEM has no solution near the present state.
+
     Notes
     -----
     The BEM solver is warm-started from the previous call: use one controller
-    per simulation (or :meth:`reset`).  Raises :class:`ControlError` when a BEM
-    has no solution near the present state.
+    per simulation (or :meth:`reset`).
 
     Examples
     --------
@@ -192,7 +210,7 @@ class CEIC:
         check_robot(robot)
         self.robot = robot
         if reference is not None and not callable(reference):
-            raise ControlError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
+            raise ArgumentError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
         self.reference: Reference = default_reference if reference is None else reference
         if gains is None:
             # the shipped gains were tuned for the bundled robot without BEM rates; any other robot (or the
@@ -200,9 +218,9 @@ class CEIC:
             shipped = not bem_rates and robot.urdf_hash == _default_urdf_hash()
             gains = DEFAULT_GAINS if shipped else tune_gains(robot, bem_rates=bem_rates).gains
         if not isinstance(gains, CEICGains):
-            raise ControlError(f"gains must be a CEICGains, got {type(gains).__name__}")
+            raise ArgumentError(f"gains must be a CEICGains, got {type(gains).__name__}")
         if gains.n_levels != robot.nq:
-            raise ControlError(f"gains have {gains.n_levels} levels, the robot needs n_links + 1 = {robot.nq}")
+            raise ArgumentError(f"gains have {gains.n_levels} levels, the robot needs n_links + 1 = {robot.nq}")
         self.gains = gains
         self.bem_rates = bool(bem_rates)
         self.solver = BEMSolver(robot, tol=bem_tol)
@@ -227,9 +245,15 @@ class CEIC:
         if type(ref) is tuple and len(ref) == 3 and all(isinstance(e, float) for e in ref) \
                 and math.isfinite(ref[0] + ref[1] + ref[2]):
             return ref  # the common case, without the array checks below
-        ref = np.asarray(ref, dtype=float)
-        if ref.shape != (3,) or not np.all(np.isfinite(ref)):
-            raise ControlError(f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}")
+        message = f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}"
+        try:
+            ref = np.asarray(ref, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ArgumentError(message) from exc
+        if ref.shape != (3,):
+            raise ArgumentError(message)
+        if not np.all(np.isfinite(ref)):
+            raise NonFiniteError(message)
         return tuple(ref.tolist())
 
     def _cascade(self, t: float, x: np.ndarray, record: bool):
@@ -336,7 +360,13 @@ def linearize_closed_loop(robot: CartPendulum, gains: CEICGains, *, bem_rates: b
         Closed-loop matrix ``A - B K``.
     K : ndarray, shape (nx,)
         Equivalent state feedback ``tau = -K x`` near upright.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, or ``gains`` not :class:`CEICGains` for it.
     """
+    check_robot(robot)
     ctl = CEIC(robot, _zero_reference, gains, bem_rates=bem_rates, bem_tol=1e-13)
     nx = robot.nx
     K = np.empty(nx)
@@ -387,16 +417,26 @@ def tune_gains(robot: CartPendulum, *, q_weight: float = 1.0, v_weight: float = 
 
     Raises
     ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ParameterError
+        ``q_weight``, ``v_weight`` or ``alpha`` negative, or ``r_weight`` not > 0
+        (:class:`ShapeError` / :class:`NonFiniteError` if not a finite number).
     ControlError
         If the Riccati equation fails, a level has no authority (zero slope) or
         the tuned cascade is not stable.
     """
+    check_robot(robot)
+    q_weight = positive("q_weight", q_weight, strict=False)
+    v_weight = positive("v_weight", v_weight, strict=False)
+    r_weight = positive("r_weight", r_weight)
+    alpha = positive("alpha", alpha, strict=False)
     nq, nx = robot.nq, robot.nx
     A, B = robot.linearize_force(robot.upright_state(), 0.0)
-    Q = np.diag(np.r_[np.full(nq, float(q_weight)), np.full(nq, float(v_weight))])
-    R = np.array([[float(r_weight)]])
+    Q = np.diag(np.r_[np.full(nq, q_weight), np.full(nq, v_weight)])
+    R = np.array([[r_weight]])
     try:
-        P = linalg.solve_continuous_are(A + float(alpha) * np.eye(nx), B, Q, R)
+        P = linalg.solve_continuous_are(A + alpha * np.eye(nx), B, Q, R)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ControlError(f"LQR design for the CEIC gains failed: {exc}") from exc
     K_target = np.linalg.solve(R, B.T @ P).ravel()

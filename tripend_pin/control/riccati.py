@@ -24,7 +24,7 @@ import numpy as np
 import scipy.linalg
 
 from .._validate import as_array
-from ..errors import ControlError, NonFiniteError, ShapeError
+from ..errors import ArgumentError, ControlError, NonFiniteError, ParameterError, ShapeError
 
 __all__ = [
     "check_weights",
@@ -53,35 +53,40 @@ def check_weights(Q: Any, R: Any, nx: int, m: int = 1) -> tuple[np.ndarray, np.n
 
     Raises
     ------
-    ControlError
-        Wrong shape, non-finite, asymmetric, ``Q`` not PSD or ``R`` not PD.
+    ArgumentError
+        A weight that is not numeric (e.g. a string).
+    ShapeError
+        A weight of the wrong shape.
+    NonFiniteError
+        A weight holding NaN or inf.
+    ParameterError
+        A weight that is asymmetric, ``Q`` not PSD or ``R`` not PD.
     """
-    try:
-        arrays = []
-        for name, W in (("Q", Q), ("R", R)):
-            try:
-                arrays.append(np.asarray(W, dtype=float))
-            except (TypeError, ValueError) as exc:
-                raise ControlError(f"{name} must be a numeric array, got {W!r:.60}") from exc
-        Qa, Ra = arrays
-        if Qa.shape == (nx,):
-            Qa = np.diag(Qa)
-        Qa = as_array("Q", Qa, (nx, nx))
-        if Ra.ndim == 0:
-            Ra = Ra.reshape(1, 1)
-        Ra = as_array("R", Ra, (m, m))
-    except (ShapeError, NonFiniteError) as exc:
-        raise ControlError(str(exc)) from exc
+    Qa, Ra = _matrix("Q", Q), _matrix("R", R)
+    if Qa.shape == (nx,):
+        Qa = np.diag(Qa)
+    Qa = as_array("Q", Qa, (nx, nx))
+    if Ra.ndim == 0:
+        Ra = Ra.reshape(1, 1)
+    Ra = as_array("R", Ra, (m, m))
     for name, W in (("Q", Qa), ("R", Ra)):
         if not np.allclose(W, W.T, rtol=1e-10, atol=1e-12 * max(1.0, float(np.max(np.abs(W))))):
-            raise ControlError(f"{name} must be symmetric, max |{name} - {name}^T| = {np.max(np.abs(W - W.T)):.3g}")
+            raise ParameterError(f"{name} must be symmetric, max |{name} - {name}^T| = {np.max(np.abs(W - W.T)):.3g}")
     qmin = float(np.min(np.linalg.eigvalsh(Qa)))
     if qmin < -1e-10 * max(1.0, float(np.max(np.abs(Qa)))):
-        raise ControlError(f"Q must be positive semidefinite, smallest eigenvalue {qmin:.3g}")
+        raise ParameterError(f"Q must be positive semidefinite, smallest eigenvalue {qmin:.3g}")
     rmin = float(np.min(np.linalg.eigvalsh(Ra)))
     if rmin <= 0.0:
-        raise ControlError(f"R must be positive definite, smallest eigenvalue {rmin:.3g}")
+        raise ParameterError(f"R must be positive definite, smallest eigenvalue {rmin:.3g}")
     return 0.5 * (Qa + Qa.T), 0.5 * (Ra + Ra.T)
+
+
+def _matrix(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array; ArgumentError naming ``name`` if it is not numeric (e.g. a string)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentError(f"{name} must be a numeric array, got {value!r:.60}") from exc
 
 
 def care(A: Any, B: Any, Q: Any, R: Any) -> np.ndarray:
@@ -103,21 +108,25 @@ def care(A: Any, B: Any, Q: Any, R: Any) -> np.ndarray:
 
     Raises
     ------
+    ArgumentError, ShapeError, NonFiniteError
+        ``A`` or ``B`` not numeric, of the wrong shape, or holding NaN or inf.
+    ArgumentError, ShapeError, NonFiniteError, ParameterError
+        Bad weights (see :func:`check_weights`).
     ControlError
-        Bad weights, or no stabilising solution ((A, B) not stabilisable or
-        (A, Q^1/2) with an unobservable mode on the imaginary axis).
+        No stabilising solution ((A, B) not stabilisable or (A, Q^1/2) with an
+        unobservable mode on the imaginary axis).
     """
-    A = np.asarray(A, dtype=float)
+    A = _matrix("A", A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
-        raise ControlError(f"A must be square, got shape {A.shape}")
+        raise ShapeError(f"A must be square, got shape {A.shape}")
     nx = A.shape[0]
-    B = np.asarray(B, dtype=float)
-    if B.ndim == 1:
+    B = _matrix("B", B)
+    if B.ndim == 1 and B.size == nx:
         B = B.reshape(nx, 1)
     if B.ndim != 2 or B.shape[0] != nx:
-        raise ControlError(f"B must have shape ({nx}, m), got shape {B.shape}")
+        raise ShapeError(f"B must have shape ({nx}, m), got shape {B.shape}")
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-        raise ControlError("A or B contains NaN or inf")
+        raise NonFiniteError("A or B contains NaN or inf")
     Qa, Ra = check_weights(Q, R, nx, B.shape[1])
     try:
         X = scipy.linalg.solve_continuous_are(A, B, Qa, Ra)
@@ -249,11 +258,20 @@ def periodic_riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     Returns
     -------
     PeriodicRiccati
+
+    Raises
+    ------
+    ShapeError
+        ``A`` or ``B`` not on a half-step grid.
+    ParameterError
+        ``periods < 1``, ``extra_periods < 0`` or ``max_periods < periods``.
+    ControlError
+        The solution blew up (NaN/inf).
     """
     N, nx, _ = _check_grid(A, B)
     if periods < 1 or extra_periods < 0 or max_periods < periods:
-        raise ControlError(f"need periods >= 1, extra_periods >= 0, max_periods >= periods; got "
-                           f"{periods}, {extra_periods}, {max_periods}")
+        raise ParameterError(f"need periods >= 1, extra_periods >= 0, max_periods >= periods; got "
+                             f"{periods}, {extra_periods}, {max_periods}")
     X_end = np.zeros((nx, nx)) if X_T is None else np.asarray(X_T, float)
     changes: list[float] = []
     prev: np.ndarray | None = None

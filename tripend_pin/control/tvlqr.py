@@ -23,9 +23,9 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .._validate import as_array, as_count, as_scalar, as_vector, fast_vector as _vec, positive
-from ..errors import ControlError, NonFiniteError
+from ..errors import ArgumentError, NonFiniteError
 from ..model import CartPendulum, check_robot
-from ..state import wrap_angle_error
+from ..state import wrap_angle, wrap_angle_error
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 
 __all__ = ["default_weights", "reference_weights", "lqr", "LQRSolution", "BalancingLQR", "TVLQR", "tvlqr"]
@@ -39,10 +39,13 @@ def default_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     so that the nonlinear closed loop converges from +-0.05 rad on every link
     (docs/control.md has the scan).  In SI units: 1 rad of top-link error costs
     as much as ``sqrt(30 / 1e-4) ~ 550 m/s^2`` of cart acceleration.
+
+    Raises
+    ------
+    ParameterError
+        ``n_links`` is not an integer >= 1.
     """
-    if int(n_links) != n_links or n_links < 1:
-        raise ControlError(f"n_links must be a positive integer, got {n_links!r}")
-    n = int(n_links)
+    n = as_count("n_links", n_links, 1)
     d = np.full(2 * (n + 1), 0.1)
     d[:n + 1] = 1.0
     d[n] = 30.0
@@ -57,10 +60,13 @@ def reference_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     ``Q = 0.1 diag(0.1, 0.1, 10, 0, 0, 0, 10, 1)`` and ``R = 1``.  In our order
     that is ``Q = 0.1 diag(10, 0.1, 0.1, 10, 1, 0, 0, 0)``.  For ``n`` links the
     last link gets 10, the others 0.1, the cart 10 and the cart speed 1.
+
+    Raises
+    ------
+    ParameterError
+        ``n_links`` is not an integer >= 1.
     """
-    if int(n_links) != n_links or n_links < 1:
-        raise ControlError(f"n_links must be a positive integer, got {n_links!r}")
-    n = int(n_links)
+    n = as_count("n_links", n_links, 1)
     d = np.zeros(2 * (n + 1))
     d[0] = 10.0
     d[1:1 + n] = 0.1
@@ -100,14 +106,18 @@ def lqr(A: Any, B: Any, Q: Any, R: Any) -> LQRSolution:
 
     Raises
     ------
+    ArgumentError, ShapeError, NonFiniteError
+        ``A``, ``B``, ``Q`` or ``R`` not numeric, of the wrong shape, or holding NaN or inf.
+    ParameterError
+        ``Q`` not symmetric PSD or ``R`` not symmetric PD.
     ControlError
-        Bad weights or no stabilising solution.
+        No stabilising solution.
     """
+    X = care(A, B, Q, R)  # validates A, B and the weights first
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     if B.ndim == 1:
         B = B.reshape(-1, 1)
-    X = care(A, B, Q, R)
     _, Ra = check_weights(Q, R, A.shape[0], B.shape[1])
     K = np.linalg.solve(Ra, B.T @ X)
     return LQRSolution(K=K, X=X, eigenvalues=np.linalg.eigvals(A - B @ K))
@@ -137,7 +147,6 @@ class _Cubic:
         return ((c[:, 0] * s + c[:, 1]) * s + c[:, 2]) * s + c[:, 3]
 
 
-_TWO_PI = 2.0 * np.pi
 
 
 def _time(t: Any) -> float:
@@ -149,6 +158,11 @@ def _time(t: Any) -> float:
     if not math.isfinite(out):
         raise NonFiniteError(f"t must be finite, got {out}")
     return out
+
+
+def _gains(R: np.ndarray, B: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``K = R^-1 B^T X`` on a grid: ``B`` (N, nx, 1), ``X`` (N, nx, nx) -> ``K`` (N, nx)."""
+    return (np.linalg.inv(R) @ np.swapaxes(B, 1, 2) @ X)[:, 0, :]
 
 
 def _weights(robot: CartPendulum, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -172,6 +186,16 @@ class BalancingLQR:
         ``x*(t) = [x_d, 0, .., xdot_d, 0, ..]``, ``u*(t) = xddot_d``.
         Default: the cart at rest at ``x_c = 0``.
 
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, ``reference`` is not callable (or, when
+        called, does not return three numbers), or non-numeric weights.
+    ParameterError, ShapeError, NonFiniteError
+        Bad weights (see :func:`~.riccati.check_weights`).
+    ControlError
+        No stabilising LQR solution.
+
     Attributes
     ----------
     K : ndarray, shape (1, nx)
@@ -186,7 +210,8 @@ class BalancingLQR:
                  reference: Callable[[float], tuple[float, float, float]] | None = None) -> None:
         check_robot(robot)
         if reference is not None and not callable(reference):
-            raise ControlError("reference must be a callable t -> (x_d, xdot_d, xddot_d)")
+            raise ArgumentError("reference must be a callable t -> (x_d, xdot_d, xddot_d), "
+                                f"got {type(reference).__name__}")
         self.robot = robot
         self.Q, self.R = _weights(robot, Q, R)
         A, B = robot.linearize(robot.upright_state(), 0.0)
@@ -195,7 +220,7 @@ class BalancingLQR:
         self.K, self.X, self.eigenvalues = sol.K, sol.X, sol.eigenvalues
         self._k = sol.K[0].copy()
         self._reference = reference
-        self._force = robot.kernels().cart_force  # unchecked, on this controller's own workspace
+        self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
 
     def _ref(self, t: float) -> tuple[np.ndarray, float]:
         xs = np.zeros(self.robot.nx)
@@ -204,7 +229,7 @@ class BalancingLQR:
         try:
             xd, vd, ad = self._reference(t)
         except (TypeError, ValueError) as exc:
-            raise ControlError(f"reference(t) must return (x_d, xdot_d, xddot_d): {exc}") from exc
+            raise ArgumentError(f"reference(t) must return (x_d, xdot_d, xddot_d): {exc}") from exc
         xs[0] = float(xd)
         xs[self.robot.nq] = float(vd)
         return xs, float(ad)
@@ -226,7 +251,7 @@ class BalancingLQR:
     def force(self, t: float, x: Any) -> float:
         """Cart force [N] realising :meth:`acceleration` on the controller's model."""
         x = as_vector("x", x, self.robot.nx)
-        return self._force(x, self.acceleration(t, x))
+        return self._workspace().cart_force(x, self.acceleration(t, x))
 
 
 class TVLQR:
@@ -262,6 +287,7 @@ class TVLQR:
 
     def __init__(self, robot: CartPendulum, maneuver: Any, Q: np.ndarray, R: np.ndarray, periodic: bool,
                  terminal: Any, dt: float, t_start: float, periods: int, extra_periods: int, tol: float) -> None:
+        check_robot(robot)
         self.robot = robot
         self.maneuver = maneuver
         self.Q, self.R = Q, R
@@ -292,8 +318,7 @@ class TVLQR:
         else:
             X = riccati_backward(A, B, Q, R, h, self._terminal("care" if terminal is None else terminal, A, B))
             self._offset = np.zeros(nx)
-        Rinv = np.linalg.inv(R)
-        K = (Rinv @ np.swapaxes(B[::2], 1, 2) @ X)[:, 0, :]
+        K = _gains(R, B[::2], X)
         self.times = tj[::2].copy()
         self.states = Xs[::2].copy()
         self.controls = us[::2].copy()
@@ -308,7 +333,7 @@ class TVLQR:
         self._floquet: dict[str, np.ndarray] = {}
         self._angles = slice(1, 1 + robot.n_links)
         self._angle_idx = tuple(range(1, 1 + robot.n_links))
-        self._force = robot.kernels().cart_force  # unchecked, on this controller's own workspace
+        self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
 
     def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         nx = self.robot.nx
@@ -319,7 +344,7 @@ class TVLQR:
             if terminal == "care":
                 self.terminal = "care"
                 return care(A[-1], B[-1], self.Q, self.R)
-            raise ControlError(f"terminal must be 'zero', 'care' or an (nx, nx) matrix, got {terminal!r}")
+            raise ArgumentError(f"terminal must be 'zero', 'care' or an (nx, nx) matrix, got {terminal!r}")
         self.terminal = "given"
         Xt, _ = check_weights(terminal, self.R, nx, 1)
         return Xt
@@ -363,8 +388,8 @@ class TVLQR:
         if k:
             e -= k * self._offset
         el = e.tolist()
-        for i in self._angle_idx:  # = wrap_angle_error (Python's float % is numpy's mod)
-            el[i] = -((math.pi - el[i]) % _TWO_PI - math.pi)
+        for i in self._angle_idx:
+            el[i] = wrap_angle(el[i])
         return float(r[nx] - r[nx + 1:].dot(el))
 
     def acceleration(self, t: float, x: Any) -> float:
@@ -388,12 +413,12 @@ class TVLQR:
     def force(self, t: float, x: Any) -> float:
         """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4)."""
         x = _vec("x", x, self._nx)
-        return self._force(x, self._u(_time(t), x))
+        return self._workspace().cart_force(x, self._u(_time(t), x))
 
     # ------------------------------------------------------------------ stability
     def _multipliers(self, closed: bool) -> np.ndarray:
         if not self.periodic:
-            raise ControlError("Floquet multipliers are defined for periodic manoeuvres only")
+            raise ArgumentError("Floquet multipliers are defined for periodic manoeuvres only")
         key = "closed" if closed else "open"
         if key not in self._floquet:
             A = self._A
@@ -413,7 +438,7 @@ class TVLQR:
 
         Raises
         ------
-        ControlError
+        ArgumentError
             Non-periodic manoeuvre.
         """
         return self._multipliers(True)
@@ -434,13 +459,13 @@ class TVLQR:
 
         Raises
         ------
-        ControlError
+        ArgumentError
             Non-periodic manoeuvre (its gains are not a periodic solution).
         """
         if not self.periodic:
-            raise ControlError("periodicity_error is defined for periodic manoeuvres only")
+            raise ArgumentError("periodicity_error is defined for periodic manoeuvres only")
         X_next = riccati_backward(self._A, self._B, self.Q, self.R, self._h, self.riccati[0])
-        K_next = (np.linalg.inv(self.R) @ np.swapaxes(self._B[::2], 1, 2) @ X_next)[:, 0, :]
+        K_next = _gains(self.R, self._B[::2], X_next)
         return self.times.copy(), K_next - self.gains
 
     def open_loop_floquet_multipliers(self) -> np.ndarray:
@@ -485,20 +510,27 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
 
     Raises
     ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, ``maneuver`` lacks ``duration``, ``states``
+        or ``controls``, an unknown ``terminal`` string, or non-numeric weights.
+    ParameterError
+        ``Q`` not PSD or ``R`` not PD (or not symmetric), ``dt`` or ``tol`` not > 0,
+        ``periods < 1`` or ``extra_periods < 0``.
+    ShapeError, NonFiniteError
+        Weights of the wrong shape or with NaN/inf, or the manoeuvre returned
+        arrays of the wrong shape.
     ControlError
-        Bad weights, Riccati failure, bad terminal condition.
-    ShapeError
-        The manoeuvre returned arrays of the wrong shape.
+        Riccati failure (no stabilising terminal solution, divergence).
     """
     check_robot(robot)
     for attr in ("duration", "states", "controls"):
         if not hasattr(maneuver, attr):
-            raise ControlError(f"maneuver must have .{attr} (got {type(maneuver).__name__})")
+            raise ArgumentError(f"maneuver must have .{attr} (got {type(maneuver).__name__})")
     Qa, Ra = _weights(robot, Q, R)
     per = bool(getattr(maneuver, "periodic", False)) if periodic is None else bool(periodic)
     dt = positive("dt", dt)
     t_start = as_scalar("t_start", t_start)
     tol = positive("tol", tol)
-    periods = as_count("periods", periods, 1, ControlError)
-    extra_periods = as_count("extra_periods", extra_periods, 0, ControlError)
+    periods = as_count("periods", periods, 1)
+    extra_periods = as_count("extra_periods", extra_periods, 0)
     return TVLQR(robot, maneuver, Qa, Ra, per, terminal, dt, t_start, periods, extra_periods, tol)

@@ -10,13 +10,13 @@ Modules, bottom up:
 * :mod:`~tripend_pin.design.search`: the parallel search over durations and initial guesses.
 """
 
-from .bvp import design
+from .bvp import BVPOptions, design
 from .catalog import (DEFAULT_DURATIONS, MANEUVERS, ManeuverSpec, default_rates, default_turns, defuse, entry,
                       periodic_orbit, swing_down, swing_up)
 from .maneuver import Maneuver
 from .sequence import ManeuverSequence, Phase, full_sequence
 from .series import CartSeries
 
-__all__ = ["design", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry", "defuse",
+__all__ = ["design", "BVPOptions", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry", "defuse",
            "default_rates", "default_turns", "ManeuverSequence", "Phase", "full_sequence", "MANEUVERS", "ManeuverSpec",
            "DEFAULT_DURATIONS"]

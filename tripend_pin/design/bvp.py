@@ -12,20 +12,21 @@ precision (eq. 2.11, :meth:`Maneuver.verify`).  docs/design.md has the details.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any, Sequence
 
 import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
-from .._validate import as_array, as_scalar, as_vector
-from ..errors import DesignError
+from .._validate import as_array, as_count, as_scalar, as_vector, positive
+from ..errors import ArgumentError, DesignError
 from .maneuver import Maneuver
 from ..kernels import Kernels
 from ..model import CartPendulum, check_robot
 from .series import CartSeries
 
-__all__ = ["design", "continuation_step", "BVPProblem", "initial_mesh"]
+__all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -47,6 +48,44 @@ def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
     dy[:, :n] = np.moveaxis(dq[:, :, 1:], 0, 2)
     dy[:, n:] = np.moveaxis(dv[:, :, 1:], 0, 2)
     return acc.T, dy, du.T
+
+
+@dataclasses.dataclass(frozen=True)
+class BVPOptions:
+    """Settings of the BVP solver of :func:`design` (validated on construction).
+
+    Attributes
+    ----------
+    nodes : int
+        Initial number of mesh nodes (linear interpolation of the boundary states), >= 3.
+    tol : float
+        :func:`scipy.integrate.solve_bvp` relative residual tolerance, > 0.
+    max_nodes : int
+        :func:`scipy.integrate.solve_bvp` mesh limit, >= ``nodes``.
+    polish : bool
+        Refine ``p`` by Newton's method on multiple shooting so that the forward
+        simulation meets the end state (recommended).
+    allow_unconverged : bool
+        Return the unconverged result (``success=False``) instead of raising.
+
+    Raises
+    ------
+    ParameterError
+        A count or tolerance out of range.
+    """
+
+    nodes: int = 51
+    tol: float = 1e-6
+    max_nodes: int = 50000
+    polish: bool = True
+    allow_unconverged: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "nodes", as_count("nodes", self.nodes, 3))
+        object.__setattr__(self, "tol", positive("tol", self.tol))
+        object.__setattr__(self, "max_nodes", as_count("max_nodes", self.max_nodes, self.nodes))
+        object.__setattr__(self, "polish", bool(self.polish))
+        object.__setattr__(self, "allow_unconverged", bool(self.allow_unconverged))
 
 
 class BVPProblem:
@@ -266,14 +305,10 @@ def design(
     basis: str = "sine",
     n_params: int | None = None,
     guess: float | Sequence[float] | np.ndarray = 0.01,
-    nodes: int = 51,
-    tol: float = 1e-6,
-    max_nodes: int = 50000,
-    polish: bool = True,
-    allow_unconverged: bool = False,
     periodic: bool | None = None,
     initial: Maneuver | tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     name: str = "custom",
+    options: BVPOptions | None = None,
 ) -> Maneuver:
     """Design a manoeuvre of the links by solving the two-point BVP of eq. 2.9.
 
@@ -294,17 +329,6 @@ def design(
         boundary conditions minus states).
     guess : float or array_like, shape (n_params,)
         Initial guess of the free parameters.
-    nodes : int
-        Initial number of mesh nodes (linear interpolation of the boundary states).
-    tol : float
-        ``solve_bvp`` relative residual tolerance.
-    max_nodes : int
-        ``solve_bvp`` mesh limit.
-    polish : bool
-        Refine ``p`` by Newton's method on multiple shooting so that the forward
-        simulation meets the end state (recommended).
-    allow_unconverged : bool
-        Return the unconverged result (``success=False``) instead of raising.
     periodic : bool, optional
         Mark the manoeuvre as periodic (default: detected from the boundary
         conditions, angles modulo 2 pi).
@@ -316,6 +340,8 @@ def design(
         continuation (see :mod:`tripend_pin.maneuvers`).
     name : str
         Label stored with the result.
+    options : BVPOptions, optional
+        Solver settings (mesh, tolerance, polish); default ``BVPOptions()``.
 
     Returns
     -------
@@ -327,6 +353,10 @@ def design(
         If the BVP does not converge (``.result`` holds the unconverged manoeuvre).
     """
     check_robot(robot)
+    opts = BVPOptions() if options is None else options
+    if not isinstance(opts, BVPOptions):
+        raise ArgumentError(f"options must be a BVPOptions, got {type(opts).__name__}")
+    nodes, tol, max_nodes, polish = opts.nodes, opts.tol, opts.max_nodes, opts.polish
     n = robot.n_links
     T = as_scalar("duration", duration)
     if not T > 0:
@@ -351,8 +381,6 @@ def design(
     else:
         p0 = as_vector("guess", np.full(k, as_scalar("guess", guess)) if np.ndim(guess) == 0 else guess, k)
     series = CartSeries(basis, T, k, *map(float, cart))
-    if int(nodes) < 3:
-        raise DesignError(f"nodes must be >= 3, got {nodes}")
     prob = BVPProblem(robot, series, ya, yb)
     t_mesh, y_mesh = initial_mesh(ya, yb, T, int(nodes)) if initial is None else (t_init, y_init)
     t_start = time.perf_counter()
@@ -402,7 +430,7 @@ def design(
         stats["two_sided_gap"] = gap
     man = Maneuver(robot, series, p, t_grid, y_grid.T, settings=settings, stats=stats, success=success,
                    status=int(res.status), message=message, periodic=periodic, name=name)
-    if not success and not allow_unconverged:
+    if not success and not opts.allow_unconverged:
         raise DesignError(
             f"BVP for {name!r} did not converge: {message} (max rms residual {stats['max_rms_residual']:.3g}, "
             f"boundary residual {stats['bc_residual']:.3g}, {stats['nodes']} nodes)", result=man)

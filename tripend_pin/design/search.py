@@ -9,9 +9,9 @@ acceleration.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
-import threading
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -80,17 +80,10 @@ class SearchOutcome:
         return ranked[0] if ranked else None
 
 
-_LOCAL = threading.local()
-
-
+@functools.lru_cache(maxsize=8)
 def _robot(urdf: str) -> CartPendulum:
-    """One robot per worker thread (a robot owns Pinocchio scratch data, so it is not shared)."""
-    cache = getattr(_LOCAL, "robots", None)
-    if cache is None:
-        cache = _LOCAL.robots = {}
-    if urdf not in cache:
-        cache[urdf] = CartPendulum.from_urdf_text(urdf, "search worker")
-    return cache[urdf]
+    """The robot of a URDF text, built once per worker process and shared by its threads."""
+    return CartPendulum.from_urdf_text(urdf, "search worker")
 
 
 def _evaluate(urdf: str, kind: str, duration: float, guess: float, directions: tuple[float, ...] | None,
