@@ -139,11 +139,11 @@ def test_bad_times_in_maneuvers(robot, orbit):
 
 
 def test_bad_tvlqr_arguments_and_times(robot, orbit):
-    with pytest.raises(ControlError, match="periods must be an integer >= 1, got 'many'"):
+    with pytest.raises(ParameterError, match="periods must be an integer >= 1, got 'many'"):
         tvlqr(robot, orbit, periods="many")
-    with pytest.raises(ControlError, match="periods must be an integer >= 1, got 1.5"):
+    with pytest.raises(ParameterError, match="periods must be an integer >= 1, got 1.5"):
         tvlqr(robot, orbit, periods=1.5)
-    with pytest.raises(ControlError, match="extra_periods must be an integer >= 0, got -1"):
+    with pytest.raises(ParameterError, match="extra_periods must be an integer >= 0, got -1"):
         tvlqr(robot, orbit, extra_periods=-1)
     ctl = tvlqr(robot, orbit)
     x = orbit.state(0.0)
@@ -193,61 +193,63 @@ def test_bad_simulation_settings(robot, case):
 # ---------------------------------------------------------------- weights and controllers
 def test_bad_weights(robot):
     Q = np.eye(8)
-    with pytest.raises(ControlError, match="Q must be positive semidefinite, smallest eigenvalue -2"):
+    # bad weights are the caller's mistake (ControlError is for Riccati failures at run time)
+    with pytest.raises(ParameterError, match="Q must be positive semidefinite, smallest eigenvalue -2"):
         BalancingLQR(robot, Q=np.diag([1, 1, 1, -2, 1, 1, 1, 1.0]))
-    with pytest.raises(ControlError, match="R must be positive definite, smallest eigenvalue 0"):
+    with pytest.raises(ParameterError, match="R must be positive definite, smallest eigenvalue 0"):
         BalancingLQR(robot, Q=Q, R=0.0)
-    with pytest.raises(ControlError, match="Q must be symmetric"):
+    with pytest.raises(ParameterError, match="Q must be symmetric"):
         BalancingLQR(robot, Q=Q + np.triu(np.ones((8, 8)), 1))
-    with pytest.raises(ControlError, match=re.escape("Q must have shape (8, 8), got shape (4, 4)")):
+    with pytest.raises(ShapeError, match=re.escape("Q must have shape (8, 8), got shape (4, 4)")):
         BalancingLQR(robot, Q=np.eye(4))
-    with pytest.raises(ControlError, match="Q must be a numeric array, got 'large'"):
+    with pytest.raises(ArgumentError, match="Q must be a numeric array, got 'large'"):
         BalancingLQR(robot, Q="large")
-    with pytest.raises(ControlError, match="R contains NaN or inf"):
+    with pytest.raises(NonFiniteError, match="R contains NaN or inf"):
         BalancingLQR(robot, R=np.nan)
 
 
 def test_bad_controllers(robot):
-    with pytest.raises(ControlError, match="maneuver must have .duration"):
+    with pytest.raises(ArgumentError, match="maneuver must have .duration"):
         tvlqr(robot, object())
     with pytest.raises(ArgumentError, match="robot must be a CartPendulum, got str"):
         CEIC("robot")
-    with pytest.raises(ControlError, match="reference must be callable"):
+    with pytest.raises(ArgumentError, match="reference must be callable"):
         CEIC(robot, reference=0.5)
-    with pytest.raises(ControlError, match="gains have 3 levels, the robot needs n_links \\+ 1 = 4"):
+    with pytest.raises(ArgumentError, match="gains have 3 levels, the robot needs n_links \\+ 1 = 4"):
         CEIC(robot, gains=CEICGains(kp=(1.0, 2.0, 3.0), kd=(1.0, 2.0, 3.0)))
-    with pytest.raises(ControlError, match="gains must be finite"):
+    with pytest.raises(NonFiniteError, match="gains must be finite"):
         CEICGains(kp=(1.0, np.inf, 1.0, 1.0), kd=(1.0, 1.0, 1.0, 1.0))
-    with pytest.raises(ControlError, match="must return 3 finite numbers"):
+    with pytest.raises(ArgumentError, match="must return 3 finite numbers"):
         CEIC(robot, reference=lambda t: (0.0, 0.0)).force(0.0, np.zeros(8))
 
 
 def test_bad_design_arguments(robot):
-    with pytest.raises(DesignError, match="duration must be > 0, got -1.0"):
+    with pytest.raises(ParameterError, match="duration must be > 0, got -1.0"):
         periodic_orbit(robot, period=-1.0)
     with pytest.raises(ShapeError, match=re.escape("theta_dot0 must have shape (3,), got shape (2,)")):
         periodic_orbit(robot, theta_dot0=[1.0, 2.0])
-    with pytest.raises(DesignError, match="directions must be \\+1 or -1 per link"):
+    with pytest.raises(ArgumentError, match="directions must be \\+1 or -1 per link"):
         swing_up(robot, directions=[1.0, 0.0, -1.0])
 
 
 # ---------------------------------------------------------------- robustness arguments
 ROBUSTNESS_CASES = {
-    "controller": (dict(controller="pid"), "controller must be one of ('tvlqr', 'ceic')"),
-    "sigma_too_large": (dict(sigmas=(0.0, 0.5)), "sigmas must be distinct values in [0, 0.3]"),
-    "sigma_repeated": (dict(sigmas=(0.01, 0.01)), "sigmas must be distinct"),
-    "plants_zero": (dict(plants=0), "plants must be an integer >= 1"),
-    "seed_float": (dict(seed=1.5), "seed must be an integer >= 0"),
-    "impulse_axis": (dict(impulse_axis=4), "impulse_axis must be an integer in [0, 3]"),
-    "impulse_window": (dict(impulse_window=(2.0, 9.0)), "impulse_window must satisfy"),
-    "tolerance": (dict(angle_tolerance=0.0), "angle_tolerance must be > 0"),
+    "controller": (dict(controller="pid"), ArgumentError, "controller must be one of ('tvlqr', 'ceic')"),
+    "input": (dict(input="torque"), ArgumentError, "input must be 'force' or 'acceleration', got 'torque'"),
+    "sigma_too_large": (dict(sigmas=(0.0, 0.5)), ParameterError, "sigmas must be distinct values in [0, 0.3]"),
+    "sigma_repeated": (dict(sigmas=(0.01, 0.01)), ParameterError, "sigmas must be distinct"),
+    "plants_zero": (dict(plants=0), ParameterError, "plants must be an integer >= 1"),
+    "seed_float": (dict(seed=1.5), ParameterError, "seed must be an integer >= 0"),
+    "impulse_axis": (dict(impulse_axis=4), ParameterError, "impulse_axis must be an integer in [0, 3]"),
+    "impulse_window": (dict(impulse_window=(2.0, 9.0)), ParameterError, "impulse_window must satisfy"),
+    "tolerance": (dict(angle_tolerance=0.0), ParameterError, "angle_tolerance must be > 0"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(ROBUSTNESS_CASES))
 def test_bad_robustness_arguments(case):
-    changes, message = ROBUSTNESS_CASES[case]
-    with pytest.raises(ParameterError, match=re.escape(message)):
+    changes, exc, message = ROBUSTNESS_CASES[case]
+    with pytest.raises(exc, match=re.escape(message)):
         robustness.run(progress=False, **changes)
 
 

@@ -5,7 +5,7 @@ import pytest
 from scipy import linalg
 
 from conftest import random_state
-from tripend_pin import CartPendulum, ControlError, Parameters
+from tripend_pin import ArgumentError, CartPendulum, ControlError, NonFiniteError, Parameters, ShapeError
 from tripend_pin.control.bem import BEMSolver, bem_level0
 from tripend_pin.control.cascade import cascade
 from tripend_pin.control.ceic import (CEIC, DEFAULT_GAINS, CEICGains, default_reference, linearize_closed_loop,
@@ -188,13 +188,16 @@ def test_force_gives_the_top_link_its_virtual_acceleration(robot, rng):
 
 
 def test_bad_arguments(robot):
-    with pytest.raises(ControlError, match="levels"):
+    # caller's mistakes (ControlError is for a BEM without equilibrium at run time)
+    with pytest.raises(ArgumentError, match="levels"):
         CEIC(robot, gains=CEICGains((1.0, 1.0), (1.0, 1.0)))
-    with pytest.raises(ControlError, match="same length"):
+    with pytest.raises(ShapeError, match="same length"):
         CEICGains((1.0, 2.0, 3.0), (1.0, 2.0))
     ctl = CEIC(robot, reference=lambda t: (0.0, 1.0))
-    with pytest.raises(ControlError, match="3 finite numbers"):
+    with pytest.raises(ArgumentError, match="3 finite numbers"):
         ctl.force(0.0, np.zeros(8))
+    with pytest.raises(NonFiniteError, match="3 finite numbers"):
+        CEIC(robot, reference=lambda t: (0.0, np.nan, 0.0)).force(0.0, np.zeros(8))
 
 
 def test_short_closed_loop_run_tracks_and_balances(robot, tmp_path):

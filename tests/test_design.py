@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tripend_pin import CartPendulum, DesignError, Parameters
+from tripend_pin import ArgumentError, CartPendulum, DesignError, Parameters, ParameterError
 from tripend_pin.design import design
 from tripend_pin.design.bvp import BVPOptions, BVPProblem
 from tripend_pin.design.catalog import periodic_orbit, swing_down, swing_up
@@ -122,11 +122,14 @@ def test_swing_maneuvers(robot, maker):
 
 
 def test_bad_design_inputs(robot):
-    with pytest.raises(DesignError, match="duration"):
+    # bad arguments are the caller's mistake; DesignError only for a BVP that does not converge
+    with pytest.raises(ParameterError, match="duration"):
         design(robot, -1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0])
     with pytest.raises(ValueError, match=r"eta0 must have shape \(3,\)"):
         design(robot, 1.0, [0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0])
-    with pytest.raises(DesignError, match="n_params"):
+    with pytest.raises(ParameterError, match="n_params"):
         design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], n_params=4)
-    with pytest.raises(DesignError, match="basis"):
+    with pytest.raises(ArgumentError, match="basis"):
         design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], basis="fourier")
+    with pytest.raises(ArgumentError, match="initial must be a Maneuver or a tuple"):
+        design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], initial="previous")

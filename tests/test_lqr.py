@@ -5,7 +5,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from tripend_pin import ControlError
+from tripend_pin import ArgumentError, ControlError, ParameterError, ShapeError
 from tripend_pin.control import BalancingLQR, lqr, reference_weights, tvlqr
 from tripend_pin.control.riccati import care, monodromy, periodic_riccati, riccati_backward
 
@@ -38,13 +38,14 @@ class Constant(Trajectory):
 # ----------------------------------------------------------------------------- weights and CARE
 def test_weights_are_validated():
     A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
-    with pytest.raises(ControlError, match="positive semidefinite"):
+    # bad weights are the caller's mistake; ControlError only for a Riccati equation without solution
+    with pytest.raises(ParameterError, match="positive semidefinite"):
         lqr(A, B, np.diag([1.0, -1.0]), 1.0)
-    with pytest.raises(ControlError, match="positive definite"):
+    with pytest.raises(ParameterError, match="positive definite"):
         lqr(A, B, np.eye(2), 0.0)
-    with pytest.raises(ControlError, match="symmetric"):
+    with pytest.raises(ParameterError, match="symmetric"):
         lqr(A, B, np.array([[1.0, 0.5], [0.0, 1.0]]), 1.0)
-    with pytest.raises(ControlError, match="shape"):
+    with pytest.raises(ShapeError, match="shape"):
         lqr(A, B, np.eye(3), 1.0)
     with pytest.raises(ControlError, match="stabilising"):  # uncontrollable unstable mode
         lqr(np.diag([1.0, -1.0]), np.array([[0.0], [1.0]]), np.eye(2), 1.0)
@@ -197,13 +198,13 @@ def test_cart_reference_of_balancing_lqr(robot):
 
 def test_tvlqr_rejects_bad_arguments(robot):
     man = Constant(robot, robot.upright_state(), 1.0)
-    with pytest.raises(ControlError, match="terminal"):
+    with pytest.raises(ArgumentError, match="terminal"):
         tvlqr(robot, man, terminal="bogus")
-    with pytest.raises(ControlError, match="positive semidefinite"):
+    with pytest.raises(ParameterError, match="positive semidefinite"):
         tvlqr(robot, man, Q=-np.eye(8))
-    with pytest.raises(ControlError, match="periodic"):
+    with pytest.raises(ArgumentError, match="periodic"):
         tvlqr(robot, man).floquet_multipliers()
-    with pytest.raises(ControlError, match="maneuver must have"):
+    with pytest.raises(ArgumentError, match="maneuver must have"):
         tvlqr(robot, object())
 
 
@@ -256,7 +257,7 @@ def test_orbit_periodicity_error(robot, orbit_controller):
     assert further.riccati_changes.size == 3
     np.testing.assert_allclose(rough_err, further.gains - rough.gains, rtol=0, atol=1e-9 * np.max(np.abs(rough.gains)))
     # non-periodic manoeuvres have no periodicity error
-    with pytest.raises(ControlError, match="periodicity_error is defined for periodic manoeuvres only"):
+    with pytest.raises(ArgumentError, match="periodicity_error is defined for periodic manoeuvres only"):
         tvlqr(robot, orbit, periodic=False).periodicity_error()
 
 

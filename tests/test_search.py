@@ -5,7 +5,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from tripend_pin import DesignError
+from tripend_pin import ArgumentError
 from tripend_pin.design.search import search
 
 P_REPORT = np.array([-0.0138, 0.0912, 0.0258, -0.0104, -0.0127, -0.0165])
@@ -25,7 +25,7 @@ def test_search_ranks_converged_designs(robot):
 
 
 def test_search_rejects_bad_grids(robot):
-    with pytest.raises(DesignError, match="kind"):
+    with pytest.raises(ArgumentError, match="kind"):
         search(robot, "cartwheel", [1.0])
-    with pytest.raises(DesignError, match="must not be empty"):
+    with pytest.raises(ArgumentError, match="must not be empty"):
         search(robot, "periodic", [])

@@ -80,8 +80,8 @@ def test_the_three_trajectory_kinds_share_the_protocol(sequence):
 
 
 def test_cycles_must_be_a_count(sequence):
-    from tripend_pin import DesignError
+    from tripend_pin import ParameterError
     from tripend_pin.design.sequence import full_sequence
 
-    with pytest.raises(DesignError, match="cycles must be an integer >= 0, got 1.5"):
+    with pytest.raises(ParameterError, match="cycles must be an integer >= 0, got 1.5"):
         full_sequence(sequence.robot, cycles=1.5)

@@ -117,22 +117,22 @@ def fast_vector(name: str, value: Any, n: int) -> np.ndarray:
 
 def mapped_vector(name: str, value: Any, n: int, T: np.ndarray, out: np.ndarray,
                   off: np.ndarray | None) -> np.ndarray:
-    """``out = T (value - off)`` (``off`` None: 0) into a float64 ``out``, validated like :func:`as_vector`.
+    """``out = T value - off`` (``off`` None: 0) into a float64 ``out``, validated like :func:`as_vector`.
 
-    ``T`` has shape (m, n) and its last row is all ones.  ``T.dot`` accepts only a
-    numeric vector of length ``n``; anything else goes to :func:`as_vector` (which
-    raises the package error).  The last entry of ``out`` is the sum of the
-    entries: finite unless one is NaN or inf (or it overflowed, which also sends
-    the call to the full check), so no separate finiteness pass.  With an offset
-    the argument is checked first (``value - off`` would broadcast a wrong shape).
+    ``T`` has shape (m, n) and its last row is all ones; ``off`` (m,) is the image of
+    an input offset (``T phi``).  ``T.dot`` accepts only a numeric vector of length
+    ``n``; anything else goes to :func:`as_vector` (which raises the package error).
+    The last entry of ``out`` is the sum of the entries (less a finite constant):
+    finite unless one is NaN or inf (or it overflowed, which also sends the call to
+    the full check), so no separate finiteness pass.
     """
-    if off is not None:
-        value = fast_vector(name, value, n) - off
     try:
         T.dot(value, out)
     except (TypeError, ValueError):
         value = as_vector(name, value, n)
         T.dot(value, out)
+    if off is not None:
+        np.subtract(out, off, out)
     if not _isfinite(out.item(-1)):
         as_vector(name, value, n)
     return out

@@ -18,7 +18,7 @@ from ._validate import as_vector
 from .errors import ArgumentError
 from .control.tvlqr import TVLQR, tvlqr
 from .design.sequence import ManeuverSequence
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .simulate import SimulationResult, simulate
 from .state import wrap_angle_error
 
@@ -77,13 +77,30 @@ class SwitchedController:
         return out
 
 
+def _check_sequence(sequence: Any) -> None:
+    if not isinstance(sequence, ManeuverSequence):
+        raise ArgumentError(f"sequence must be a ManeuverSequence, got {type(sequence).__name__}")
+
+
 def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R: Any = None) -> SwitchedController:
     """One TV-LQR per phase of ``sequence`` (designed on ``robot``), switched at the junctions.
 
     Transition phases use the finite-horizon Riccati solution with the algebraic
     Riccati solution at their end point as terminal condition; runs of
     consecutive cycles of one periodic orbit share its periodic Riccati solution.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum or ``sequence`` not a
+        :class:`~tripend_pin.design.sequence.ManeuverSequence`.
+    ParameterError, ShapeError, NonFiniteError
+        Bad weights ``Q``, ``R`` (see :func:`tripend_pin.control.tvlqr.tvlqr`).
+    ControlError
+        A Riccati failure.
     """
+    check_robot(robot)
+    _check_sequence(sequence)
     controllers: list[TVLQR] = []
     bounds, names = [], []
     phases = sequence.phases
@@ -174,7 +191,17 @@ def run_sequence(plant: CartPendulum, sequence: ManeuverSequence, controller: Sw
         Default ``stabilize(sequence.robot, sequence)``.
     rate, input, limits, process_noise, measurement_noise, seed, impulses
         As in :func:`tripend_pin.simulate.simulate`.
+
+    Raises
+    ------
+    ArgumentError
+        ``plant`` is not a CartPendulum, ``sequence`` not a ManeuverSequence, or a
+        bad simulation setting (see :func:`tripend_pin.simulate.simulate`).
+    ParameterError
+        A bad numeric simulation setting (e.g. a negative noise level).
     """
+    check_robot(plant, "plant")
+    _check_sequence(sequence)
     ctl = stabilize(sequence.robot, sequence) if controller is None else controller
     res = simulate(plant, ctl, sequence.state(0.0), sequence.duration, rate=rate, input=input, limits=limits,
                    process_noise=process_noise, measurement_noise=measurement_noise, seed=seed, impulses=impulses)

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 
 __all__ = ["equilibria", "describe"]
 
@@ -21,6 +21,7 @@ def equilibria(robot: CartPendulum) -> list[dict]:
         eigenvalues of ``A`` of the cart-acceleration model (:meth:`CartPendulum.linearize`)
         at zero input.  The cart double integrator contributes two zero eigenvalues.
     """
+    check_robot(robot)
     out = []
     for combo in itertools.product((0.0, -np.pi), repeat=robot.n_links):
         x = robot.upright_state()
@@ -35,6 +36,7 @@ def equilibria(robot: CartPendulum) -> list[dict]:
 
 def describe(robot: CartPendulum) -> str:
     """Multi-line text summary of ``robot`` (used by ``tripend info``)."""
+    check_robot(robot)
     p = robot.parameters
     lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "", "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]
     for i in range(p.n_links):

@@ -53,6 +53,7 @@ True
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -63,6 +64,7 @@ from ._validate import mapped_vector
 __all__ = ["CoordinateMaps", "Kernels"]
 
 _WORLD = pin.Convention.WORLD  # the faster ABA convention (same accelerations)
+_isfinite = math.isfinite
 
 
 class CoordinateMaps:
@@ -134,6 +136,10 @@ class CoordinateMaps:
         Tl, ones_l = self.Ti_links, np.ones((1, n))
         self.Meq, self.Mev = np.vstack([Tl, ones_l]), np.vstack([Tl, np.diag(self.negd) @ Tl, ones_l])
         self.x_off = None if self.phi_zero else np.concatenate([self.phi, np.zeros(nq)])
+        # the images of the position offsets under the validating maps (None when phi = 0)
+        self.Mq_off = None if self.phi_zero else self.Mq @ self.phi
+        self.Mx_off = None if self.phi_zero else self.Mx @ self.x_off
+        self.Meq_off = None if self.phi_zero else self.Meq @ self.phi[1:]
         # left factors of the linearisations: A = [[0, I], [T, 0]] [G; 0 I] (force input), B = [0; T] w
         self.Af, self.Tpad = np.block([[z, eye], [T, z]]), np.vstack([z, T])
         for value in vars(self).values():
@@ -166,9 +172,13 @@ class Kernels:
         self.maps = maps
         nq, nx = maps.nq, maps.nx
         self.nq, self.nx, self.n_links = nq, nx, maps.n_links
-        # work arrays of the checked maps and views into them
+        # work arrays of the checked maps and the views they return
         self._yq, self._yv, self._yx = np.empty(nq + 1), np.empty(2 * nq + 1), np.empty(3 * nq + 1)
         self._ye, self._yev = np.empty(nq + 1), np.empty(2 * nq + 1)
+        self._q_view = self._yq[:nq]
+        self._v_views = (self._yv[:nq], self._yv[nq:2 * nq])
+        self._x_views = (self._yx[:nq], self._yx[nq:2 * nq], self._yx[2 * nq:3 * nq])
+        self._eta_views = (self._ye[:nq], self._yev[:nq], self._yev[nq:2 * nq])
         z, eye = np.zeros((nq, nq)), np.eye(nq)
         # G = [d a_rel / d x; 0 I] (top rows rewritten per call); PT = transposed left factor of linearize
         self._G = np.block([[np.zeros((nq, nx))], [z, eye]])
@@ -186,29 +196,36 @@ class Kernels:
     # ------------------------------------------------------------------ checked maps (validate while mapping)
     def checked_q(self, q: Any) -> np.ndarray:
         """Validated ``q_rel`` of positions ``q`` (nq,); view.  Raises ShapeError / NonFiniteError naming ``q``."""
-        m = self.maps
-        y = mapped_vector("q", q, self.nq, m.Mq, self._yq, None if m.phi_zero else m.phi)
-        return y[:self.nq]
+        y = self._yq
+        try:  # mapped_vector's fast path, inlined: this is the whole validation cost of mass_matrix
+            self.maps.Mq.dot(q, y)
+        except (TypeError, ValueError):
+            mapped_vector("q", q, self.nq, self.maps.Mq, y, self.maps.Mq_off)
+            return self._q_view
+        if self.maps.Mq_off is not None:
+            np.subtract(y, self.maps.Mq_off, y)
+        if not _isfinite(y.item(-1)):
+            mapped_vector("q", q, self.nq, self.maps.Mq, y, self.maps.Mq_off)  # raises, naming q
+        return self._q_view
 
     def checked_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validated ``(q_rel, v_rel, negd * v_rel)``; views."""
-        nq = self.nq
-        qr = self.checked_q(q)
-        y = mapped_vector("v", v, nq, self.maps.Mv, self._yv, None)
-        return qr, y[:nq], y[nq:2 * nq]
+        m = self.maps
+        mapped_vector("q", q, self.nq, m.Mq, self._yq, m.Mq_off)
+        mapped_vector("v", v, self.nq, m.Mv, self._yv, None)
+        return (self._q_view,) + self._v_views
 
     def checked_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validated ``(q_rel, v_rel, negd * v_rel)`` of a state ``x`` (nx,); views."""
-        nq = self.nq
-        y = mapped_vector("x", x, self.nx, self.maps.Mx, self._yx, self.maps.x_off)
-        return y[:nq], y[nq:2 * nq], y[2 * nq:3 * nq]
+        mapped_vector("x", x, self.nx, self.maps.Mx, self._yx, self.maps.Mx_off)
+        return self._x_views
 
     def checked_eta(self, eta: Any, eta_dot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validated ``(q_rel, v_rel, negd * v_rel)`` of link angles and rates (n,) with the cart at 0; views."""
-        m, n, nq = self.maps, self.n_links, self.nq
-        yq = mapped_vector("eta", eta, n, m.Meq, self._ye, None if m.phi_zero else m.phi[1:])
-        yv = mapped_vector("eta_dot", eta_dot, n, m.Mev, self._yev, None)
-        return yq[:nq], yv[:nq], yv[nq:2 * nq]
+        m, n = self.maps, self.n_links
+        mapped_vector("eta", eta, n, m.Meq, self._ye, m.Meq_off)
+        mapped_vector("eta_dot", eta_dot, n, m.Mev, self._yev, None)
+        return self._eta_views
 
     # ------------------------------------------------------------------ coordinate maps
     def q_rel(self, q: np.ndarray) -> np.ndarray:
@@ -274,10 +291,9 @@ class Kernels:
     def cart_force(self, x: np.ndarray, u: float) -> float:
         """Cart force giving cart acceleration ``u`` in state ``x`` (nx,)."""
         m = self.maps
-        y = self._yx
-        m.Mx.dot(x if m.x_off is None else x - m.x_off, y)
-        nq = self.nq
-        return self.affine_in_force(y[:nq], y[nq:2 * nq], y[2 * nq:3 * nq], u)[2]
+        m.Mx.dot(x if m.x_off is None else x - m.x_off, self._yx)
+        qr, vr, tr = self._x_views
+        return self.affine_in_force(qr, vr, tr, u)[2]
 
     def cart_forces(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """:meth:`cart_force` at m states ``X`` (m, nx) and accelerations ``U`` (m,), shape (m,)."""

@@ -36,6 +36,13 @@ _KINDS = ("position", "velocity", "acceleration", "force")
 _WORLD = pin.Convention.WORLD  # the faster ABA convention (same accelerations)
 
 
+class _Workspaces(threading.local):
+    """One :class:`Kernels` workspace per thread, made on the thread's first access."""
+
+    def __init__(self, model: pin.Model, maps: CoordinateMaps) -> None:
+        self.ws = Kernels(model, maps)
+
+
 class CartPendulum:
     """An n-link pendulum on a cart, in absolute angles from the upward vertical.
 
@@ -89,7 +96,8 @@ class CartPendulum:
         self.nx: int = 2 * (n + 1)
         #: constant coordinate maps (read-only, shared by every workspace; see :mod:`tripend_pin.kernels`)
         self.maps: CoordinateMaps = CoordinateMaps(chain.signs, chain.phi, np.asarray(chain.model.damping, float))
-        self._local = threading.local()
+        self._local = _Workspaces(self.model, self.maps)
+        self._square = (n + 1, n + 1)
 
     def kernels(self) -> Kernels:
         """A new workspace of this robot's unchecked kernels (own Pinocchio ``Data`` and work arrays).
@@ -109,23 +117,19 @@ class CartPendulum:
         that thread.  A controller that calls the unchecked kernels through it is as
         shareable between threads as the robot.
         """
-        try:
-            return self._local.ws
-        except AttributeError:
-            ws = self._local.ws = Kernels(self.model, self.maps)
-            return ws
+        return self._local.ws
 
     @property
     def data(self) -> pin.Data:
         """The calling thread's Pinocchio ``Data`` (scratch of the validated methods)."""
-        return self.workspace().data
+        return self._local.ws.data
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k != "_local"}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._local = threading.local()
+        self._local = _Workspaces(self.model, self.maps)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -255,10 +259,10 @@ class CartPendulum:
     # ------------------------------------------------------------------ dynamics terms
     def mass_matrix(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape (nq, nq) (eq. 1.7 for n = 3)."""
-        k = self.workspace()
+        k = self._local.ws
         # T^-T M T^-1 as one product with the Kronecker matrix on the row-major M
         M = pin.crba(k.model, k.data, k.checked_q(q)).ravel().dot(self.maps.Kmass)
-        M.shape = (self.nq, self.nq)
+        M.shape = self._square
         return M
 
     def coriolis_matrix(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -266,13 +270,13 @@ class CartPendulum:
 
         ``dM/dt - 2 C`` is skew-symmetric and ``C v`` is the velocity-product term.
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, _ = k.checked_qv(q, v)
         return self.maps.TinvT @ pin.computeCoriolisMatrix(k.model, k.data, qr, vr) @ self.maps.Tinv
 
     def gravity(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Gravity vector ``g(q) = dU/dq``, shape (nq,) (eq. 1.10)."""
-        k = self.workspace()
+        k = self._local.ws
         return self.maps.TinvT.dot(pin.computeGeneralizedGravity(k.model, k.data, k.checked_q(q)))
 
     def damping_matrix(self) -> np.ndarray:
@@ -281,7 +285,7 @@ class CartPendulum:
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
         """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_qv(q, v)
         return self.maps.TinvT.dot(pin.nonLinearEffects(k.model, k.data, qr, vr) - tr)
 
@@ -297,7 +301,7 @@ class CartPendulum:
         tau_ext : array_like, shape (nq,), optional
             Additional generalised forces in absolute coordinates (disturbances).
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_qv(q, v)
         tr[0] = tr.item(0) + _num("tau", tau)
         if tau_ext is not None:
@@ -311,14 +315,14 @@ class CartPendulum:
         The first component is the cart force; the others are the joint
         torques that would be needed (zero along a feasible motion).
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_qv(q, v)
         ar = self.maps.Tinv.dot(_vec("a", a, self.nq))
         return self.maps.TinvT.dot(pin.rnea(k.model, k.data, qr, vr, ar) - tr)
 
     def energy(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential, zero height at the cart axis) [J]."""
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, _ = k.checked_qv(q, v)
         kin = pin.computeKineticEnergy(k.model, k.data, qr, vr)
         pot = pin.computePotentialEnergy(k.model, k.data, qr)
@@ -331,7 +335,7 @@ class CartPendulum:
 
         ``eta'' = beta_f(eta, eta') + beta_g(eta) u``; the cart position does not enter.
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_eta(eta, eta_dot)
         a, m0, f = k.affine_in_force(qr, vr, tr, _num("u", u))
         return self.maps.LP0.dot(a + f * m0)  # [0 | L] drops the cart entry
@@ -339,7 +343,7 @@ class CartPendulum:
     def dynamics(self, x: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """State derivative for the cart-acceleration input, ``x' = f(x) + g(x) u`` (eq. 2.12), shape (nx,)."""
         nq, T = self.nq, self.maps.T
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_x(x)
         u = _num("u", u)
         a, m0, f = k.affine_in_force(qr, vr, tr, u)
@@ -357,14 +361,14 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_x(x)
         return k.linearize_rel(qr, vr, tr, _num("u", u))
 
     def dynamics_force(self, x: Sequence[float] | np.ndarray, tau: float) -> np.ndarray:
         """State derivative for the cart-force input (eq. 1.6), shape (nx,)."""
         nq, T = self.nq, self.maps.T
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         out = np.empty(self.nx)
@@ -380,14 +384,14 @@ class CartPendulum:
         A : ndarray, shape (nx, nx)
         B : ndarray, shape (nx, 1)
         """
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_x(x)
         tr[0] = tr.item(0) + _num("tau", tau)
         return k.linearize_force_rel(qr, vr, tr)
 
     def cart_force(self, x: Sequence[float] | np.ndarray, u: float) -> float:
         """Cart force that produces cart acceleration ``u`` in state ``x`` (partial feedback linearisation)."""
-        k = self.workspace()
+        k = self._local.ws
         qr, vr, tr = k.checked_x(x)
         return k.affine_in_force(qr, vr, tr, _num("u", u))[2]
 

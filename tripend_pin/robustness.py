@@ -54,9 +54,9 @@ signs (the bisection assumes survival is monotone in ``p``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
-import threading
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any, Sequence
 
@@ -174,6 +174,9 @@ class StudySettings:
     ParameterError
         A setting out of range (the message names it).  ``impulse_axis`` and the
         range of ``impulse_window`` depend on the robot: :meth:`resolved` checks them.
+    ArgumentError
+        An unknown ``controller`` or ``input``, ``sigmas`` not a sequence or
+        ``impulse_window`` not a pair of times.
     """
 
     controller: str = "tvlqr"
@@ -197,11 +200,11 @@ class StudySettings:
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
-            raise ParameterError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+            raise ArgumentError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
         try:
             sig = [as_scalar("sigmas", s) for s in self.sigmas]
         except TypeError as exc:
-            raise ParameterError(f"sigmas must be a sequence of numbers, got {self.sigmas!r:.60}") from exc
+            raise ArgumentError(f"sigmas must be a sequence of numbers, got {self.sigmas!r:.60}") from exc
         if not sig or any(not 0.0 <= s <= _SIGMA_MAX for s in sig) or len(set(sig)) != len(sig):
             raise ParameterError(f"sigmas must be distinct values in [0, {_SIGMA_MAX}], got {sig}")
         checked: dict[str, Any] = {
@@ -214,12 +217,12 @@ class StudySettings:
             "impulse": positive("impulse", self.impulse, strict=False),
             "impulse_start": positive("impulse_start", self.impulse_start), "impulse_limit": bool(self.impulse_limit)}
         if self.input not in ("force", "acceleration"):
-            raise ParameterError(f"input must be 'force' or 'acceleration', got {self.input!r}")
+            raise ArgumentError(f"input must be 'force' or 'acceleration', got {self.input!r}")
         if self.impulse_window is not None:
             try:
                 w0, w1 = (as_scalar("impulse_window", w) for w in self.impulse_window)
             except (TypeError, ValueError) as exc:
-                raise ParameterError(f"impulse_window must be two times (start, end), got {self.impulse_window!r:.60}") from exc
+                raise ArgumentError(f"impulse_window must be two times (start, end), got {self.impulse_window!r:.60}") from exc
             checked["impulse_window"] = (w0, w1)
         for name in ("angle_tolerance", "cart_tolerance"):
             if getattr(self, name) is not None:
@@ -291,31 +294,26 @@ class _Task:
     impulse: tuple[float, float]  # (time, signed magnitude)
 
 
-_local = threading.local()
-
-
+@functools.lru_cache(maxsize=1)  # one study at a time: memory stays bounded
 def _nominal(controller: str, urdf: str) -> tuple[CartPendulum, Any]:
-    """Nominal robot and (tvlqr) its orbit and controller, cached per thread (Pinocchio Data is not shared)."""
-    cache = getattr(_local, "cache", None)
-    if cache is None:
-        cache = _local.cache = {}
-    key = (controller, urdf)
-    if key not in cache:
-        robot = CartPendulum.from_urdf_text(urdf, "robustness nominal robot")
-        extra: Any = None
-        if controller == "tvlqr":
-            from .control.tvlqr import tvlqr
-            from .design.catalog import periodic_orbit
+    """Nominal robot and (tvlqr) its orbit and controller, built once per worker process.
 
-            orbit = periodic_orbit(robot)
-            extra = (orbit, tvlqr(robot, orbit))
-        elif robot.n_links != 3:
-            from .control.ceic import tune_gains
+    The robot and the TV-LQR are shareable between threads (each thread computes on its
+    own workspace), so a thread pool shares them too.
+    """
+    robot = CartPendulum.from_urdf_text(urdf, "robustness nominal robot")
+    extra: Any = None
+    if controller == "tvlqr":
+        from .control.tvlqr import tvlqr
+        from .design.catalog import periodic_orbit
 
-            extra = tune_gains(robot).gains
-        cache.clear()  # one study at a time: keep memory bounded
-        cache[key] = (robot, extra)
-    return cache[key]
+        orbit = periodic_orbit(robot)
+        extra = (orbit, tvlqr(robot, orbit))
+    elif robot.n_links != 3:
+        from .control.ceic import tune_gains
+
+        extra = tune_gains(robot).gains
+    return robot, extra
 
 
 class _Guarded:
@@ -481,7 +479,8 @@ def run(robot: CartPendulum | None = None, settings: StudySettings | None = None
     ParameterError
         A setting out of range (the message names it).
     ArgumentError
-        ``robot`` is not a CartPendulum, ``settings`` not a StudySettings, or an unknown setting in ``changes``.
+        ``robot`` is not a CartPendulum, ``settings`` not a StudySettings, an unknown setting in
+        ``changes``, or an unknown ``controller`` / ``input`` (see :class:`StudySettings`).
     """
     if settings is None:
         settings = StudySettings()

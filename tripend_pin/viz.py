@@ -562,6 +562,7 @@ def _unpack(obj: Any, robot: CartPendulum | None) -> tuple[CartPendulum, np.ndar
     robot = robot if robot is not None else getattr(obj, "robot", None)
     if robot is None:
         raise ArgumentError(f"{type(obj).__name__} has no .robot; pass robot=...")
+    check_robot(robot)
     t = np.asarray(obj.t, dtype=float)
     X = np.asarray(obj.x, dtype=float)
 

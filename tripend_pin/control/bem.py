@@ -40,8 +40,8 @@ import numpy as np
 import pinocchio as pin
 from scipy import optimize
 
-from .._validate import as_scalar, as_vector, positive
-from ..errors import ArgumentError, ControlError
+from .._validate import as_count, as_scalar, as_vector, positive
+from ..errors import ArgumentError, ControlError, ParameterError
 from ..model import CartPendulum, check_robot
 
 __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
@@ -138,6 +138,13 @@ class BEMSolver:
     max_iter : int
         Newton iterations before falling back to ``scipy.optimize.root``.
 
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ParameterError
+        ``tol`` not > 0, ``max_iter`` not an integer >= 1, or a model without gravity.
+
     Notes
     -----
     One solver keeps one warm start per level: use one solver per controller
@@ -148,9 +155,7 @@ class BEMSolver:
         check_robot(robot)
         self.robot = robot
         self.tol = positive("tol", tol)
-        self.max_iter = int(max_iter)
-        if self.max_iter < 1:
-            raise ArgumentError(f"max_iter must be >= 1, got {max_iter}")
+        self.max_iter = as_count("max_iter", max_iter, 1)
         self.kernels = robot.kernels()  # this solver's own workspace (Pinocchio data)
         maps = robot.maps
         self._warm: dict[int, list[float]] = {}
@@ -161,7 +166,7 @@ class BEMSolver:
         M0 = robot.mass_matrix(q0)
         self.g0 = float(np.linalg.norm(robot.model.gravity.linear))
         if self.g0 <= 0.0:
-            raise ControlError("the model has no gravity: the balance equilibria are undefined")
+            raise ParameterError("the model has no gravity: the balance equilibria are undefined")
         self._P = M0[0, 1:].copy()
         self._Q = robot.gravity(q0)[1:] / self.g0
         self._M00 = float(M0[0, 0])
@@ -382,14 +387,18 @@ class BEMSolver:
 
         Raises
         ------
+        ArgumentError
+            ``level`` not an integer in ``0 .. n_links - 1``.
+        ShapeError, NonFiniteError
+            Bad ``q``, ``v``, ``w`` or ``guess``.
         ControlError
             When no equilibrium with ``max |F| <= tol`` is found, or when the
             equilibrium found is on another branch (a link more than pi/2 away
             from its present angle).
         """
         nq = self.robot.nq
-        level = int(level)
-        if not 0 <= level < nq - 1:
+        level = as_count("level", level, 0, ArgumentError)
+        if not level < nq - 1:
             raise ArgumentError(f"level must be in 0..{nq - 2} (level {nq - 1} is fully actuated), got {level}")
         q = as_vector("q", q, nq)
         v = as_vector("v", v, nq)
@@ -512,6 +521,7 @@ def bem_level0(robot: CartPendulum, q: Sequence[float] | np.ndarray, v: Sequence
     >>> bool(abs(sol.q_u[0] + np.pi / 4) < 1e-12)
     True
     """
+    check_robot(robot)
     q = as_vector("q", q, robot.nq)
     v = as_vector("v", v, robot.nq)
     return BEMSolver(robot).closed_form(q, v, as_scalar("w", w))

@@ -30,8 +30,8 @@ from typing import Sequence
 import numpy as np
 
 from .._validate import as_scalar, as_vector
-from ..errors import ControlError
-from ..model import CartPendulum
+from ..errors import ArgumentError
+from ..model import CartPendulum, check_robot
 
 __all__ = ["CascadeLevel", "cascade", "cascade_arrays"]
 
@@ -116,9 +116,15 @@ class CascadeLevel:
         return self.D @ a[self.index:] + self.H - self.B * as_scalar("tau", tau)
 
     def next(self) -> "CascadeLevel":
-        """The level ``index + 1`` obtained by eliminating the actuated acceleration (eq. 3.21)."""
+        """The level ``index + 1`` obtained by eliminating the actuated acceleration (eq. 3.21).
+
+        Raises
+        ------
+        ArgumentError
+            This is the last (fully actuated, scalar) level: there is no next one.
+        """
         if self.size < 2:
-            raise ControlError(f"level {self.index} is the last (fully actuated) level of the cascade")
+            raise ArgumentError(f"level {self.index} is the last (fully actuated) level of the cascade")
         k = self.D[1:, 0] / self.D[0, 0]
         return CascadeLevel(
             index=self.index + 1,
@@ -158,6 +164,13 @@ def cascade(robot: CartPendulum, q: Sequence[float] | np.ndarray,
         (nq-i,), built from ``robot.mass_matrix`` and ``robot.nonlinear_effects``
         (viscous damping included in ``H``).
 
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ShapeError, NonFiniteError
+        Bad ``q`` or ``v``.
+
     Examples
     --------
     >>> from tripend_pin import CartPendulum
@@ -166,6 +179,7 @@ def cascade(robot: CartPendulum, q: Sequence[float] | np.ndarray,
     >>> [lv.size for lv in levels]
     [4, 3, 2, 1]
     """
+    check_robot(robot)
     q = as_vector("q", q, robot.nq)
     v = as_vector("v", v, robot.nq)
     return cascade_arrays(robot.mass_matrix(q), robot.nonlinear_effects(q, v))

@@ -209,6 +209,7 @@ class CEIC:
                  *, bem_rates: bool = False, bem_tol: float = 1e-10) -> None:
         check_robot(robot)
         self.robot = robot
+        bem_tol = positive("bem_tol", bem_tol)
         if reference is not None and not callable(reference):
             raise ArgumentError(f"reference must be callable t -> (x_d, xd_d, xdd_d), got {type(reference).__name__}")
         self.reference: Reference = default_reference if reference is None else reference

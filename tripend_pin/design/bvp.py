@@ -20,11 +20,11 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
 from .._validate import as_array, as_count, as_scalar, as_vector, positive
-from ..errors import ArgumentError, DesignError
+from ..errors import ArgumentError, DesignError, ParameterError
 from .maneuver import Maneuver
 from ..kernels import Kernels
 from ..model import CartPendulum, check_robot
-from .series import CartSeries
+from .series import BASES, CartSeries
 
 __all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh"]
 
@@ -111,6 +111,7 @@ class BVPProblem:
     """
 
     def __init__(self, robot: CartPendulum, series: CartSeries, ya: np.ndarray, yb: np.ndarray) -> None:
+        check_robot(robot)
         self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
         self.n = robot.n_links
         self.kernels = robot.kernels()  # this problem's own workspace
@@ -278,6 +279,7 @@ def continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: 
     initial guess: the mesh is rebuilt by ``solve_bvp`` at every step, as with
     a :class:`Maneuver` initial guess).  Raises :class:`DesignError` when it does not converge.
     """
+    check_robot(robot)
     t0, y0 = _rescaled(np.asarray(initial[0], float), np.asarray(initial[1], float), duration)
     series = CartSeries(basis, duration, len(initial[2]))
     prob = BVPProblem(robot, series, ya, yb)
@@ -349,6 +351,15 @@ def design(
 
     Raises
     ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, an unknown ``basis``, ``options`` not a
+        :class:`BVPOptions`, or ``initial`` not a Maneuver / ``(t, y, p)`` for this
+        number of links and parameters.
+    ParameterError
+        ``duration`` not > 0, ``n_params`` other than ``2 n_links``.
+    ShapeError, NonFiniteError
+        A boundary condition, ``cart``, ``guess`` or ``initial`` array of the wrong
+        shape or with NaN/inf.
     DesignError
         If the BVP does not converge (``.result`` holds the unconverged manoeuvre).
     """
@@ -358,22 +369,24 @@ def design(
         raise ArgumentError(f"options must be a BVPOptions, got {type(opts).__name__}")
     nodes, tol, max_nodes, polish = opts.nodes, opts.tol, opts.max_nodes, opts.polish
     n = robot.n_links
-    T = as_scalar("duration", duration)
-    if not T > 0:
-        raise DesignError(f"duration must be > 0, got {T}")
+    T = positive("duration", duration)
+    if basis not in BASES:
+        raise ArgumentError(f"basis must be one of {BASES}, got {basis!r}")
     ya = np.concatenate([as_vector("eta0", eta0, n), as_vector("eta_dot0", eta_dot0, n)])
     yb = np.concatenate([as_vector("eta_T", eta_T, n), as_vector("eta_dot_T", eta_dot_T, n)])
     cart = as_vector("cart", cart, 4)
-    k = 2 * n if n_params is None else int(n_params)
+    k = 2 * n if n_params is None else as_count("n_params", n_params, 1)
     if k != 2 * n:
-        raise DesignError(f"n_params must equal 2 * n_links = {2 * n} (boundary conditions minus states), got {k}")
+        raise ParameterError(f"n_params must equal 2 * n_links = {2 * n} (boundary conditions minus states), got {k}")
     if isinstance(initial, Maneuver):
         if initial.robot.n_links != n or initial.p.size != k:
-            raise DesignError("initial manoeuvre has another number of links or parameters")
+            raise ArgumentError("initial manoeuvre has another number of links or parameters")
         t_init = np.linspace(0.0, T, max(int(nodes), 3))
         X = initial.states(t_init * initial.duration / T)
         scale = initial.duration / T
         initial = (t_init, np.vstack([X[:, 1:n + 1].T, X[:, n + 2:].T * scale]), initial.p)
+    elif initial is not None and not (isinstance(initial, (tuple, list)) and len(initial) == 3):
+        raise ArgumentError(f"initial must be a Maneuver or a tuple (t, y, p), got {type(initial).__name__}")
     if initial is not None:
         t_init = np.asarray(initial[0], float)
         y_init = as_array("initial y", initial[1], (2 * n, t_init.size))

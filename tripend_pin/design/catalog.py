@@ -16,11 +16,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .._validate import as_scalar, as_vector
+from .._validate import as_vector, positive
 from .bvp import continuation_step, design
-from ..errors import DesignError
+from ..errors import ArgumentError, DesignError
 from .maneuver import Maneuver
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
@@ -53,7 +53,7 @@ def _rates(robot: CartPendulum, theta_dot0: Sequence[float] | None) -> np.ndarra
 def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.ndarray:
     d = -np.ones(robot.n_links) if directions is None else as_vector("directions", directions, robot.n_links)
     if not np.all(np.isin(d, (-1.0, 1.0))):
-        raise DesignError(f"directions must be +1 or -1 per link, got {d.tolist()}")
+        raise ArgumentError(f"directions must be +1 or -1 per link, got {d.tolist()}")
     return d
 
 
@@ -78,6 +78,7 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
     Maneuver
         Sine series (eq. 2.8) with cart at rest at both ends; ``periodic`` is True.
     """
+    check_robot(robot)
     n = robot.n_links
     rates = _rates(robot, theta_dot0)
     k = default_turns(n) if turns is None else as_vector("turns", turns, n)
@@ -93,6 +94,7 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
     turns on the way up: the design starts at ``theta = -pi * directions``.
     """
+    check_robot(robot)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
     return design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
@@ -105,6 +107,7 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
     so that the defaults of :func:`swing_up` and :func:`swing_down` use the same hanging angles.
     """
+    check_robot(robot)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
     return design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
@@ -141,14 +144,14 @@ def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray)
     if orbit is None:
         return periodic_orbit(robot, theta_dot0=rates)
     if not isinstance(orbit, Maneuver):
-        raise DesignError(f"orbit must be a Maneuver from periodic_orbit, got {type(orbit).__name__}")
+        raise ArgumentError(f"orbit must be a Maneuver from periodic_orbit, got {type(orbit).__name__}")
     if orbit.robot.urdf_hash != robot.urdf_hash or not orbit.periodic or not orbit.success:
-        raise DesignError("orbit must be a converged periodic manoeuvre designed for this robot")
+        raise ArgumentError("orbit must be a converged periodic manoeuvre designed for this robot")
     n = robot.n_links
     x0 = orbit.state(0.0)
     if np.max(np.abs(x0[robot.nq + 1:] - rates)) > 1e-9 or np.max(np.abs(x0[1:robot.nq] - orbit.offset[1:])) > 1e-9:
-        raise DesignError(f"orbit starts at link rates {x0[robot.nq + 1:].tolist()}, expected {rates.tolist()} "
-                          f"(upright, {n} links)")
+        raise ArgumentError(f"orbit starts at link rates {x0[robot.nq + 1:].tolist()}, expected {rates.tolist()} "
+                            f"(upright, {n} links)")
     return orbit
 
 
@@ -160,9 +163,10 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     T = period, then the duration is stretched to ``duration``: a linear-mesh
     initial guess does not converge for these manoeuvres (docs/design.md).
     """
+    check_robot(robot)
     n = robot.n_links
     rates = _rates(robot, theta_dot0)
-    T = as_scalar("duration", duration)
+    T = positive("duration", duration)
     orbit = _check_orbit(robot, orbit, rates)
     turn = TWO_PI * default_turns(n)
     zero = np.zeros(n)

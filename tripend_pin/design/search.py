@@ -18,9 +18,9 @@ from typing import Sequence
 
 from tqdm.auto import tqdm
 
-from .._validate import as_scalar
-from ..errors import DesignError, TripendError
-from ..model import CartPendulum
+from .._validate import as_scalar, positive
+from ..errors import ArgumentError, DesignError, TripendError
+from ..model import CartPendulum, check_robot
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS"]
 
@@ -128,13 +128,21 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
     -------
     SearchOutcome
         ``results`` in grid order (durations x guesses x directions) and ``ranked``.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, an unknown ``kind``, or no durations or guesses.
+    ParameterError
+        A duration not > 0.
     """
+    check_robot(robot)
     if kind not in KINDS:
-        raise DesignError(f"kind must be one of {KINDS}, got {kind!r}")
-    durations = [as_scalar("durations", d) for d in durations]
+        raise ArgumentError(f"kind must be one of {KINDS}, got {kind!r}")
+    durations = [positive("durations", d) for d in durations]
     guesses = [as_scalar("guesses", g) for g in guesses]
     if not durations or not guesses:
-        raise DesignError("durations and guesses must not be empty")
+        raise ArgumentError("durations and guesses must not be empty")
     if kind == "periodic":
         dirs: list[tuple[float, ...] | None] = [None]
     elif directions is None:

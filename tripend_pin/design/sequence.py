@@ -9,8 +9,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_times
-from ..errors import DesignError
-from ..model import CartPendulum
+from ..errors import ArgumentError
+from ..model import CartPendulum, check_robot
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 
@@ -44,16 +44,19 @@ class ManeuverSequence:
 
     def __init__(self, maneuvers: Sequence[Maneuver], names: Sequence[str] | None = None) -> None:
         if not maneuvers:
-            raise DesignError("a sequence needs at least one manoeuvre")
+            raise ArgumentError("a sequence needs at least one manoeuvre")
+        for m in maneuvers:
+            if not isinstance(m, Maneuver):
+                raise ArgumentError(f"maneuvers must be Maneuver objects, got {type(m).__name__}")
         names = [m.name for m in maneuvers] if names is None else list(names)
         if len(names) != len(maneuvers):
-            raise DesignError(f"got {len(names)} names for {len(maneuvers)} manoeuvres")
+            raise ArgumentError(f"got {len(names)} names for {len(maneuvers)} manoeuvres")
         robot = maneuvers[0].robot
         phases, t = [], 0.0
         prev_end = None
         for name, m in zip(names, maneuvers):
             if m.robot.urdf_hash != robot.urdf_hash:
-                raise DesignError(f"phase {name!r} was designed for another robot")
+                raise ArgumentError(f"phase {name!r} was designed for another robot")
             if prev_end is not None:
                 start = m.state(0.0)
                 shift = np.zeros(robot.nq)
@@ -152,7 +155,8 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     designed once and repeated.  ``progress(name, seconds)``
     is called after each design.
     """
-    cycles = as_count("cycles", cycles, 0, DesignError)
+    check_robot(robot)
+    cycles = as_count("cycles", cycles, 0)
     made: dict[str, Maneuver] = {}
     # the orbit first: entry and defuse are continued from it instead of designing it twice more
     makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
