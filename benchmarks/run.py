@@ -282,6 +282,13 @@ def _aba_yardstick(robot: CartPendulum) -> float:
     return min(_block(lambda: aba(model, data, qr, vr, tr, WORLD), 2000) for _ in range(5))
 
 
+class _Constant:
+    """A controller that always commands 0.5 N: what is left of a step is the simulator's own work."""
+
+    def force(self, t: float, x: np.ndarray) -> float:
+        return 0.5
+
+
 def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: bool) -> dict[str, Any]:
     orbit = seq.phases[2].maneuver if seq.phases[2].maneuver.periodic else periodic_orbit(robot)
     lqr = tvlqr(robot, orbit)
@@ -297,6 +304,10 @@ def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: boo
                                                seq.duration),
         "CEIC balancing (default reference)": (lambda: simulate(robot, ceic, robot.upright_state(), T_ceic,
                                                                 rate=1000.0), T_ceic),
+        # the simulator's own cost: a controller that returns a constant (RK4 + sample, hold, guards, records)
+        "constant force (the simulator alone)": (lambda: simulate(robot, _Constant(), x0, periods * orbit.duration,
+                                                                  rate=1000.0, limits=False),
+                                                 periods * orbit.duration),
     }
     rtf: dict[str, Any] = {}
     recorded: dict[str, Any] = {}
@@ -325,8 +336,9 @@ def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: boo
                 method(t, xk)
             per_step.append((time.perf_counter() - t0) / len(pairs))
         med = statistics.median(per_step)
+        aba_s = _aba_yardstick(robot)
         latency[label] = {"median_us": med * 1e6, "min_us": min(per_step) * 1e6, "steps": len(pairs),
-                          "share_of_1kHz_period": med / 1e-3}
+                          "share_of_1kHz_period": med / 1e-3, "in_raw_aba_calls": med / aba_s}
     return {"real_time_factor": rtf, "latency": latency}
 
 
@@ -386,7 +398,25 @@ def _table(results: dict[str, Any]) -> str:
     lines.append("5. Controller step latency, replaying the states of the runs above in order "
                  "(1 kHz budget: 1000 us per step on one core)")
     for k, r in c["latency"].items():
-        lines.append(f"   {k:<28} {r['median_us']:8.2f} us  ({100 * r['share_of_1kHz_period']:.1f} % of a 1 kHz period)")
+        lines.append(f"   {k:<28} {r['median_us']:8.2f} us = {r['in_raw_aba_calls']:5.1f} raw pin.aba calls  "
+                     f"({100 * r['share_of_1kHz_period']:.1f} % of a 1 kHz period)")
+    lines.append("")
+    lines.append("6. Speed targets (ratios measured in this run, so the machine's drifting speed cancels)")
+    ops, rtf, lat = pc["ops"], c["real_time_factor"], c["latency"]
+    targets = [
+        ("mass_matrix / raw crba", 1 / ops["mass matrix"]["raw Pinocchio"]["time_over_tripend"], 2.5),
+        ("forward_dynamics / raw aba", 1 / ops["forward dynamics"]["raw Pinocchio"]["time_over_tripend"], 2.5),
+        ("TV-LQR closed-loop 1 ms step [raw aba calls]",
+         rtf["TV-LQR on the periodic orbit"]["step_in_raw_aba_calls"], 12.0),
+        ("CEIC closed-loop 1 ms step [raw aba calls]",
+         rtf["CEIC balancing (default reference)"]["step_in_raw_aba_calls"], 35.0),
+        ("CEIC force(t, x) alone [raw aba calls]", lat["CEIC force(t, x)"]["in_raw_aba_calls"], None),
+        ("simulator alone, constant force [raw aba calls]",
+         rtf["constant force (the simulator alone)"]["step_in_raw_aba_calls"], None),
+    ]
+    for name, value, bound in targets:
+        verdict = "" if bound is None else f"target <= {bound:g}: {'met' if value <= bound else 'not met'}"
+        lines.append(f"   {name:<50} {value:6.2f}   {verdict}")
     return "\n".join(lines)
 
 

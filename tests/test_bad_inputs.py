@@ -424,23 +424,3 @@ def test_every_error_is_a_tripend_error():
                                                    ControlError, TrajectoryFileError, ArgumentError))
     assert issubclass(ArgumentError, TypeError)
 
-
-def test_every_robot_argument_is_checked_by_name_and_type():
-    """One check (model.check_robot) behind every entry point, one error class (ArgumentError)."""
-    from tripend_pin.control.bem import BEMSolver
-    from tripend_pin.design import design
-    from tripend_pin.viz import animate
-
-    cases = [
-        (lambda: design("robot", 1.0, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3), ArgumentError, "robot"),
-        (lambda: animate("robot", [0.0], np.zeros((1, 8))), ArgumentError, "robot"),
-        (lambda: robustness.run(robot="robot"), ArgumentError, "robot"),
-        (lambda: BEMSolver("robot"), ArgumentError, "robot"),
-        (lambda: BalancingLQR("robot"), ArgumentError, "robot"),
-        (lambda: tvlqr("robot", object()), ArgumentError, "robot"),
-        (lambda: CEIC("robot"), ArgumentError, "robot"),
-        (lambda: simulate("robot", object(), np.zeros(8), 1.0), ArgumentError, "plant"),
-    ]
-    for call, error, name in cases:
-        with pytest.raises(error, match=f"^{name} must be a CartPendulum, got str$"):
-            call()

@@ -120,9 +120,10 @@ def test_design_choices_and_durations_come_from_the_registry(capsys):
     from tripend_pin.cli import build_parser
     from tripend_pin.design import MANEUVERS, periodic_orbit, swing_up
 
-    design = build_parser()._subparsers._group_actions[0].choices["design"]
-    (action,) = [a for a in design._actions if a.dest == "maneuver"]
-    assert list(action.choices) == [*MANEUVERS, "sequence", "custom"]
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["design", "--help"])
+    usage = " ".join(capsys.readouterr().out.split())
+    assert "{" + ",".join([*MANEUVERS, "sequence", "custom"]) + "}" in usage
     assert MANEUVERS["periodic"].duration == periodic_orbit.__defaults__[0] == 1.096
     assert MANEUVERS["swing_up"].duration == swing_up.__defaults__[0] == 2.1
 

@@ -67,7 +67,7 @@ def test_series_boundary_conditions_and_jacobian(basis, rng):
     assert np.allclose(s.acceleration_jacobian(t), G_fd, atol=1e-6)
     v_fd = (s.evaluate(t + h, p, 0) - s.evaluate(t - h, p, 0)) / (2 * h)
     assert np.allclose(s.evaluate(t, p, 1), v_fd, atol=1e-6)
-    with pytest.raises(DesignError, match="cosine basis"):
+    with pytest.raises(ArgumentError, match="cosine basis"):
         CartSeries("cosine", 1.0, 6, 0.0, 0.5, 0.0, 0.0)
 
 

@@ -113,11 +113,6 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.info.describe": ("robot", lambda bad, c: info.describe(bad)),
     "tripend_pin.info.equilibria": ("robot", lambda bad, c: info.equilibria(bad)),
     "tripend_pin.demo.run_demo": ("robot", lambda bad, c: run_demo(bad, c.out / "demo", say=_quiet)),
-}
-
-#: entry points that do not check their robot yet (modules outside this change): strict xfail, so that
-#: the check, once added, turns them into failures that ask for their move to ROBOT_ENTRY_POINTS
-UNCHECKED = {
     "tripend_pin.design.maneuver.Maneuver": ("robot", lambda bad, c: _maneuver_of(bad, c)),
     "tripend_pin.trajio.load": ("robot", lambda bad, c: trajio.load(c.saved, robot=bad)),
     "tripend_pin.trajio.SimulationRecord": (
@@ -163,11 +158,7 @@ def _robot_case(entry):
 
 
 WRONG_KIND = {**{f"{key} (robot)": _robot_case(v) for key, v in ROBOT_ENTRY_POINTS.items()}, **OBJECT_ENTRY_POINTS}
-_XFAIL = pytest.mark.xfail(raises=AttributeError, strict=True,
-                           reason="the module does not call model.check_robot yet (outside issue 12 part 2's files)")
-WRONG_KIND_PARAMS = [pytest.param(k, id=k) for k in sorted(WRONG_KIND)] + \
-                    [pytest.param(f"{k} (robot)", id=f"{k} (robot)", marks=_XFAIL) for k in sorted(UNCHECKED)]
-WRONG_KIND.update({f"{key} (robot)": _robot_case(v) for key, v in UNCHECKED.items()})
+WRONG_KIND_PARAMS = [pytest.param(k, id=k) for k in sorted(WRONG_KIND)]
 
 
 @pytest.mark.parametrize("case", WRONG_KIND_PARAMS)
@@ -196,7 +187,7 @@ def _public_callables():
 
 def test_every_robot_entry_point_is_listed():
     """Every public function, class and method with a ``robot`` / ``plant`` parameter is in the table above."""
-    listed = set(ROBOT_ENTRY_POINTS) | set(UNCHECKED)
+    listed = set(ROBOT_ENTRY_POINTS)
     methods_on_a_robot_of_their_own = {  # methods that take a robot besides the one they were built for
         "tripend_pin.robustness.StudySettings.resolved",  # the study's own robot, after run() checked it
     }

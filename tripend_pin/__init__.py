@@ -10,6 +10,7 @@ from .errors import (
     ArgumentError,
     ControlError,
     DesignError,
+    MissingDependencyError,
     NonFiniteError,
     ParameterError,
     ShapeError,
@@ -38,5 +39,6 @@ __all__ = [
     "SimulationError",
     "TrajectoryFileError",
     "ArgumentError",
+    "MissingDependencyError",
     "__version__",
 ]

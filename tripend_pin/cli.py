@@ -57,6 +57,18 @@ def _impulse(text: str) -> tuple[float, list[float]]:
 
 # ---------------------------------------------------------------- info
 def cmd_info(args: argparse.Namespace) -> int:
+    """``tripend info``: print :func:`tripend_pin.info.describe` of the robot.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+    """
     from .info import describe
 
     print(describe(_robot(args)))
@@ -81,6 +93,18 @@ def _design(robot, name: str, args: argparse.Namespace):
 
 
 def cmd_design(args: argparse.Namespace) -> int:
+    """``tripend design``: design a manoeuvre (or the full sequence) and save it with :func:`tripend_pin.trajio.save`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+    """
     from . import trajio
     from .design import Maneuver
 
@@ -113,6 +137,18 @@ def _plant(robot, args: argparse.Namespace):
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """``tripend simulate``: simulate a saved design under its TV-LQR, or the CEIC, on a (possibly mismatched) plant.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0 when the run succeeded, 1 when it stopped early.
+    """
     from . import trajio
     from .simulate import simulate
 
@@ -179,6 +215,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- replay / plot
 def cmd_replay(args: argparse.Namespace) -> int:
+    """``tripend replay``: replay a trajectory file in meshcat (live server, or an HTML file with ``--html``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+    """
     from . import trajio, viz
 
     obj = trajio.load(args.file)
@@ -197,7 +245,25 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def plot_file(obj: Trajectory, out: Path, name: str) -> list[Path]:
-    """Write the figures of a loaded trajectory file into ``out``; returns the paths."""
+    """Write the figures of a loaded trajectory file into ``out``; returns the paths.
+
+    Parameters
+    ----------
+    obj : Trajectory
+        A loaded :class:`~tripend_pin.design.Maneuver`,
+        :class:`~tripend_pin.design.ManeuverSequence` or
+        :class:`~tripend_pin.trajio.SimulationRecord`.
+    out : Path
+        Output folder.
+    name : str
+        File name prefix (``<name>_links.png``, ``<name>_cart.png`` and, for a
+        sequence, ``<name>_overview.png``).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     from .design.sequence import ManeuverSequence
     from .figures import trajectory as ft
     from .trajio import SimulationRecord
@@ -213,6 +279,18 @@ def plot_file(obj: Trajectory, out: Path, name: str) -> list[Path]:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    """``tripend plot``: write the figures of a trajectory file (:func:`plot_file`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+    """
     from . import trajio
 
     obj = trajio.load(args.file)
@@ -223,6 +301,18 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- robustness
 def cmd_robustness(args: argparse.Namespace) -> int:
+    """``tripend robustness``: run a Monte-Carlo study (:func:`tripend_pin.robustness.run`) and print its table.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+    """
     from . import robustness
 
     settings = robustness.StudySettings(controller=args.controller, sigmas=tuple(args.sigma), plants=args.plants,
@@ -239,6 +329,18 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- demo
 def cmd_demo(args: argparse.Namespace) -> int:
+    """``tripend demo``: run :func:`tripend_pin.demo.run_demo`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: that of :func:`~tripend_pin.demo.run_demo`.
+    """
     from .demo import run_demo
 
     return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html, figures=not args.no_figures,
@@ -346,7 +448,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``tripend`` console script; returns the exit code."""
+    """Entry point of the ``tripend`` console script; returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Command-line arguments without the program name; ``None`` reads ``sys.argv``.
+
+    Returns
+    -------
+    int
+        0 on success (and for ``--help``), 2 for a usage error or a package error
+        (:class:`~tripend_pin.errors.TripendError`, ``OSError``, ``ValueError``:
+        printed as one ``tripend: error:`` line on stderr), 130 when interrupted.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

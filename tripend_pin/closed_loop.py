@@ -37,6 +37,14 @@ class SwitchedController:
         Increasing switching times [s]; before the first / after the last the
         first / last controller acts.
     names : sequence of str
+        One label per controller (e.g. the phase names).
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        ``boundaries`` of the wrong length or not finite.
+    ArgumentError
+        ``boundaries`` not increasing, or not one name per controller.
     """
 
     def __init__(self, controllers: Sequence[Any], boundaries: Sequence[float], names: Sequence[str]) -> None:
@@ -50,23 +58,64 @@ class SwitchedController:
         self._inner = [float(b) for b in self.boundaries[1:-1]]  # plain floats: bisect is ~20x cheaper than numpy
 
     def index(self, t: float) -> int:
-        """Index of the controller acting at time ``t``."""
+        """Index of the controller acting at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        int
+            ``i`` with ``boundaries[i] <= t < boundaries[i + 1]``, clipped to
+            ``[0, len(controllers) - 1]``.
+        """
         return bisect.bisect_right(self._inner, t)
 
     def force(self, t: float, x: Any) -> float:
-        """Cart force of the active controller [N]."""
+        """Cart force of the active controller [N].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : array_like, shape (nx,)
+            Measured state.
+        """
         return self.controllers[self.index(t)].force(t, x)
 
     def acceleration(self, t: float, x: Any) -> float:
-        """Cart acceleration of the active controller [m/s^2]."""
+        """Cart acceleration of the active controller [m/s^2].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : array_like, shape (nx,)
+            Measured state.
+        """
         return self.controllers[self.index(t)].acceleration(t, x)
 
     def reference_state(self, t: float) -> np.ndarray:
-        """Reference state of the active controller, shape (nx,)."""
+        """Reference state of the active controller, shape (nx,).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        """
         return self.controllers[self.index(t)].reference_state(t)
 
     def reference_states(self, ts: Any) -> np.ndarray:
-        """Reference states, shape (len(ts), nx)."""
+        """Reference states, shape (len(ts), nx).
+
+        Parameters
+        ----------
+        ts : array_like, shape (N,)
+            Times [s] (a scalar gives N = 1); each is served by the controller
+            active at that time.
+        """
         ts = np.atleast_1d(np.asarray(ts, float))
         idx = np.clip(np.searchsorted(self.boundaries, ts, side="right") - 1, 0, len(self.controllers) - 1)
         out = np.empty((ts.size, self.controllers[0].robot.nx))
@@ -88,6 +137,24 @@ def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R:
     Transition phases use the finite-horizon Riccati solution with the algebraic
     Riccati solution at their end point as terminal condition; runs of
     consecutive cycles of one periodic orbit share its periodic Riccati solution.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Controller model.
+    sequence : ManeuverSequence
+        The reference; one controller per phase (or per run of cycles).
+    Q : array_like, shape (nx, nx) or (nx,), optional
+        State weight, as in :func:`tripend_pin.control.tvlqr.tvlqr` (default
+        :func:`~tripend_pin.control.tvlqr.default_weights`).
+    R : float or array_like, shape (1, 1), optional
+        Input weight, as in :func:`tripend_pin.control.tvlqr.tvlqr`.
+
+    Returns
+    -------
+    SwitchedController
+        Switching at the phase starts, ending at ``sequence.duration``; a run of
+        cycles is named ``"first..last"``.
 
     Raises
     ------
@@ -122,7 +189,29 @@ def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R:
 
 @dataclass(frozen=True)
 class PhaseSummary:
-    """Figures of one phase of a closed-loop run (angles in rad, wrapped errors)."""
+    """Figures of one phase of a closed-loop run (angles in rad, wrapped errors).
+
+    The errors are the largest absolute component of the wrapped state error
+    ``x - x*`` (cart, angles and rates together, SI units) with respect to the
+    sequence's reference.
+
+    Attributes
+    ----------
+    name : str
+        Phase name.
+    start : float
+        Start time of the phase [s].
+    duration : float
+        Duration of the phase's manoeuvre [s].
+    peak_acceleration : float
+        Largest ``|u|`` over the phase's samples [m/s^2].
+    peak_force : float
+        Largest cart force ``|F|`` over the phase's samples [N].
+    max_tracking_error : float
+        Largest tracking error over the phase's samples.
+    final_state_error : float
+        Tracking error at the phase's last sample.
+    """
 
     name: str
     start: float
@@ -133,12 +222,32 @@ class PhaseSummary:
     final_state_error: float
 
     def as_dict(self) -> dict[str, Any]:
+        """The fields as a plain dictionary.
+
+        Returns
+        -------
+        dict
+            Field name to value.
+        """
         return dict(self.__dict__)
 
 
 @dataclass
 class SequenceRun:
-    """A simulated sequence: the simulation, the controller and per-phase summaries."""
+    """A simulated sequence: the simulation, the controller and per-phase summaries.
+
+    Attributes
+    ----------
+    sequence : ManeuverSequence
+        The reference.
+    controller : SwitchedController
+        The controller that was simulated.
+    result : SimulationResult
+        The simulation.
+    phases : list of PhaseSummary
+        One per phase the run reached (fewer than the sequence's phases when
+        the run stopped early).
+    """
 
     sequence: ManeuverSequence
     controller: SwitchedController
@@ -147,7 +256,11 @@ class SequenceRun:
 
     @property
     def final_error(self) -> float:
-        """Largest wrapped state error at the end with respect to the sequence's final reference state."""
+        """Largest wrapped state error at the end with respect to the sequence's final reference state.
+
+        The ``final_state_error`` of the last summarised phase: for a run stopped
+        early, the error at its last sample.
+        """
         return self.phases[-1].final_state_error
 
     def summary_table(self) -> str:
@@ -189,8 +302,27 @@ def run_sequence(plant: CartPendulum, sequence: ManeuverSequence, controller: Sw
     sequence : ManeuverSequence
     controller : SwitchedController, optional
         Default ``stabilize(sequence.robot, sequence)``.
-    rate, input, limits, process_noise, measurement_noise, seed, impulses
-        As in :func:`tripend_pin.simulate.simulate`.
+    rate : float or None, optional
+        Control rate [Hz]; None: continuous feedback.
+    input : {"force", "acceleration"}, optional
+        Input path of the plant.
+    limits : bool, optional
+        Saturate the command and stop at the track end.
+    process_noise : float or array_like, shape (nq,), optional
+        Std of the generalised-force noise [N, N m].
+    measurement_noise : float or array_like, shape (nx,), optional
+        Std of the state measurement noise.
+    seed : int or None, optional
+        Seed of both noises.
+    impulses : sequence of (float, array_like (nq,)), optional
+        Impulse disturbances (time [s], generalised impulse).
+
+    All simulation settings are as in :func:`tripend_pin.simulate.simulate`; the
+    run starts at ``sequence.state(0.0)`` and lasts ``sequence.duration``.
+
+    Returns
+    -------
+    SequenceRun
 
     Raises
     ------

@@ -35,6 +35,7 @@ class                      raised for                                   builtin 
                            files
 ``ArgumentError``          an option outside its allowed values, or an  ``ValueError``,
                            argument of the wrong kind of object         ``TypeError``
+``MissingDependencyError`` an optional package (IPython) not installed  ``ImportError``
 =========================  ===========================================  ==================
 """
 
@@ -51,6 +52,7 @@ __all__ = [
     "SimulationError",
     "TrajectoryFileError",
     "ArgumentError",
+    "MissingDependencyError",
 ]
 
 
@@ -83,6 +85,13 @@ class DesignError(TripendError, RuntimeError):
 
     Bad design arguments are the caller's mistake: :class:`ParameterError`,
     :class:`ArgumentError`, :class:`ShapeError` or :class:`NonFiniteError`.
+
+    Parameters
+    ----------
+    message : str
+        The error message.
+    result : object or None, optional
+        Stored as the ``result`` attribute.
 
     Attributes
     ----------
@@ -121,3 +130,7 @@ class ArgumentError(TripendError, ValueError, TypeError):
     Derives from both ``ValueError`` and ``TypeError`` so that code catching the
     builtin exception a plain Python function would raise keeps working.
     """
+
+
+class MissingDependencyError(TripendError, ImportError):
+    """An optional package needed by the function called is not installed (e.g. IPython for inline display)."""

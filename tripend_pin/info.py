@@ -14,12 +14,25 @@ __all__ = ["equilibria", "describe"]
 def equilibria(robot: CartPendulum) -> list[dict]:
     """All 2**n equilibria (each link up or down) with their open-loop stability.
 
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model.
+
     Returns
     -------
     list of dict
         ``{"name", "x", "eigenvalues", "max_real"}`` per equilibrium, with the
         eigenvalues of ``A`` of the cart-acceleration model (:meth:`CartPendulum.linearize`)
         at zero input.  The cart double integrator contributes two zero eigenvalues.
+        ``name`` spells the links ``U`` (up, theta = 0) or ``D`` (down, theta = -pi);
+        ``x`` is the state (cart at 0, at rest); eigenvalues are sorted by
+        decreasing real part.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a :class:`CartPendulum`.
     """
     check_robot(robot)
     out = []
@@ -35,7 +48,24 @@ def equilibria(robot: CartPendulum) -> list[dict]:
 
 
 def describe(robot: CartPendulum) -> str:
-    """Multi-line text summary of ``robot`` (used by ``tripend info``)."""
+    """Multi-line text summary of ``robot`` (used by ``tripend info``).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model.
+
+    Returns
+    -------
+    str
+        Source and URDF hash, the link and cart parameters, the limits, and the
+        equilibria of :func:`equilibria` with their number of unstable eigenvalues.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a :class:`CartPendulum`.
+    """
     check_robot(robot)
     p = robot.parameters
     lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "", "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]

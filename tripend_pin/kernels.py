@@ -164,6 +164,35 @@ class Kernels:
         This workspace's own Pinocchio data.
     maps : CoordinateMaps
     nq, nx, n_links : int
+
+    Arguments shared by the kernels below (unchecked, see the module's contract;
+    only the ``checked_*`` maps accept any array_like and validate it):
+
+    q : ndarray, shape (nq,)
+        Absolute positions ``[x_c, theta_1, ..., theta_n]`` [m, rad].
+    v : ndarray, shape (nq,)
+        Absolute velocities [m/s, rad/s].
+    x : ndarray, shape (nx,)
+        Absolute state ``[q; v]``.
+    X : ndarray, shape (m, nx)
+        m absolute states, one per row.
+    eta, eta_dot : ndarray, shape (n_links,)
+        Absolute link angles [rad] and their rates [rad/s] (the cart does not enter).
+    qr, vr : ndarray, shape (nq,)
+        Relative (URDF, Pinocchio) positions and velocities.
+    tr : ndarray, shape (nq,)
+        Generalised forces in relative coordinates (at least the damping
+        ``negd * vr``); what else they hold is given by each kernel.
+    u : float
+        Cart acceleration [m/s^2].
+    U : ndarray, shape (m,)
+        Cart accelerations [m/s^2], one per row of ``X``.
+    tau : float
+        Cart force [N].
+    ext : ndarray, shape (nq,) or None
+        Additional generalised forces in relative coordinates (disturbances), or None.
+    p : ndarray, shape (nq,)
+        Generalised impulse in absolute coordinates [N s for the cart, N m s for the links].
     """
 
     def __init__(self, model: pin.Model, maps: CoordinateMaps) -> None:
@@ -195,7 +224,25 @@ class Kernels:
 
     # ------------------------------------------------------------------ checked maps (validate while mapping)
     def checked_q(self, q: Any) -> np.ndarray:
-        """Validated ``q_rel`` of positions ``q`` (nq,); view.  Raises ShapeError / NonFiniteError naming ``q``."""
+        """Validated ``q_rel`` of positions ``q`` (nq,); view.  Raises ShapeError / NonFiniteError naming ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,)
+            Absolute positions.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            Relative positions (a view into the workspace).
+
+        Raises
+        ------
+        ShapeError
+            ``q`` is not numeric of shape (nq,).
+        NonFiniteError
+            ``q`` contains NaN or inf.
+        """
         y = self._yq
         try:  # mapped_vector's fast path, inlined: this is the whole validation cost of mass_matrix
             self.maps.Mq.dot(q, y)
@@ -209,19 +256,68 @@ class Kernels:
         return self._q_view
 
     def checked_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)``; views."""
+        """Validated ``(q_rel, v_rel, negd * v_rel)``; views.
+
+        Parameters
+        ----------
+        q, v : array_like, shape (nq,)
+            Absolute positions and velocities.
+
+        Returns
+        -------
+        qr, vr, tr : ndarray, shape (nq,)
+            Relative positions, velocities and damping forces (views into the workspace).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`checked_q`, naming ``q`` or ``v``.
+        """
         m = self.maps
         mapped_vector("q", q, self.nq, m.Mq, self._yq, m.Mq_off)
         mapped_vector("v", v, self.nq, m.Mv, self._yv, None)
         return (self._q_view,) + self._v_views
 
     def checked_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)`` of a state ``x`` (nx,); views."""
+        """Validated ``(q_rel, v_rel, negd * v_rel)`` of a state ``x`` (nx,); views.
+
+        Parameters
+        ----------
+        x : array_like, shape (nx,)
+            Absolute state ``[q; v]``.
+
+        Returns
+        -------
+        qr, vr, tr : ndarray, shape (nq,)
+            Relative positions, velocities and damping forces (views into the workspace).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`checked_q`, naming ``x``.
+        """
         mapped_vector("x", x, self.nx, self.maps.Mx, self._yx, self.maps.Mx_off)
         return self._x_views
 
     def checked_eta(self, eta: Any, eta_dot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)`` of link angles and rates (n,) with the cart at 0; views."""
+        """Validated ``(q_rel, v_rel, negd * v_rel)`` of link angles and rates (n,) with the cart at 0; views.
+
+        Parameters
+        ----------
+        eta, eta_dot : array_like, shape (n_links,)
+            Absolute link angles [rad] and rates [rad/s]; the cart position and
+            velocity are taken as zero.
+
+        Returns
+        -------
+        qr, vr, tr : ndarray, shape (nq,)
+            Relative positions, velocities and damping forces (views into the workspace).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`checked_q`, naming ``eta`` or ``eta_dot``.
+        """
         m, n = self.maps, self.n_links
         mapped_vector("eta", eta, n, m.Meq, self._ye, m.Meq_off)
         mapped_vector("eta_dot", eta_dot, n, m.Mev, self._yev, None)
@@ -229,17 +325,50 @@ class Kernels:
 
     # ------------------------------------------------------------------ coordinate maps
     def q_rel(self, q: np.ndarray) -> np.ndarray:
-        """Relative positions of absolute positions ``q`` (nq,)."""
+        """Relative positions of absolute positions ``q`` (nq,).
+
+        Parameters
+        ----------
+        q : ndarray, shape (nq,)
+            Absolute positions.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            ``T^-1 (q - phi)``.
+        """
         m = self.maps
         return m.Tinv.dot(q) if m.phi_zero else m.Tinv.dot(q - m.phi)
 
     def state_rel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,)."""
+        """Absolute state (nx,) -> ``(q_rel, v_rel)``, each (nq,).
+
+        Parameters
+        ----------
+        x : ndarray, shape (nx,)
+            Absolute state ``[q; v]``.
+
+        Returns
+        -------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        """
         nq = self.nq
         return self.q_rel(x[:nq]), self.maps.Tinv.dot(x[nq:])
 
     def state_abs(self, qr: np.ndarray, vr: np.ndarray) -> np.ndarray:
-        """``(q_rel, v_rel)`` -> absolute state, shape (nx,)."""
+        """``(q_rel, v_rel)`` -> absolute state, shape (nx,).
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            Absolute state ``[phi + T qr; T vr]``.
+        """
         m, nq = self.maps, self.nq
         x = np.empty(self.nx)
         m.T.dot(qr, x[:nq])
@@ -251,7 +380,22 @@ class Kernels:
     # ------------------------------------------------------------------ dynamics in relative coordinates
     def acceleration_force(self, qr: np.ndarray, vr: np.ndarray, tau: float,
                            ext: np.ndarray | None = None) -> np.ndarray:
-        """Relative accelerations (nq,) for the cart force ``tau``, damping and ``ext`` (relative forces or None)."""
+        """Relative accelerations (nq,) for the cart force ``tau``, damping and ``ext`` (relative forces or None).
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        tau : float
+            Cart force [N].
+        ext : ndarray, shape (nq,), optional
+            Additional generalised forces in relative coordinates.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            Relative accelerations (Pinocchio's ABA).
+        """
         tr = vr * self.maps.negd
         tr[0] += tau
         if ext is not None:
@@ -267,6 +411,24 @@ class Kernels:
         accelerations are affine in the cart force, ``a(f) = a(0) + f M^-1 e_0``, so
         ``f = (u - a_0(0)) / (M^-1)_00``: one ABA pass and the first row of ``M^-1``
         (symmetric) from that pass, no linear solve.  ``M^-1 e_0`` is a view into ``data``.
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        tr : ndarray, shape (nq,)
+            Relative generalised forces other than the cart force (damping, disturbances).
+        u : float
+            Cart acceleration [m/s^2].
+
+        Returns
+        -------
+        a : ndarray, shape (nq,)
+            Relative accelerations at zero cart force.
+        m0 : ndarray, shape (nq,)
+            ``M_rel^-1 e_0`` (a view into ``data``).
+        f : float
+            Cart force [N] that gives the cart acceleration ``u``.
         """
         a = pin.aba(self.model, self.data, qr, vr, tr, _WORLD)
         m0 = pin.computeMinverse(self.model, self.data)[0]
@@ -274,7 +436,24 @@ class Kernels:
 
     def acceleration_cart(self, qr: np.ndarray, vr: np.ndarray, u: float,
                           ext: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-        """Relative accelerations (nq,) for the cart acceleration ``u``, and the cart force that produces it."""
+        """Relative accelerations (nq,) for the cart acceleration ``u``, and the cart force that produces it.
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        u : float
+            Cart acceleration [m/s^2].
+        ext : ndarray, shape (nq,), optional
+            Additional generalised forces in relative coordinates.
+
+        Returns
+        -------
+        a : ndarray, shape (nq,)
+            Relative accelerations (``a[0] = u`` exactly).
+        tau : float
+            Cart force [N] that produces ``u``.
+        """
         tr = vr * self.maps.negd
         if ext is not None:
             tr += ext
@@ -284,19 +463,58 @@ class Kernels:
         return a, tau
 
     def velocity_jump(self, qr: np.ndarray, vr: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Relative velocity after the generalised impulse ``p`` (absolute coordinates): ``vr + M_rel^-1 T^T p``."""
+        """Relative velocity after the generalised impulse ``p`` (absolute coordinates): ``vr + M_rel^-1 T^T p``.
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities before the impulse.
+        p : ndarray, shape (nq,)
+            Generalised impulse in absolute coordinates.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            Relative velocities after the impulse.
+        """
         return vr + np.linalg.solve(pin.crba(self.model, self.data, qr), self.maps.TT.dot(p))
 
     # ------------------------------------------------------------------ absolute coordinates
     def cart_force(self, x: np.ndarray, u: float) -> float:
-        """Cart force giving cart acceleration ``u`` in state ``x`` (nx,)."""
+        """Cart force giving cart acceleration ``u`` in state ``x`` (nx,).
+
+        Parameters
+        ----------
+        x : ndarray, shape (nx,)
+            Absolute state.
+        u : float
+            Cart acceleration [m/s^2].
+
+        Returns
+        -------
+        float
+            Cart force [N].
+        """
         m = self.maps
         m.Mx.dot(x if m.x_off is None else x - m.x_off, self._yx)
         qr, vr, tr = self._x_views
         return self.affine_in_force(qr, vr, tr, u)[2]
 
     def cart_forces(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """:meth:`cart_force` at m states ``X`` (m, nx) and accelerations ``U`` (m,), shape (m,)."""
+        """:meth:`cart_force` at m states ``X`` (m, nx) and accelerations ``U`` (m,), shape (m,).
+
+        Parameters
+        ----------
+        X : ndarray, shape (m, nx)
+            Absolute states.
+        U : ndarray, shape (m,)
+            Cart accelerations [m/s^2].
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            Cart forces [N].
+        """
         m, nq = self.maps, self.nq
         Qr = (X[:, :nq] if m.phi_zero else X[:, :nq] - m.phi).dot(m.TinvT)
         Vr = X[:, nq:].dot(m.TinvT)
@@ -304,7 +522,20 @@ class Kernels:
         return np.array([self.affine_in_force(q, v, v * negd, u)[2] for q, v, u in zip(Qr, Vr, U.tolist())])
 
     def link_acceleration(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
-        """Absolute link accelerations (n,) for link angles and rates ``eta, eta_dot`` (n,) and cart acceleration ``u``."""
+        """Absolute link accelerations (n,) for link angles and rates ``eta, eta_dot`` (n,) and cart acceleration ``u``.
+
+        Parameters
+        ----------
+        eta, eta_dot : ndarray, shape (n_links,)
+            Absolute link angles [rad] and rates [rad/s].
+        u : float
+            Cart acceleration [m/s^2].
+
+        Returns
+        -------
+        ndarray, shape (n_links,)
+            Absolute link accelerations [rad/s^2] (eqs. 2.4-2.7).
+        """
         m = self.maps
         qr = m.Ti_links.dot(eta)
         if not m.phi_zero:
@@ -321,6 +552,22 @@ class Kernels:
         With ``w = M^-1 e_0 / (M^-1)_00`` (``w_0 = 1``), the accelerations at the force
         realising ``a_0 = u`` are ``a + (u - a_0) w``; eliminating the cart row,
         ``d a_links = (H - w H_0)[1:]`` for the ABA derivatives ``H``.
+
+        Parameters
+        ----------
+        eta, eta_dot : ndarray, shape (n_links,)
+            Absolute link angles [rad] and rates [rad/s].
+        u : float
+            Cart acceleration [m/s^2].
+
+        Returns
+        -------
+        J : ndarray, shape (n_links, 2 n_links)
+            Jacobian of the link accelerations with respect to ``[eta, eta_dot]``.
+        eta_dd : ndarray, shape (n_links,)
+            Absolute link accelerations [rad/s^2].
+        d_du : ndarray, shape (n_links,)
+            Derivative of ``eta_dd`` with respect to ``u``.
         """
         m = self.maps
         qr = m.Ti_links.dot(eta)
@@ -393,7 +640,20 @@ class Kernels:
 
     def linearize_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Jacobians of the cart-acceleration dynamics at m points: ``X`` (m, nx), ``U`` (m,) ->
-        ``A`` (m, nx, nx), ``B`` (m, nx, 1)."""
+        ``A`` (m, nx, nx), ``B`` (m, nx, 1).
+
+        Parameters
+        ----------
+        X : ndarray, shape (m, nx)
+            Absolute states.
+        U : ndarray, shape (m,)
+            Cart accelerations [m/s^2].
+
+        Returns
+        -------
+        A : ndarray, shape (m, nx, nx)
+        B : ndarray, shape (m, nx, 1)
+        """
         nq, nx = self.nq, self.nx
         m = X.shape[0]
         _, dq, dv, du = self.link_accelerations(X[:, :nq], X[:, nq:], U, True)
@@ -414,6 +674,20 @@ class Kernels:
         ``tr = negd * vr`` (overwritten).  With ``w = M^-1 e_0 / (M^-1)_00`` and ``G = d a_rel / d x`` at
         the force realising ``a_0 = u``, the link rows of ``A`` are ``L (G - w G_0)[1:] = P G``,
         ``P = [-L w[1:] | L]``, and ``B = [0; T w]``: ``A`` is one product of two work arrays.
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        tr : ndarray, shape (nq,)
+            ``negd * vr`` (the damping forces); overwritten.
+        u : float
+            Cart acceleration [m/s^2].
+
+        Returns
+        -------
+        A : ndarray, shape (nx, nx)
+        B : ndarray, shape (nx, 1)
         """
         m = self.maps
         _, m0, f = self.affine_in_force(qr, vr, tr, u)
@@ -429,6 +703,18 @@ class Kernels:
         """``(A (nx, nx), B (nx, 1))`` of the cart-force dynamics (absolute) at a relative state.
 
         ``tr`` are all generalised forces (damping and cart force) in relative coordinates.
+
+        Parameters
+        ----------
+        qr, vr : ndarray, shape (nq,)
+            Relative positions and velocities.
+        tr : ndarray, shape (nq,)
+            All generalised forces in relative coordinates, cart force included.
+
+        Returns
+        -------
+        A : ndarray, shape (nx, nx)
+        B : ndarray, shape (nx, 1)
         """
         m, nq = self.maps, self.nq
         H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1)

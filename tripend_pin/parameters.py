@@ -69,6 +69,8 @@ class Parameters:
         Cart acceleration limit [m/s^2] (the input of the partially linearised model).
     f_max : float
         Cart force limit [N].
+    name : str, optional
+        Label of the set (a preset's name, ``"custom"`` by default); ignored by ``==``.
 
     Raises
     ------
@@ -166,13 +168,39 @@ class Parameters:
         name : {"adjusted", "experimental"}
             ``"adjusted"`` is the identified set the report's numbers come from
             (the package default); ``"experimental"`` is the set measured on the rig.
+
+        Returns
+        -------
+        Parameters
+            The preset, named ``name``.
+
+        Raises
+        ------
+        ParameterError
+            Unknown preset name.
         """
         if name not in PRESETS:
             raise ParameterError(f"unknown parameter preset {name!r}; choose one of {sorted(PRESETS)}")
         return cls(**PRESETS[name], name=name)
 
     def replace(self, **changes: Any) -> "Parameters":
-        """Return a copy with some fields changed (validated like a new instance)."""
+        """Return a copy with some fields changed (validated like a new instance).
+
+        Parameters
+        ----------
+        **changes : object
+            New values of fields (``l, a, m, J, d, m0, d0, g, x_max, v_max, u_max,
+            f_max, name``); ``name`` becomes ``"custom"`` unless given.
+
+        Returns
+        -------
+        Parameters
+
+        Raises
+        ------
+        ParameterError
+            An unknown field name, or a new value that is non-physical.
+        """
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
             raise ParameterError(
@@ -187,6 +215,23 @@ class Parameters:
 
         Inertias scale as ``mass * length**2`` so that the links stay geometrically
         similar; ``a`` scales with ``length``.  Cart values are unchanged.
+
+        Parameters
+        ----------
+        mass : float, optional
+            Factor of the link masses (and of the inertias).
+        length : float, optional
+            Factor of ``l`` and ``a`` (inertias scale with its square).
+
+        Returns
+        -------
+        Parameters
+            The scaled set (named ``"custom"``).
+
+        Raises
+        ------
+        ParameterError
+            A factor that makes a value non-physical (e.g. ``mass <= 0``).
         """
         return self.replace(
             l=tuple(v * length for v in self.l),
@@ -201,7 +246,23 @@ class Parameters:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "Parameters":
-        """Inverse of :meth:`to_dict` (validated)."""
+        """Inverse of :meth:`to_dict` (validated).
+
+        Parameters
+        ----------
+        data : dict
+            Field names to values; the per-link fields are required, the others
+            take their defaults.
+
+        Returns
+        -------
+        Parameters
+
+        Raises
+        ------
+        ParameterError
+            ``data`` is not a dict, has unknown or missing keys, or non-physical values.
+        """
         if not isinstance(data, dict):
             raise ParameterError(f"a parameter dictionary is required, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
@@ -214,7 +275,22 @@ class Parameters:
         return cls(**data)
 
     def allclose(self, other: "Parameters", rtol: float = 1e-12, atol: float = 1e-15) -> bool:
-        """True when every physical field of ``other`` equals this one to tolerance."""
+        """True when every physical field of ``other`` equals this one to tolerance.
+
+        Compares the link and cart values, ``g`` and the limits (not ``name``) with
+        :func:`numpy.allclose`; sets with different numbers of links are not close.
+
+        Parameters
+        ----------
+        other : Parameters
+            The set to compare with.
+        rtol, atol : float, optional
+            Relative and absolute tolerances of :func:`numpy.allclose`.
+
+        Returns
+        -------
+        bool
+        """
         if self.n_links != other.n_links:
             return False
         keys = (*_LINK_FIELDS, "m0", "d0", "g", "x_max", "v_max", "u_max", "f_max")

@@ -233,6 +233,15 @@ class StudySettings:
     def replace(self, **changes: Any) -> StudySettings:
         """A copy with ``changes`` (field names) applied, checked again.
 
+        Parameters
+        ----------
+        **changes : object
+            New values of settings, by field name.
+
+        Returns
+        -------
+        StudySettings
+
         Raises
         ------
         ArgumentError
@@ -246,6 +255,11 @@ class StudySettings:
 
     def resolved(self, robot: CartPendulum) -> StudySettings:
         """These settings for ``robot``: the defaults that depend on it or on the controller filled in, and checked.
+
+        Parameters
+        ----------
+        robot : CartPendulum
+            The nominal robot (its number of links bounds ``impulse_axis``).
 
         Returns
         -------
@@ -462,11 +476,12 @@ def run(robot: CartPendulum | None = None, settings: StudySettings | None = None
         Where the simulations run (default: a process pool with ``max_workers`` workers,
         default one per core); e.g. ``dask.distributed.Client.get_executor()``.
     max_workers : int, optional
+        Workers of the default process pool (ignored with ``executor``).
     progress : bool
         tqdm progress bar.
     out : path-like, optional
         Folder for ``robustness_<controller>.json/.md/.png`` (atomic writes).
-    **changes
+    **changes : object
         Fields of :class:`StudySettings` replacing those of ``settings``
         (``run(plants=10)`` is ``run(settings=StudySettings(plants=10))``).
 
@@ -518,7 +533,34 @@ def run(robot: CartPendulum | None = None, settings: StudySettings | None = None
 
 def rerun(path: str | os.PathLike, *, executor: Executor | None = None, max_workers: int | None = None,
           progress: bool = True, out: str | os.PathLike | None = None) -> RobustnessStudy:
-    """Repeat the study saved in ``path`` with exactly its robot, seed and settings."""
+    """Repeat the study saved in ``path`` with exactly its robot, seed and settings.
+
+    Parameters
+    ----------
+    path : path-like
+        A results file written by :meth:`RobustnessStudy.save`.
+    executor : concurrent.futures.Executor, optional
+        Where the simulations run (see :func:`run`).
+    max_workers : int, optional
+        Workers of the default process pool (ignored with ``executor``).
+    progress : bool
+        tqdm progress bar.
+    out : path-like, optional
+        Folder for the new results files.
+
+    Returns
+    -------
+    RobustnessStudy
+
+    Raises
+    ------
+    TrajectoryFileError
+        ``path`` is not a readable robustness results file (:func:`load`).
+    URDFError
+        The stored URDF cannot be loaded.
+    ParameterError, ArgumentError
+        Stored settings that are no longer valid (see :func:`run`).
+    """
     saved = load(path)
     robot = CartPendulum.from_urdf_text(saved.urdf, f"{path} (stored URDF)")
     return run(robot, StudySettings(**saved.settings), executor=executor, max_workers=max_workers,

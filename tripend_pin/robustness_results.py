@@ -79,7 +79,25 @@ class PlantOutcome:
 
 @dataclasses.dataclass(frozen=True)
 class SigmaSummary:
-    """Success statistics at one sigma (``rate`` with its 95 % Wilson interval)."""
+    """Success statistics at one sigma (``rate`` with its 95 % Wilson interval).
+
+    Attributes
+    ----------
+    sigma : float
+        Relative standard deviation of the parameters.
+    plants : int
+        Plants simulated at this sigma.
+    successes : int
+        Plants that succeeded.
+    rate : float
+        ``successes / plants`` (NaN without plants).
+    ci_low, ci_high : float
+        95 % Wilson score interval of ``rate`` (:func:`wilson_interval`).
+    reasons : dict of str to int
+        Number of plants per :attr:`PlantOutcome.reason` (``"ok"`` included).
+    median_angle_error : float
+        Median ``angle_error`` of the successful plants [rad] (NaN if none succeeded).
+    """
 
     sigma: float
     plants: int
@@ -118,6 +136,7 @@ class ImpulseLimit:
 
     @property
     def limit(self) -> float:
+        """``min(positive, negative)``: the largest magnitude survived with both signs."""
         return min(self.positive, self.negative)
 
 
@@ -130,8 +149,10 @@ class RobustnessStudy:
     controller : str
     seed : int
     settings : dict
-        Every argument of :func:`run` except the robot, the executor and the output
-        folder (JSON-compatible); ``rerun`` uses them.
+        The :class:`~tripend_pin.robustness.StudySettings` of the run, resolved for
+        the robot (:meth:`~tripend_pin.robustness.StudySettings.resolved`:
+        ``impulse_axis``, ``impulse_window`` and the tolerances filled in), as
+        JSON-compatible values; :func:`~tripend_pin.robustness.rerun` uses them.
     outcomes : list of PlantOutcome
         Sigma-major, plant index minor (``len(sigmas) * plants`` entries).
     impulse_limit : ImpulseLimit or None
@@ -151,6 +172,7 @@ class RobustnessStudy:
 
     @property
     def sigmas(self) -> tuple[float, ...]:
+        """The studied relative standard deviations, from ``settings``."""
         return tuple(self.settings["sigmas"])
 
     def success_rates(self) -> np.ndarray:
@@ -207,6 +229,16 @@ class RobustnessStudy:
         All three are rendered in memory first, then each is written atomically
         (temporary file, then rename); the JSON comes last, so a results file on
         disk always belongs to a complete save.  Returns the paths by kind.
+
+        Parameters
+        ----------
+        folder : path-like
+            Output folder (created if missing).
+
+        Returns
+        -------
+        dict of str to str
+            ``{"png": ..., "md": ..., "json": ...}``; also stored in :attr:`files`.
         """
         from ._io import atomic_write_bytes
 
@@ -263,6 +295,17 @@ def _plot(study: RobustnessStudy) -> bytes:
 
 def load(path: str | os.PathLike) -> RobustnessStudy:
     """Read a results file written by :meth:`RobustnessStudy.save`.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.json`` results file.
+
+    Returns
+    -------
+    RobustnessStudy
+        With ``files = {"json": path}``; ``inf`` impulse magnitudes (stored as
+        ``null``) are restored.
 
     Raises
     ------

@@ -123,6 +123,8 @@ class SimulationResult:
     message : str
     input : str
         ``"force"`` or ``"acceleration"``.
+    n_links : int
+        Number of links of the plant (the angle components are ``x[:, 1:1 + n_links]``).
     """
 
     t: np.ndarray
@@ -168,7 +170,18 @@ class SimulationResult:
         return float(np.max(np.abs(self.error[:, 0])))
 
     def events_of(self, kind: str) -> list[SimulationEvent]:
-        """The events of one kind."""
+        """The events of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            An event kind (see :class:`SimulationEvent`).
+
+        Returns
+        -------
+        list of SimulationEvent
+            In the order they were recorded (time order); empty for a kind that did not occur.
+        """
         return [e for e in self.events if e.kind == kind]
 
 

@@ -38,16 +38,21 @@ class Trajectory(Protocol):
     """
 
     @property
-    def robot(self) -> CartPendulum: ...
+    def robot(self) -> CartPendulum:
+        """The robot the states belong to."""
 
     @property
-    def t(self) -> np.ndarray: ...
+    def t(self) -> np.ndarray:
+        """Sample times [s], shape (N,), non-decreasing."""
 
     @property
-    def x(self) -> np.ndarray: ...
+    def x(self) -> np.ndarray:
+        """States at ``t``, shape (N, nx), absolute angles."""
 
     @property
-    def u(self) -> np.ndarray: ...
+    def u(self) -> np.ndarray:
+        """Cart acceleration at ``t`` [m/s^2], shape (N,) (NaN where unknown)."""
 
     @property
-    def duration(self) -> float: ...
+    def duration(self) -> float:
+        """Time spanned [s]."""

@@ -29,7 +29,7 @@ from ._io import atomic_write_bytes, json_dumps
 from .errors import ArgumentError, TrajectoryFileError, TripendError
 from .design.maneuver import Maneuver
 from .design.sequence import ManeuverSequence
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .design.series import CartSeries
 
 __all__ = ["save", "load", "SimulationRecord", "FORMAT_VERSION", "atomic_write_bytes"]
@@ -61,6 +61,9 @@ class SimulationRecord:
     u: np.ndarray
     force: np.ndarray
     info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_robot(self.robot)
 
     @property
     def duration(self) -> float:
@@ -197,6 +200,7 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
         raise TrajectoryFileError(f"{path}: checksum mismatch: the file was edited or corrupted")
     rmeta = meta["robot"]
     if robot is not None:
+        check_robot(robot)
         if robot.urdf_hash != rmeta["urdf_hash"]:
             raise TrajectoryFileError(f"{path}: made for another robot (URDF hash {rmeta['urdf_hash'][:12]}..., "
                                       f"this robot has {robot.urdf_hash[:12]}...)")

@@ -116,7 +116,18 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
 
 
 def urdf_hash(text: str) -> str:
-    """SHA-256 of a URDF text (identifies the robot in trajectory files)."""
+    """SHA-256 of a URDF text (identifies the robot in trajectory files).
+
+    Parameters
+    ----------
+    text : str
+        URDF XML (hashed as UTF-8).
+
+    Returns
+    -------
+    str
+        The hexadecimal digest (64 characters).
+    """
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

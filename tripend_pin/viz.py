@@ -39,7 +39,7 @@ import pinocchio as pin
 
 from ._io import atomic_write_text
 from ._validate import as_array, as_count, positive
-from .errors import ArgumentError, ShapeError, TripendError, URDFError
+from .errors import ArgumentError, MissingDependencyError, ShapeError, URDFError
 from .model import CartPendulum, check_robot
 from .state import split_state
 
@@ -144,7 +144,13 @@ class RobotAnimation:
         return _html(self.commands, float(self.times[0]), self.speed)
 
     def send(self, visualizer: Any) -> None:
-        """Apply the commands to a connected ``meshcat.Visualizer``."""
+        """Apply the commands to a connected ``meshcat.Visualizer``.
+
+        Parameters
+        ----------
+        visualizer : meshcat.Visualizer
+            A client connected to a running meshcat server.
+        """
         for cmd in self.commands:
             visualizer.window.send(cmd)
 
@@ -393,6 +399,17 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
     Returns
     -------
     RobotAnimation
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a :class:`~tripend_pin.model.CartPendulum`.
+    ShapeError, NonFiniteError
+        ``t`` not (N,) non-decreasing, ``X`` not (N, nx), ``force`` not (N,), or NaN/inf in them.
+    ParameterError
+        ``fps``, ``speed`` or ``force_scale`` not > 0.
+    URDFError
+        The URDF's visuals cannot be built (e.g. a missing mesh file) or drawn.
     """
     import meshcat.geometry as mg
     from meshcat.animation import Animation, AnimationFrameVisualizer
@@ -540,14 +557,41 @@ def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence
                package_dirs: Sequence[str | Path] | None = None) -> Path:
     """Write a standalone HTML file that plays the trajectory (no server, no network).
 
-    Parameters are those of :func:`animate`; ``path`` is the output file, written
-    atomically.  The file embeds meshcat's viewer (~0.9 MB) plus about 18 KB per
-    second of a 30 fps triple-pendulum animation (28 KB with the force arrow).
+    The file embeds meshcat's viewer (~0.9 MB) plus about 18 KB per second of a
+    30 fps triple-pendulum animation (28 KB with the force arrow).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot drawn (its URDF visuals).
+    t : array_like, shape (N,)
+        Non-decreasing times [s].
+    X : array_like, shape (N, nx)
+        States (absolute angles).
+    path : str or Path
+        The output file, written atomically.
+    force : array_like, shape (N,), optional
+        Cart force [N], drawn as an arrow.
+    trace : bool
+        Draw the path of the top link's tip.
+    fps : float
+        Animation frames per second of playback.
+    speed : float
+        Playback speed factor.
+    package_dirs : sequence of path, optional
+        Extra folders to resolve ``package://`` mesh file names.
+
+    All but ``path`` are as in :func:`animate`.
 
     Returns
     -------
     Path
         The file written.
+
+    Raises
+    ------
+    ArgumentError, ShapeError, NonFiniteError, ParameterError, URDFError
+        As :func:`animate`.
     """
     anim = animate(robot, t, X, force=force, trace=trace, fps=fps, speed=speed, package_dirs=package_dirs)
     out = Path(path)
@@ -611,12 +655,26 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
         ``Replay.close()`` (or use the result as a context manager).
     open_browser : bool
         Open the live URL (or the HTML file) in the default browser.
-    fps, trace, package_dirs
-        As in :func:`animate`; ``show_force=False`` hides the force arrow.
+    fps : float
+        Animation frames per second of playback (as in :func:`animate`).
+    trace : bool
+        Draw the path of the top link's tip.
+    show_force : bool
+        Draw the cart force arrow (``False`` hides it).
+    package_dirs : sequence of path, optional
+        Extra folders to resolve ``package://`` mesh file names.
 
     Returns
     -------
     Replay
+
+    Raises
+    ------
+    ArgumentError
+        ``obj`` lacks ``.t`` or ``.x``, or there is no robot (neither ``robot``
+        nor ``obj.robot``), or the robot is not a CartPendulum.
+    ShapeError, NonFiniteError, ParameterError, URDFError
+        As :func:`animate`.
     """
     anim = _animation_of(obj, robot, speed=speed, fps=fps, trace=trace, show_force=show_force,
                          package_dirs=package_dirs)
@@ -646,10 +704,6 @@ def replay(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, h
 
 
 # ---------------------------------------------------------------------------------------- Jupyter
-class MissingDependencyError(TripendError, ImportError):
-    """An optional package needed by the function called is not installed (e.g. IPython for :func:`show`)."""
-
-
 def _ipython_display() -> Any:
     """``IPython.display``, or a :class:`MissingDependencyError` saying what to install."""
     try:
@@ -677,10 +731,21 @@ def show(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, fps
         ``.force`` or ``.u``), or an animation from :func:`animate`.
     robot : CartPendulum, optional
         Robot to draw (overrides ``obj.robot``).
-    speed, fps, trace, show_force, package_dirs
-        As in :func:`replay` (ignored for a ``RobotAnimation``).
+    speed : float
+        Playback speed factor.
+    fps : float
+        Animation frames per second of playback.
+    trace : bool
+        Draw the path of the top link's tip.
+    show_force : bool
+        Draw the cart force arrow.
     height : int
         Height of the inline view [px]; it takes the cell's full width.
+    package_dirs : sequence of path, optional
+        Extra folders to resolve ``package://`` mesh file names.
+
+    ``robot``, ``speed``, ``fps``, ``trace``, ``show_force`` and ``package_dirs``
+    are as in :func:`replay` and ignored for a ``RobotAnimation``.
 
     Returns
     -------
@@ -692,6 +757,10 @@ def show(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, fps
     ------
     MissingDependencyError
         If IPython is not installed.
+    ParameterError
+        ``height`` is not an integer >= 1.
+    ArgumentError, ShapeError, NonFiniteError, URDFError
+        As :func:`replay`.
     """
     display = _ipython_display()
     pixels = as_count("height", height, 1)

@@ -144,6 +144,16 @@ class BEMSolver:
         ``robot`` is not a CartPendulum.
     ParameterError
         ``tol`` not > 0, ``max_iter`` not an integer >= 1, or a model without gravity.
+    ControlError
+        The model's relative-angle map ``T^-1`` is not ``diag(1, L^-1)`` lower
+        bidiagonal (the Newton hot path relies on it).
+
+    Attributes
+    ----------
+    g0 : float
+        Magnitude of the model's gravity [m/s^2].
+    last_iterations : int
+        Newton iterations of the last solve (``max_iter`` when the fallback was used).
 
     Notes
     -----
@@ -205,6 +215,7 @@ class BEMSolver:
         Parameters
         ----------
         level : int
+            Cascade level ``i`` (0 .. n_links-1).
         y : ndarray, shape (nq,)
             ``(a[:i], tau, q[i+1:])``.
         q, v : ndarray, shape (nq,)
@@ -215,6 +226,7 @@ class BEMSolver:
         Returns
         -------
         F : ndarray, shape (nq,)
+            The residual.
         J : ndarray, shape (nq, nq)
             ``dF/dy``.
         Fq, Fv, M : ndarray, shape (nq, nq)
@@ -251,8 +263,15 @@ class BEMSolver:
         Parameters
         ----------
         q, v : ndarray, shape (nq,)
+            Present configuration and velocity (absolute angles); ``q[1:]`` picks
+            the turn of each angle, ``v[0]`` enters the cart damping force.
         w : float
             Virtual cart acceleration [m/s^2].
+
+        Returns
+        -------
+        BEMSolution
+            Level 0: ``q_u`` the balanced link angles [rad], ``tau`` the cart force [N].
         """
         g0 = self.g0
         th = np.arctan2(w * self._P + g0 * self._Q, w * self._Q - g0 * self._P)
@@ -262,7 +281,20 @@ class BEMSolver:
         return BEMSolution(0, th, float(tau), np.zeros(0), 0.0, 0)
 
     def first_angle(self, q: Sequence[float], w: float) -> float:
-        """Level-0 BEM angle of link 1 only, nearest to ``q[1]`` (hot path of the controller; no validation)."""
+        """Level-0 BEM angle of link 1 only, nearest to ``q[1]`` (hot path of the controller; no validation).
+
+        Parameters
+        ----------
+        q : sequence of float, shape (nq,)
+            Present configuration (absolute angles); only ``q[1]`` is used.
+        w : float
+            Virtual cart acceleration [m/s^2].
+
+        Returns
+        -------
+        float
+            Balanced angle of link 1 [rad], on the turn nearest ``q[1]``.
+        """
         P, Q = self._P[0], self._Q[0]
         th = math.atan2(w * P + self.g0 * Q, w * Q - self.g0 * P)
         return th + 2.0 * math.pi * round((q[1] - th) / (2.0 * math.pi))
@@ -385,6 +417,22 @@ class BEMSolver:
         else from the previous solution of this level, else from the level-0
         closed form; ``scipy.optimize.root`` (hybrid Powell) when Newton fails.
 
+        Parameters
+        ----------
+        level : int
+            Cascade level ``i``, ``0 .. n_links - 1``.
+        q, v : array_like, shape (nq,)
+            Present configuration and velocity (absolute angles).
+        w : float
+            Virtual acceleration of ``q_level`` ([m/s^2] for level 0, [rad/s^2] above).
+        guess : array_like, shape (nq,), optional
+            Newton start ``(a[:i], tau, q[i+1:])``; default the warm start.
+
+        Returns
+        -------
+        BEMSolution
+            The equilibrium (also stored as this level's next warm start).
+
         Raises
         ------
         ArgumentError
@@ -418,9 +466,30 @@ class BEMSolver:
                       y0: np.ndarray | None = None) -> tuple[list[float], float, int]:
         """:meth:`solve` without validation (hot path of the controller).
 
-        ``q, v`` float arrays (nq,), ``w`` a float, ``y0`` None (warm start) or an array (nq,).
-        Returns the stacked solution ``y = (a[:i], tau, q[i+1:])`` as a list, its residual
-        ``max |F|`` and the Newton iterations (``max_iter`` when the fallback was used).
+        Parameters
+        ----------
+        level : int
+            Cascade level ``i``, ``0 .. n_links - 1``.
+        q, v : ndarray, shape (nq,)
+            Present configuration and velocity (float arrays, absolute angles).
+        w : float
+            Virtual acceleration of ``q_level``.
+        y0 : ndarray, shape (nq,), optional
+            Newton start; None: the warm start of this level (else the closed form).
+
+        Returns
+        -------
+        y : list of float, length nq
+            The stacked solution ``(a[:i], tau, q[i+1:])``.
+        residual : float
+            ``max |F|`` at ``y``.
+        iterations : int
+            Newton iterations (``max_iter`` when the fallback was used).
+
+        Raises
+        ------
+        ControlError
+            No equilibrium with ``max |F| <= tol`` on the present branch (see :meth:`solve`).
         """
         if y0 is None:
             y0 = self._warm.get(level)
@@ -468,6 +537,7 @@ class BEMSolver:
         solution : BEMSolution
             A solution of level ``i`` at ``(q, v, w)``.
         q, v : array_like, shape (nq,)
+            Present configuration and velocity (absolute angles).
         w : float
             The virtual acceleration the solution was computed for.
         a_low : array_like, shape (i+1,)
@@ -480,6 +550,11 @@ class BEMSolver:
         ndarray, shape (nq,)
             ``d/dt (a[:i], tau, q[i+1:])``; the last ``nq-i-1`` entries are the
             BEM velocities of the unactuated coordinates.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``q``, ``v``, ``w``, ``a_low`` or ``w_dot``.
         """
         nq = self.robot.nq
         i = solution.level
@@ -490,7 +565,28 @@ class BEMSolver:
 
     def stacked_rate(self, i: int, y: np.ndarray, q: np.ndarray, v: np.ndarray, w: float,
                      a_low: np.ndarray, w_dot: float) -> np.ndarray:
-        """:meth:`rate` without validation, for the stacked unknowns ``y`` (nq,) of level ``i``."""
+        """:meth:`rate` without validation, for the stacked unknowns ``y`` (nq,) of level ``i``.
+
+        Parameters
+        ----------
+        i : int
+            Cascade level.
+        y : ndarray, shape (nq,)
+            Stacked solution ``(a[:i], tau, q[i+1:])``.
+        q, v : ndarray, shape (nq,)
+            Present configuration and velocity (absolute angles).
+        w : float
+            Virtual acceleration of ``q_i``.
+        a_low : ndarray, shape (i+1,)
+            Present accelerations of ``q[:i+1]``.
+        w_dot : float
+            Time derivative of ``w``.
+
+        Returns
+        -------
+        ndarray, shape (nq,)
+            ``d/dt (a[:i], tau, q[i+1:])``.
+        """
         _, J, Fq, Fv, M = self.residual(i, y, q, v, w)
         s_dot = Fq[:, :i + 1] @ v[:i + 1] + Fv[:, :i + 1] @ a_low + M[:, i] * w_dot
         return -np.linalg.solve(J, s_dot)
@@ -503,6 +599,7 @@ def bem_level0(robot: CartPendulum, q: Sequence[float] | np.ndarray, v: Sequence
     Parameters
     ----------
     robot : CartPendulum
+        The model.
     q, v : array_like, shape (nq,)
         Present state (only ``x_c'`` and, to pick the nearest turn, ``theta`` matter).
     w : float
@@ -513,6 +610,15 @@ def bem_level0(robot: CartPendulum, q: Sequence[float] | np.ndarray, v: Sequence
     BEMSolution
         ``q_u`` (shape (n_links,)) are the balanced link angles,
         ``tau`` the cart force of that equilibrium.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ShapeError, NonFiniteError
+        Bad ``q``, ``v`` or ``w``.
+    ParameterError
+        A model without gravity.
 
     Examples
     --------

@@ -111,12 +111,35 @@ class CascadeLevel:
         """``D a[index:] + H - B tau`` for the full acceleration vector ``a`` (shape (nq,)), shape (m,).
 
         Zero (to round-off) when ``a`` is what the plant does under the force ``tau``.
+
+        Parameters
+        ----------
+        a : array_like, shape (nq,)
+            Accelerations of all coordinates (cart [m/s^2], absolute link angles
+            [rad/s^2]); only ``a[index:]`` enters.
+        tau : float
+            Cart force [N].
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            The residual of the level's equations of motion.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``a`` not of shape (nq,), or ``a``/``tau`` not finite numbers.
         """
         a = as_vector("a", a, self.index + self.size)
         return self.D @ a[self.index:] + self.H - self.B * as_scalar("tau", tau)
 
     def next(self) -> "CascadeLevel":
         """The level ``index + 1`` obtained by eliminating the actuated acceleration (eq. 3.21).
+
+        Returns
+        -------
+        CascadeLevel
+            Level ``index + 1`` (Schur complement of ``D_aa``), of size ``m - 1``.
 
         Raises
         ------
@@ -135,7 +158,20 @@ class CascadeLevel:
 
 
 def cascade_arrays(M: np.ndarray, h: np.ndarray) -> tuple[CascadeLevel, ...]:
-    """All levels from a mass matrix ``M`` (nq, nq) and nonlinear vector ``h`` (nq,) (no validation)."""
+    """All levels from a mass matrix ``M`` (nq, nq) and nonlinear vector ``h`` (nq,) (no validation).
+
+    Parameters
+    ----------
+    M : ndarray, shape (nq, nq)
+        Mass matrix (absolute angles), symmetric positive definite.
+    h : ndarray, shape (nq,)
+        Nonlinear effects ``C v + D v + g`` (Coriolis, viscous damping, gravity).
+
+    Returns
+    -------
+    tuple of CascadeLevel, length nq
+        Levels ``0 .. nq-1``, level 0 with ``D = M``, ``H = h``, ``B = e_0``.
+    """
     nq = h.shape[0]
     B = np.zeros(nq)
     B[0] = 1.0
@@ -154,6 +190,7 @@ def cascade(robot: CartPendulum, q: Sequence[float] | np.ndarray,
     Parameters
     ----------
     robot : CartPendulum
+        The model.
     q, v : array_like, shape (nq,)
         Configuration and velocity (absolute angles).
 

@@ -47,7 +47,18 @@ Reference = Callable[[float], tuple[float, float, float]]
 
 
 def default_reference(t: float) -> tuple[float, float, float]:
-    """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2]."""
+    """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2].
+
+    Parameters
+    ----------
+    t : float or ndarray
+        Time [s] (an array is evaluated element-wise).
+
+    Returns
+    -------
+    x_d, xd_d, xdd_d : float or ndarray
+        Cart position [m], speed [m/s] and acceleration [m/s^2], shaped like ``t``.
+    """
     if isinstance(t, (float, int)):
         s, c = math.sin(0.5 * t), math.cos(0.5 * t)
     else:
@@ -96,7 +107,13 @@ class CEICGains:
         return len(self.kp)
 
     def as_array(self) -> np.ndarray:
-        """``[kp; kd]``, shape (2, n_levels)."""
+        """Gains as one array ``[kp; kd]``, shape (2, n_levels).
+
+        Returns
+        -------
+        ndarray, shape (2, n_levels)
+            Row 0 ``kp``, row 1 ``kd``.
+        """
         return np.array([self.kp, self.kd])
 
 
@@ -145,9 +162,13 @@ class CEICTrace:
     Attributes
     ----------
     t : ndarray, shape (N,)
+        Sample times [s].
     tau : ndarray, shape (N,)
+        Cart force [N].
     w, targets, target_rates : ndarray, shape (N, nq)
+        Virtual accelerations, targets and target rates of the levels (as in :class:`CEICStep`).
     bem : ndarray, shape (N, n_links, n_links)
+        Full BEM of every level (as in :class:`CEICStep`).
     """
 
     t: np.ndarray
@@ -158,7 +179,18 @@ class CEICTrace:
     bem: np.ndarray
 
     def bem_errors(self, X: np.ndarray) -> np.ndarray:
-        """``theta_i - r_i`` (joint minus its BEM target) for the states ``X`` (N, nx), shape (N, n_links)."""
+        """``theta_i - r_i`` (joint minus its BEM target) for the states ``X`` (N, nx), shape (N, n_links).
+
+        Parameters
+        ----------
+        X : array_like, shape (N, nx)
+            States ``[q; v]`` at the trace's samples (absolute angles).
+
+        Returns
+        -------
+        ndarray, shape (N, n_links)
+            Link angle minus its BEM target [rad].
+        """
         n = self.targets.shape[1] - 1
         return np.asarray(X, dtype=float)[:, 1:n + 1] - self.targets[:, 1:]
 
@@ -175,10 +207,21 @@ class CEIC:
     gains : CEICGains, optional
         Default: :data:`DEFAULT_GAINS` for the bundled robot without BEM rates, else
         ``tune_gains(robot, bem_rates=bem_rates).gains`` (a tuning of its own, about 30 ms).
-    bem_rates : bool
-        Use the implicit-function-theorem BEM rates (True) or zero (False, the report).
-    bem_tol : float
-        BEM residual tolerance [N, N m].
+    bem_rates : bool, optional
+        Use the implicit-function-theorem BEM rates (True) or zero (False, the report; default).
+    bem_tol : float, optional
+        BEM residual tolerance [N, N m] (default 1e-10).
+
+    Attributes
+    ----------
+    robot : CartPendulum
+        The controller's model.
+    reference : callable
+        The cart reference in use.
+    gains : CEICGains
+        The level gains in use.
+    solver : BEMSolver
+        The controller's own BEM solver (warm-started).
 
     Raises
     ------
@@ -235,7 +278,25 @@ class CEIC:
         self.solver.reset()
 
     def reference_state(self, t: float) -> np.ndarray:
-        """Reference state ``x*(t) = [x_d, 0, .., xd_d, 0, ..]``, shape (nx,) (links upright)."""
+        """Reference state ``x*(t) = [x_d, 0, .., xd_d, 0, ..]``, shape (nx,) (links upright).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            ``x*(t)``.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        ArgumentError, NonFiniteError
+            ``reference(t)`` does not return three finite numbers.
+        """
         ref = self._reference(as_scalar("t", t))
         xs = np.zeros(self.robot.nx)
         xs[0], xs[self.robot.nq] = ref[0], ref[1]
@@ -304,7 +365,29 @@ class CEIC:
         return (w_top - float(self._T_top.dot(a_free))) / b
 
     def step(self, t: float, x: Sequence[float] | np.ndarray) -> CEICStep:
-        """Evaluate the cascade at ``(t, x)`` and return all intermediate quantities."""
+        """Evaluate the cascade at ``(t, x)`` and return all intermediate quantities.
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        CEICStep
+            Force, virtual accelerations, targets, target rates and full BEM.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``t`` or ``x``.
+        ArgumentError, NonFiniteError
+            ``reference(t)`` does not return three finite numbers.
+        ControlError
+            A BEM has no solution near the present state.
+        """
         x = as_vector("x", x, self.robot.nx)
         tau, w, r, rd, bem = self._cascade(as_scalar("t", t), x, True)
         return CEICStep(tau, np.array(w), np.array(r), np.array(rd), bem)
@@ -315,7 +398,21 @@ class CEIC:
         Parameters
         ----------
         t : array_like, shape (N,)
+            Sample times [s].
         X : array_like, shape (N, nx)
+            States ``[q; v]`` at the samples (absolute angles).
+
+        Returns
+        -------
+        CEICTrace
+            The cascade's quantities at every sample.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``X`` not of shape (N, nx) or not finite, ``t`` not of shape (N,).
+        ControlError
+            A BEM has no solution near a sample.
 
         Notes
         -----
@@ -336,11 +433,51 @@ class CEIC:
         return out
 
     def force(self, t: float, x: Sequence[float] | np.ndarray) -> float:
-        """Cart force [N] at time ``t`` [s] in the state ``x`` (shape (nx,))."""
+        """Cart force [N] at time ``t`` [s] in the state ``x`` (shape (nx,)).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s] (converted with ``float``, not otherwise checked).
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Cart force ``tau`` [N].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``x``.
+        ArgumentError, NonFiniteError
+            ``reference(t)`` does not return three finite numbers.
+        ControlError
+            A BEM has no solution near the present state.
+        """
         return self._cascade(float(t), fast_vector("x", x, self.robot.nx), False)[0]
 
     def acceleration(self, t: float, x: Sequence[float] | np.ndarray) -> float:
-        """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model."""
+        """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model.
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s] (converted with ``float``, not otherwise checked).
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Cart acceleration [m/s^2] (forward dynamics of the model under :meth:`force`).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError, ArgumentError, ControlError
+            As :meth:`force`.
+        """
         x = fast_vector("x", x, self.robot.nx)
         nq = self.robot.nq
         tau = self._cascade(float(t), x, False)[0]
@@ -355,6 +492,17 @@ def linearize_closed_loop(robot: CartPendulum, gains: CEICGains, *, bem_rates: b
     1e-13) give ``K = -d tau / d x``; the plant part is Pinocchio's analytic
     :meth:`CartPendulum.linearize_force`.
 
+    Parameters
+    ----------
+    robot : CartPendulum
+        The controller's model.
+    gains : CEICGains
+        Level gains, ``n_links + 1`` levels.
+    bem_rates : bool, optional
+        Controller with BEM rates (default False).
+    eps : float, optional
+        Finite-difference step on each state coordinate (default 1e-6).
+
     Returns
     -------
     A_cl : ndarray, shape (nx, nx)
@@ -366,6 +514,8 @@ def linearize_closed_loop(robot: CartPendulum, gains: CEICGains, *, bem_rates: b
     ------
     ArgumentError
         ``robot`` is not a CartPendulum, or ``gains`` not :class:`CEICGains` for it.
+    ControlError
+        A BEM has no solution at the perturbed states.
     """
     check_robot(robot)
     ctl = CEIC(robot, _zero_reference, gains, bem_rates=bem_rates, bem_tol=1e-13)
@@ -386,6 +536,7 @@ class GainTuning:
     Attributes
     ----------
     gains : CEICGains
+        The tuned level gains.
     eigenvalues : ndarray, shape (nx,), complex
         Closed-loop eigenvalues at upright, from :func:`linearize_closed_loop` (sorted by real part).
     margin : float
@@ -415,6 +566,27 @@ def tune_gains(robot: CartPendulum, *, q_weight: float = 1.0, v_weight: float = 
        ``K_cascade[q_j] = K_target[q_j]``, ``K_cascade[q_j'] = K_target[q_j']``
        (slopes and offsets from two finite-difference linearisations of the controller).
     3. The eigenvalues are recomputed from the finished controller.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The controller's model.
+    q_weight : float, optional
+        LQR weight of every position coordinate, >= 0 (default 1).
+    v_weight : float, optional
+        LQR weight of every velocity coordinate, >= 0 (default 1).
+    r_weight : float, optional
+        LQR weight of the cart force, > 0 (default 1).
+    alpha : float, optional
+        Prescribed degree of stability [1/s], >= 0 (default 1).
+    bem_rates : bool, optional
+        Tune the controller with BEM rates (default False).
+
+    Returns
+    -------
+    GainTuning
+        Gains, closed-loop eigenvalues, stability margin and the target and
+        realised feedbacks.
 
     Raises
     ------

@@ -45,11 +45,17 @@ def check_weights(Q: Any, R: Any, nx: int, m: int = 1) -> tuple[np.ndarray, np.n
         State weight (a vector is taken as the diagonal); symmetric positive semidefinite.
     R : float or array_like, shape (m, m)
         Input weight; symmetric positive definite.
+    nx : int
+        State dimension.
+    m : int, optional
+        Input dimension (default 1).
 
     Returns
     -------
     Q : ndarray, shape (nx, nx)
+        Symmetrised state weight.
     R : ndarray, shape (m, m)
+        Symmetrised input weight.
 
     Raises
     ------
@@ -98,13 +104,18 @@ def care(A: Any, B: Any, Q: Any, R: Any) -> np.ndarray:
     Parameters
     ----------
     A : array_like, shape (nx, nx)
-    B : array_like, shape (nx, m)
+        State matrix.
+    B : array_like, shape (nx, m) or (nx,)
+        Input matrix (a vector is taken as a single column).
     Q : array_like, shape (nx, nx) or (nx,)
+        State weight (see :func:`check_weights`).
     R : float or array_like, shape (m, m)
+        Input weight.
 
     Returns
     -------
-    X : ndarray, shape (nx, nx), symmetric positive semidefinite
+    X : ndarray, shape (nx, nx)
+        Symmetric positive semidefinite stabilising solution.
 
     Raises
     ------
@@ -168,8 +179,11 @@ def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     A : ndarray, shape (2N+1, nx, nx)
         ``A(j h / 2)``.
     B : ndarray, shape (2N+1, nx, m)
+        ``B(j h / 2)``.
     Q : ndarray, shape (nx, nx)
+        State weight (validated, e.g. by :func:`check_weights`).
     R : ndarray, shape (m, m)
+        Input weight (validated).
     h : float
         Full step [s].
     X_T : ndarray, shape (nx, nx)
@@ -182,6 +196,8 @@ def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
     Raises
     ------
+    ShapeError
+        ``A`` or ``B`` not on a half-step grid.
     ControlError
         The solution blew up (NaN/inf).
     """
@@ -250,14 +266,22 @@ def periodic_riccati(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     A, B : ndarray, shapes (2N+1, nx, nx), (2N+1, nx, m)
         One period, ``A[0] == A[-1]`` up to the orbit's periodicity.
     Q, R, h :
-        As in :func:`riccati_backward`.
+        As in :func:`riccati_backward` (``h`` the full step [s]).
     X_T : ndarray, shape (nx, nx), optional
-    periods, extra_periods, max_periods : int
-    tol : float
+        Terminal condition of the first backward pass (default zero).
+    periods : int, optional
+        Minimum number of backward passes before the tolerance is tested (default 10).
+    extra_periods : int, optional
+        Passes added once the tolerance is met or ``max_periods`` reached (default 2).
+    max_periods : int, optional
+        Pass count after which the extra passes start even without convergence (default 200).
+    tol : float, optional
+        Tolerance on the relative period-to-period change (default 1e-8).
 
     Returns
     -------
     PeriodicRiccati
+        The last pass, the history of changes and the convergence flag.
 
     Raises
     ------
@@ -312,6 +336,11 @@ def monodromy(A: np.ndarray, h: float) -> np.ndarray:
     -------
     Phi : ndarray, shape (nx, nx)
         ``Phi(N h, 0)``; for a periodic system its eigenvalues are the Floquet multipliers.
+
+    Raises
+    ------
+    ShapeError
+        ``A`` not on a half-step grid.
     """
     A = np.asarray(A, float)
     if A.ndim != 3 or A.shape[1] != A.shape[2] or A.shape[0] < 3 or A.shape[0] % 2 != 1:

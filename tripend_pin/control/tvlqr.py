@@ -40,6 +40,18 @@ def default_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     (docs/control.md has the scan).  In SI units: 1 rad of top-link error costs
     as much as ``sqrt(30 / 1e-4) ~ 550 m/s^2`` of cart acceleration.
 
+    Parameters
+    ----------
+    n_links : int
+        Number of pendulum links, >= 1.
+
+    Returns
+    -------
+    Q : ndarray, shape (nx, nx)
+        Diagonal state weight, ``nx = 2 (n_links + 1)``.
+    R : ndarray, shape (1, 1)
+        Input weight on the cart acceleration.
+
     Raises
     ------
     ParameterError
@@ -59,7 +71,20 @@ def reference_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     The reference notebooks use, in their order ``(theta_1..3, theta_1..3', x_c, x_c')``,
     ``Q = 0.1 diag(0.1, 0.1, 10, 0, 0, 0, 10, 1)`` and ``R = 1``.  In our order
     that is ``Q = 0.1 diag(10, 0.1, 0.1, 10, 1, 0, 0, 0)``.  For ``n`` links the
-    last link gets 10, the others 0.1, the cart 10 and the cart speed 1.
+    last link gets 10, the others 0.1, the cart 10 and the cart speed 1
+    (all scaled by 0.1; the link rates get 0).
+
+    Parameters
+    ----------
+    n_links : int
+        Number of pendulum links, >= 1.
+
+    Returns
+    -------
+    Q : ndarray, shape (nx, nx)
+        Diagonal state weight, ``nx = 2 (n_links + 1)``.
+    R : ndarray, shape (1, 1)
+        Input weight (identity).
 
     Raises
     ------
@@ -100,9 +125,18 @@ def lqr(A: Any, B: Any, Q: Any, R: Any) -> LQRSolution:
     Parameters
     ----------
     A : array_like, shape (nx, nx)
+        State matrix.
     B : array_like, shape (nx, m) or (nx,)
-    Q : array_like, shape (nx, nx) or (nx,), positive semidefinite
-    R : float or array_like, shape (m, m), positive definite
+        Input matrix (a vector is taken as a single column).
+    Q : array_like, shape (nx, nx) or (nx,)
+        State weight, symmetric positive semidefinite (a vector is the diagonal).
+    R : float or array_like, shape (m, m)
+        Input weight, symmetric positive definite.
+
+    Returns
+    -------
+    LQRSolution
+        Gain ``K = R^-1 B^T X``, CARE solution ``X`` and closed-loop eigenvalues.
 
     Raises
     ------
@@ -179,8 +213,9 @@ class BalancingLQR:
         Controller model (linearised at the upright state; the cart position
         does not enter the dynamics).
     Q : array_like, shape (nx, nx) or (nx,), optional
-        Default :func:`default_weights`.
-    R : float or array_like (1, 1), optional
+        State weight, symmetric PSD.  Default :func:`default_weights`.
+    R : float or array_like, shape (1, 1), optional
+        Input weight on the cart acceleration, PD.  Default :func:`default_weights`.
     reference : callable, optional
         ``t -> (x_d, xdot_d, xddot_d)`` cart position, speed and acceleration;
         ``x*(t) = [x_d, 0, .., xdot_d, 0, ..]``, ``u*(t) = xddot_d``.
@@ -190,7 +225,9 @@ class BalancingLQR:
     ------
     ArgumentError
         ``robot`` is not a CartPendulum, ``reference`` is not callable (or, when
-        called, does not return three numbers), or non-numeric weights.
+        called by the evaluation methods, raises ``TypeError``/``ValueError`` or
+        returns something that does not unpack into three values), or
+        non-numeric weights.
     ParameterError, ShapeError, NonFiniteError
         Bad weights (see :func:`~.riccati.check_weights`).
     ControlError
@@ -199,9 +236,15 @@ class BalancingLQR:
     Attributes
     ----------
     K : ndarray, shape (1, nx)
+        Gain ``K = R^-1 B^T X``.
     X : ndarray, shape (nx, nx)
+        Stabilising CARE solution.
     eigenvalues : ndarray, shape (nx,)
         Closed-loop eigenvalues of the linearisation.
+    A, B : ndarray, shapes (nx, nx), (nx, 1)
+        Linearisation at the upright state (input: cart acceleration).
+    Q, R : ndarray, shapes (nx, nx), (1, 1)
+        The validated weights.
     """
 
     periodic = False
@@ -235,21 +278,88 @@ class BalancingLQR:
         return xs, float(ad)
 
     def reference_state(self, t: float) -> np.ndarray:
-        """``x*(t)``, shape (nx,)."""
+        """Reference state ``x*(t)``, shape (nx,).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            ``[x_d(t), 0, .., xdot_d(t), 0, ..]`` (zero without a reference).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        ArgumentError
+            ``reference(t)`` does not return three values.
+        """
         return self._ref(_time(t))[0]
 
     def gain(self, t: float) -> np.ndarray:
-        """Constant gain, shape (1, nx)."""
+        """Constant gain ``K``, shape (1, nx).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s] (unused: the gain is time-invariant).
+
+        Returns
+        -------
+        ndarray, shape (1, nx)
+            A copy of :attr:`K`.
+        """
         return self.K.copy()
 
     def acceleration(self, t: float, x: Any) -> float:
-        """Cart acceleration ``u*(t) - K (x - x*(t))`` [m/s^2], angle errors wrapped."""
+        """Cart acceleration ``u*(t) - K (x - x*(t))`` [m/s^2], angle errors wrapped.
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Commanded cart acceleration ``u`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``x`` of the wrong shape or ``t``/``x`` not finite numbers.
+        ArgumentError
+            ``reference(t)`` does not return three values.
+        """
         x = as_vector("x", x, self.robot.nx)
         xs, us = self._ref(_time(t))
         return float(us - self._k @ wrap_angle_error(x - xs, self.robot.n_links))
 
     def force(self, t: float, x: Any) -> float:
-        """Cart force [N] realising :meth:`acceleration` on the controller's model."""
+        """Cart force [N] realising :meth:`acceleration` on the controller's model.
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Cart force [N] (partial feedback linearisation, eq. 2.4).
+
+        Raises
+        ------
+        ShapeError, NonFiniteError, ArgumentError
+            As :meth:`acceleration`.
+        """
         x = as_vector("x", x, self.robot.nx)
         return self._workspace().cart_force(x, self.acceleration(t, x))
 
@@ -261,6 +371,31 @@ class TVLQR:
     Periodic manoeuvres repeat: ``x*(tau + k T) = x*(tau) + k (x*(T) - x*(0))``
     (the extra turns of the links), gains are T-periodic.  Non-periodic
     manoeuvres hold their end values outside ``[0, T]``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Controller model.
+    maneuver : object
+        The manoeuvre (``duration``, ``states(ts)``, ``controls(ts)``).
+    Q : ndarray, shape (nx, nx)
+        Validated state weight.
+    R : ndarray, shape (1, 1)
+        Validated input weight.
+    periodic : bool
+        Periodic Riccati solution and periodic repetition of the reference.
+    terminal : {"care", "zero"}, ndarray, shape (nx, nx), or None
+        Terminal condition ``X(T)`` (see :func:`tvlqr`).
+    dt : float
+        Riccati step [s], > 0.
+    t_start : float
+        Controller time at which the manoeuvre starts [s].
+    periods : int
+        Periodic case: minimum number of backward passes.
+    extra_periods : int
+        Periodic case: passes added after convergence.
+    tol : float
+        Periodic case: tolerance on the period-to-period change of ``X``.
 
     Attributes
     ----------
@@ -278,9 +413,13 @@ class TVLQR:
         Periodic case: relative period-to-period change of ``X`` after each backward pass
         (first entry NaN); non-periodic: empty.
     riccati_converged : bool
+        Periodic case: the periodic Riccati iteration met ``tol``; non-periodic: True.
     Q, R : ndarray
+        Weights, shapes (nx, nx) and (1, 1).
     duration : float
+        Manoeuvre duration ``T`` [s].
     periodic : bool
+        Whether the manoeuvre (and the gains) repeat with period ``T``.
     terminal : str
         ``"zero"``, ``"care"``, ``"given"`` or (periodic) ``"periodic"``.
     """
@@ -358,12 +497,40 @@ class TVLQR:
         return min(max(tau, 0.0), self.duration), 0.0
 
     def reference_state(self, t: float) -> np.ndarray:
-        """``x*(t)``, shape (nx,)."""
+        """Reference state ``x*(t)``, shape (nx,).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            ``x*`` (spline of the manoeuvre's samples), with the extra link turns
+            of past periods added in the periodic case.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         tau, k = self._phase(_time(t))
         return self._table(tau)[:self._nx] + k * self._offset
 
     def reference_states(self, ts: Any) -> np.ndarray:
-        """``x*(t)`` for many times, shape (len(ts), nx)."""
+        """Reference states ``x*(t)`` for many times, shape (len(ts), nx).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Controller times [s] (a scalar gives M = 1).
+
+        Returns
+        -------
+        ndarray, shape (M, nx)
+            ``x*`` at each time, as :meth:`reference_state`.
+        """
         ts = np.atleast_1d(np.asarray(ts, dtype=float)) - self.t_start
         if self.periodic:
             k = np.floor(ts / self.duration)
@@ -373,11 +540,43 @@ class TVLQR:
         return self._table.many(taus)[:, :self._nx] + k[:, None] * self._offset
 
     def reference_control(self, t: float) -> float:
-        """``u*(t)`` [m/s^2]."""
+        """Feedforward cart acceleration ``u*(t)`` [m/s^2].
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+
+        Returns
+        -------
+        float
+            ``u*`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return float(self._table(self._phase(_time(t))[0])[self._nx])
 
     def gain(self, t: float) -> np.ndarray:
-        """``K(t)``, shape (1, nx) (state order of :mod:`tripend_pin.state`)."""
+        """Gain ``K(t)``, shape (1, nx) (state order of :mod:`tripend_pin.state`).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+
+        Returns
+        -------
+        ndarray, shape (1, nx)
+            ``K(t) = R^-1 B^T X(t)``, cubic-spline interpolated between grid points.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return self._table(self._phase(_time(t))[0])[self._nx + 1:].reshape(1, -1).copy()
 
     def _u(self, t: float, x: np.ndarray) -> float:
@@ -400,6 +599,12 @@ class TVLQR:
         t : float
             Controller time [s].
         x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Commanded cart acceleration ``u`` [m/s^2].
 
         Raises
         ------
@@ -411,7 +616,25 @@ class TVLQR:
         return self._u(_time(t), _vec("x", x, self._nx))
 
     def force(self, t: float, x: Any) -> float:
-        """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4)."""
+        """Cart force [N] realising :meth:`acceleration` on the controller's model (eq. 2.4).
+
+        Parameters
+        ----------
+        t : float
+            Controller time [s].
+        x : array_like, shape (nx,)
+            State ``[q; v]`` (report order, absolute angles).
+
+        Returns
+        -------
+        float
+            Cart force [N].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`acceleration`.
+        """
         x = _vec("x", x, self._nx)
         return self._workspace().cart_force(x, self._u(_time(t), x))
 
@@ -435,6 +658,11 @@ class TVLQR:
         Eigenvalues of the monodromy matrix of ``d(dx)/dt = (A(t) - B(t) K(t)) dx``
         over one period; all inside the unit circle <=> the orbit is locally
         exponentially stable.
+
+        Returns
+        -------
+        ndarray, shape (nx,), complex
+            The multipliers (computed once, then cached).
 
         Raises
         ------
@@ -469,7 +697,18 @@ class TVLQR:
         return self.times.copy(), K_next - self.gains
 
     def open_loop_floquet_multipliers(self) -> np.ndarray:
-        """Floquet multipliers of ``d(dx)/dt = A(t) dx`` (feedforward only), shape (nx,), sorted."""
+        """Floquet multipliers of ``d(dx)/dt = A(t) dx`` (feedforward only), shape (nx,), sorted.
+
+        Returns
+        -------
+        ndarray, shape (nx,), complex
+            Open-loop multipliers, by decreasing modulus.
+
+        Raises
+        ------
+        ArgumentError
+            Non-periodic manoeuvre.
+        """
         return self._multipliers(False)
 
 
@@ -496,17 +735,21 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
         Riccati solution of the linearisation at the final point, so that the
         gain does not fade to zero at the junction); periodic default: zero
         start of the backward iteration.
-    dt : float
-        Riccati step [s] (the grid is adjusted to divide the duration).
-    t_start : float
-        Controller time at which the manoeuvre starts [s].
-    periods, extra_periods, tol :
-        Periodic iteration: at least ``periods`` passes, until the relative
-        change is below ``tol``, then ``extra_periods`` more.
+    dt : float, optional
+        Riccati step [s] (the grid is adjusted to divide the duration; at least
+        2 steps).  Default 1e-3.
+    t_start : float, optional
+        Controller time at which the manoeuvre starts [s].  Default 0.
+    periods, extra_periods : int, optional
+        Periodic iteration: at least ``periods`` passes (default 10), until the
+        relative change is below ``tol``, then ``extra_periods`` more (default 2).
+    tol : float, optional
+        Tolerance of the periodic iteration (default 1e-8).
 
     Returns
     -------
     TVLQR
+        The controller.
 
     Raises
     ------

@@ -1,7 +1,7 @@
 """Manoeuvre design by a two-point boundary value problem (report section 2.1).
 
 The links' internal dynamics (eq. 2.9), ``eta'' = beta_f(eta, eta') + beta_g(eta) u(t, p)``
-with the cart acceleration ``u`` of a :class:`~tripend_pin.series.CartSeries`, is
+with the cart acceleration ``u`` of a :class:`~tripend_pin.design.series.CartSeries`, is
 solved by :func:`scipy.integrate.solve_bvp` for the free series parameters ``p``
 with the analytic Jacobian (``fun_jac`` including d/dp) from Pinocchio's RNEA
 derivatives.  The solution is then polished by Newton's method on multiple
@@ -97,10 +97,16 @@ class BVPProblem:
     Parameters
     ----------
     robot : CartPendulum
+        Model of the internal dynamics.
     series : CartSeries
         Cart-acceleration series ``u(t, p)``.
     ya, yb : ndarray, shape (2n,)
         Boundary states at ``t = 0`` and ``t = series.duration``.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
 
     Notes
     -----
@@ -117,11 +123,45 @@ class BVPProblem:
         self.kernels = robot.kernels()  # this problem's own workspace
 
     def fun(self, t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Right-hand side ``dy/dt = [eta_dot; eta'']`` at the mesh nodes (eq. 2.9).
+
+        Parameters
+        ----------
+        t : ndarray, shape (m,)
+            Mesh times [s].
+        y : ndarray, shape (2n, m)
+            Link states at the nodes.
+        p : ndarray, shape (k,)
+            Free series parameters.
+
+        Returns
+        -------
+        ndarray, shape (2n, m)
+            ``dy/dt`` at the nodes.
+        """
         u = self.series.evaluate(t, p, 2)
         acc, _, _ = _node_terms(self.kernels, y, u, False)
         return np.vstack([y[self.n:], acc])
 
     def fun_jac(self, t: np.ndarray, y: np.ndarray, p: np.ndarray):
+        """Analytic Jacobians of :meth:`fun` in ``y`` and ``p``.
+
+        Parameters
+        ----------
+        t : ndarray, shape (m,)
+            Mesh times [s].
+        y : ndarray, shape (2n, m)
+            Link states at the nodes.
+        p : ndarray, shape (k,)
+            Free series parameters.
+
+        Returns
+        -------
+        df_dy : ndarray, shape (2n, 2n, m)
+            ``d fun / d y`` at each node.
+        df_dp : ndarray, shape (2n, k, m)
+            ``d fun / d p`` at each node.
+        """
         n, m, k = self.n, y.shape[1], len(p)
         u = self.series.evaluate(t, p, 2)
         _, dy, du = _node_terms(self.kernels, y, u, True)
@@ -134,16 +174,57 @@ class BVPProblem:
         return df_dy, df_dp
 
     def bc(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Boundary residuals ``[ya - self.ya; yb - self.yb]``.
+
+        Parameters
+        ----------
+        ya, yb : ndarray, shape (2n,)
+            Link states at ``t = 0`` and ``t = T``.
+        p : ndarray, shape (k,)
+            Free series parameters (unused: the cart's conditions hold by construction).
+
+        Returns
+        -------
+        ndarray, shape (4n,)
+            The residuals.
+        """
         return np.concatenate([ya - self.ya, yb - self.yb])
 
     def bc_jac(self, ya: np.ndarray, yb: np.ndarray, p: np.ndarray):
+        """Jacobians of :meth:`bc` (constant).
+
+        Parameters
+        ----------
+        ya, yb : ndarray, shape (2n,)
+            Link states at ``t = 0`` and ``t = T``.
+        p : ndarray, shape (k,)
+            Free series parameters.
+
+        Returns
+        -------
+        dbc_dya, dbc_dyb : ndarray, shape (4n, 2n)
+            ``[I; 0]`` and ``[0; I]``.
+        dbc_dp : ndarray, shape (4n, k)
+            Zero.
+        """
         N = 2 * self.n
         I, Z = np.eye(N), np.zeros((N, N))
         return np.vstack([I, Z]), np.vstack([Z, I]), np.zeros((2 * N, len(p)))
 
     # ---- scalar right-hand sides for the integrators (one point per call)
     def rhs(self, p: np.ndarray):
-        """``(t, y) -> dy/dt`` for fixed ``p`` (y of shape (2n,)), for :func:`scipy.integrate.solve_ivp`."""
+        """``(t, y) -> dy/dt`` for fixed ``p`` (y of shape (2n,)), for :func:`scipy.integrate.solve_ivp`.
+
+        Parameters
+        ----------
+        p : ndarray, shape (k,)
+            Free series parameters.
+
+        Returns
+        -------
+        callable
+            ``f(t, y)`` returning ``dy/dt``, shape (2n,).
+        """
         w, a, _, sine = self.series.acceleration_kernel(p)
         link_acc, n = self.kernels.link_acceleration, self.n
         trig = np.sin if sine else np.cos
@@ -155,7 +236,33 @@ class BVPProblem:
 
     # ---- shooting with variational equations (polish)
     def flow(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12):
-        """State at t1 from y0 at t0, with sensitivities d/dy0 (2n, 2n) and d/dp (2n, k)."""
+        """State at t1 from y0 at t0, with sensitivities d/dy0 (2n, 2n) and d/dp (2n, k).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Start and end times [s].
+        y0 : ndarray, shape (2n,)
+            Link state at ``t0``.
+        p : ndarray, shape (k,)
+            Free series parameters.
+        rtol : float, optional
+            Relative and absolute tolerance of the DOP853 integration (default 1e-12).
+
+        Returns
+        -------
+        y1 : ndarray, shape (2n,)
+            Link state at ``t1``.
+        Phi : ndarray, shape (2n, 2n)
+            ``d y1 / d y0``.
+        Psi : ndarray, shape (2n, k)
+            ``d y1 / d p``.
+
+        Raises
+        ------
+        DesignError
+            The integration failed.
+        """
         N, k = 2 * self.n, len(p)
         W0 = np.zeros((N, N + k))
         W0[:, :N] = np.eye(N)
@@ -251,7 +358,24 @@ def _two_sided(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray, fallback: np
 
 
 def initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Straight-line initial guess: ``nodes`` times on ``[0, T]`` (m,) and states (2n, m) from ``ya`` to ``yb``."""
+    """Straight-line initial guess: ``nodes`` times on ``[0, T]`` (m,) and states (2n, m) from ``ya`` to ``yb``.
+
+    Parameters
+    ----------
+    ya, yb : ndarray, shape (2n,)
+        Boundary link states at ``t = 0`` and ``t = T``.
+    T : float
+        Duration [s].
+    nodes : int
+        Number of mesh nodes ``m``.
+
+    Returns
+    -------
+    t : ndarray, shape (m,)
+        Equally spaced times [s].
+    y : ndarray, shape (2n, m)
+        Linear interpolation from ``ya`` to ``yb``.
+    """
     t = np.linspace(0.0, T, nodes)
     s = t / T
     return t, ya[:, None] * (1 - s) + yb[:, None] * s
@@ -278,6 +402,43 @@ def continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: 
     solution sampled on ``nodes`` equally spaced times (the next step's
     initial guess: the mesh is rebuilt by ``solve_bvp`` at every step, as with
     a :class:`Maneuver` initial guess).  Raises :class:`DesignError` when it does not converge.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model of the internal dynamics.
+    duration : float
+        T [s], > 0.
+    ya, yb : ndarray, shape (2n,)
+        Boundary link states ``[eta; eta_dot]`` at ``t = 0`` and ``t = T``.
+    initial : tuple (t, y, p)
+        Previous solution: ``t`` (m,) [s], ``y`` (2n, m), ``p`` (k,).
+    tol : float
+        :func:`scipy.integrate.solve_bvp` tolerance.
+    max_nodes : int
+        :func:`scipy.integrate.solve_bvp` mesh limit.
+    nodes : int, optional
+        Number of samples of the returned solution (default 51).
+    basis : {"sine", "cosine"}, optional
+        Cart series (default ``"sine"``).
+
+    Returns
+    -------
+    t : ndarray, shape (nodes,)
+        Equally spaced times on ``[0, duration]`` [s].
+    y : ndarray, shape (2n, nodes)
+        Link states there.
+    p : ndarray, shape (k,)
+        Free series parameters.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, or an unknown ``basis``.
+    ParameterError
+        ``duration`` not > 0.
+    DesignError
+        The BVP did not converge (or ``solve_bvp`` failed).
     """
     check_robot(robot)
     t0, y0 = _rescaled(np.asarray(initial[0], float), np.asarray(initial[1], float), duration)
@@ -325,7 +486,7 @@ def design(
     cart : sequence of 4 float
         Cart boundary conditions ``(x_c(0), x_c'(0), x_c(T), x_c'(T))``.
     basis : {"sine", "cosine"}
-        Cart series (see :mod:`tripend_pin.series`).
+        Cart series (see :mod:`tripend_pin.design.series`).
     n_params : int, optional
         Number of free series coefficients; default ``2 n_links`` (as many as
         boundary conditions minus states).
@@ -339,7 +500,7 @@ def design(
         the linear mesh: a Maneuver (its link trajectory rescaled in time to
         ``duration``, and its parameters) or arrays ``t`` (m,), ``y`` (2 n_links, m)
         on ``[0, duration]`` and ``p`` (n_params,).  The building block of
-        continuation (see :mod:`tripend_pin.maneuvers`).
+        continuation (see :mod:`tripend_pin.design.catalog`).
     name : str
         Label stored with the result.
     options : BVPOptions, optional
@@ -348,6 +509,7 @@ def design(
     Returns
     -------
     Maneuver
+        The designed manoeuvre (``success=False`` only with ``options.allow_unconverged``).
 
     Raises
     ------

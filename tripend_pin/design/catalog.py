@@ -4,7 +4,7 @@ All boundary states are in absolute angles.  Hanging is theta = -pi; the
 swing manoeuvres are designed between upright and theta = -pi * direction
 (direction = -1: the link turns clockwise on the way up, i.e. starts at +pi),
 and the sequence shifts each phase by multiples of 2 pi so that states are
-continuous at every junction.  Defaults were chosen by :func:`tripend_pin.search.search`
+continuous at every junction.  Defaults were chosen by :func:`tripend_pin.design.search.search`
 on the default robot; docs/design.md explains the choice and the measured numbers.
 """
 
@@ -33,14 +33,38 @@ DEFAULT_DURATIONS: Mapping[str, float] = MappingProxyType(
 
 
 def default_rates(n_links: int, rate: float = 1.89) -> np.ndarray:
-    """Orbit rates of the report: only the top link turns, at ``rate`` rad/s at the start of a period."""
+    """Orbit rates of the report: only the top link turns, at ``rate`` rad/s at the start of a period.
+
+    Parameters
+    ----------
+    n_links : int
+        Number of links (>= 1; not validated).
+    rate : float, optional
+        Rate of the top link [rad/s] (default 1.89, the report's).
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        ``(0, ..., 0, rate)`` [rad/s].
+    """
     out = np.zeros(n_links)
     out[-1] = rate
     return out
 
 
 def default_turns(n_links: int) -> np.ndarray:
-    """Turns per period of the report's orbit: the top link once, the others none."""
+    """Turns per period of the report's orbit: the top link once, the others none.
+
+    Parameters
+    ----------
+    n_links : int
+        Number of links (>= 1; not validated).
+
+    Returns
+    -------
+    ndarray, shape (n_links,)
+        ``(0, ..., 0, 1)``.
+    """
     out = np.zeros(n_links)
     out[-1] = 1.0
     return out
@@ -64,19 +88,31 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
     Parameters
     ----------
     robot : CartPendulum
-    period : float
-        T [s] (report: 1.096).
+        Model the orbit is designed on.
+    period : float, optional
+        T [s] (report and default: 1.096).
     theta_dot0 : array_like, shape (n_links,), optional
         Link rates at the start (and end) of a period; default ``(0, ..., 0, 1.89)``.
     turns : array_like, shape (n_links,), optional
         Full turns per period of each link; default ``(0, ..., 0, 1)``.
-    guess : float or array_like, shape (2 n_links,)
-        Initial guess of the series parameters (report: 0.01 for all six).
+    guess : float or array_like, shape (2 n_links,), optional
+        Initial guess of the series parameters (report and default: 0.01 for all six).
 
     Returns
     -------
     Maneuver
         Sine series (eq. 2.8) with cart at rest at both ends; ``periodic`` is True.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ParameterError
+        ``period`` not > 0.
+    ShapeError, NonFiniteError
+        Bad ``theta_dot0``, ``turns`` or ``guess``.
+    DesignError
+        The BVP did not converge.
     """
     check_robot(robot)
     n = robot.n_links
@@ -93,6 +129,33 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
 
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
     turns on the way up: the design starts at ``theta = -pi * directions``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model the manoeuvre is designed on.
+    duration : float, optional
+        T [s] (default ``DEFAULT_DURATIONS["swing_up"]``, 2.1).
+    directions : array_like, shape (n_links,), optional
+        +1 or -1 per link (default all -1).
+    guess : float or array_like, shape (2 n_links,), optional
+        Initial guess of the series parameters (default 0.01).
+
+    Returns
+    -------
+    Maneuver
+        Hanging at rest to upright at rest.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, or a direction other than +-1.
+    ParameterError
+        ``duration`` not > 0.
+    ShapeError, NonFiniteError
+        Bad ``directions`` or ``guess``.
+    DesignError
+        The BVP did not converge.
     """
     check_robot(robot)
     d = _directions(robot, directions)
@@ -106,6 +169,33 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
 
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
     so that the defaults of :func:`swing_up` and :func:`swing_down` use the same hanging angles.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model the manoeuvre is designed on.
+    duration : float, optional
+        T [s] (default ``DEFAULT_DURATIONS["swing_down"]``, 2.1).
+    directions : array_like, shape (n_links,), optional
+        +1 or -1 per link (default all -1).
+    guess : float or array_like, shape (2 n_links,), optional
+        Initial guess of the series parameters (default 0.01).
+
+    Returns
+    -------
+    Maneuver
+        Upright at rest to hanging at rest.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, or a direction other than +-1.
+    ParameterError
+        ``duration`` not > 0.
+    ShapeError, NonFiniteError
+        Bad ``directions`` or ``guess``.
+    DesignError
+        The BVP did not converge.
     """
     check_robot(robot)
     d = _directions(robot, directions)
@@ -196,6 +286,35 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"], t
     ``orbit`` (a result of :func:`periodic_orbit` with the same rates) to reuse
     it instead of designing it again.  The default duration keeps the peak cart
     acceleration near the orbit's (about 31 m/s^2).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model the manoeuvre is designed on.
+    duration : float, optional
+        T [s] (default ``DEFAULT_DURATIONS["defuse"]``, 1.6).
+    theta_dot0 : array_like, shape (n_links,), optional
+        Link rates of the orbit [rad/s] (default :func:`default_rates`).
+    orbit : Maneuver, optional
+        A converged :func:`periodic_orbit` of this robot with the rates
+        ``theta_dot0``; default: designed here.
+
+    Returns
+    -------
+    Maneuver
+        Orbit's final state to upright at rest.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum, or ``orbit`` is not a converged periodic
+        manoeuvre of this robot starting upright with the rates ``theta_dot0``.
+    ParameterError
+        ``duration`` not > 0.
+    ShapeError, NonFiniteError
+        Bad ``theta_dot0``.
+    DesignError
+        The continuation stalled or the final BVP did not converge.
     """
     return _from_orbit(robot, duration, theta_dot0, "defuse", orbit)
 
@@ -207,6 +326,28 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"], the
     The links start at ``-2 pi`` turns (the same upright pose) so that the end
     state is exactly the orbit's start.  Designed by continuation from
     :func:`periodic_orbit`; ``orbit`` as in :func:`defuse`.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model the manoeuvre is designed on.
+    duration : float, optional
+        T [s] (default ``DEFAULT_DURATIONS["entry"]``, 1.5).
+    theta_dot0 : array_like, shape (n_links,), optional
+        Link rates of the orbit [rad/s] (default :func:`default_rates`).
+    orbit : Maneuver, optional
+        A converged :func:`periodic_orbit` of this robot with the rates
+        ``theta_dot0``; default: designed here.
+
+    Returns
+    -------
+    Maneuver
+        Upright at rest to the orbit's initial state.
+
+    Raises
+    ------
+    ArgumentError, ParameterError, ShapeError, NonFiniteError, DesignError
+        As :func:`defuse`.
     """
     return _from_orbit(robot, duration, theta_dot0, "entry", orbit)
 
@@ -240,6 +381,26 @@ class ManeuverSpec:
         ``duration`` None means :attr:`duration`.  Options that are None or that
         the manoeuvre does not take (not in :attr:`options`) are left out, so the
         function's defaults apply.
+
+        Parameters
+        ----------
+        robot : CartPendulum
+            Model the manoeuvre is designed on.
+        duration : float, optional
+            Duration (period for ``"periodic"``) [s]; default :attr:`duration`.
+        **options : dict
+            Keyword options of :attr:`function` (e.g. ``guess``, ``directions``,
+            ``theta_dot0``, ``orbit``).
+
+        Returns
+        -------
+        Maneuver
+            The designed manoeuvre.
+
+        Raises
+        ------
+        ArgumentError, ParameterError, ShapeError, NonFiniteError, DesignError
+            As :attr:`function`.
         """
         kw = {k: v for k, v in options.items() if k in self.options and v is not None}
         return self.function(robot, self.duration if duration is None else duration, **kw)

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from .._validate import as_scalar, as_times, as_vector
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 from .series import CartSeries
 from ..state import join_state
 
@@ -92,26 +92,79 @@ class Maneuver:
     cart by its analytic series; ``offset`` (shape (nq,)) is added to the
     positions (used to chain manoeuvres whose angles differ by multiples of 2 pi).
 
+    Built by :func:`tripend_pin.design.design` (and when a trajectory file is read).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model the manoeuvre was designed on.
+    series : CartSeries
+        The cart series (basis, duration, boundary conditions).
+    p : array_like, shape (n_params,)
+        Free series parameters.
+    t_grid : array_like, shape (N,)
+        Dense time grid [s], increasing, from 0 to T.
+    y_grid : array_like, shape (N, 2 n_links)
+        Link states ``[eta, eta_dot]`` on ``t_grid`` (absolute angles [rad], rates
+        [rad/s]; without ``offset``).
+    settings : dict
+        The design settings.
+    stats : dict
+        Solver statistics.
+    success : bool
+        Whether the design converged.
+    status : int
+        Solver status code.
+    message : str
+        Solver message.
+    periodic : bool
+        Whether the manoeuvre is a periodic orbit.
+    name : str
+        Manoeuvre name (e.g. ``"swing_up"``).
+    offset : array_like, shape (nq,), optional
+        Added to the positions (default zero).
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ShapeError, NonFiniteError
+        Bad ``offset``.
+
     Attributes
     ----------
-    success, status, message
+    success : bool
         As reported by the BVP solver (and the polish step).
+    status : int
+        Solver status (as reported by the BVP solver).
+    message : str
+        Solver message.
     p : ndarray, shape (n_params,)
         Free series parameters.
     coefficients : ndarray, shape (n_params + 2,)
         All series coefficients (fixed ones first).
     duration : float
+        Duration T [s].
     stats : dict
         Solver statistics (iterations, nodes, residuals, times).
     settings : dict
         The design settings (boundary conditions, basis, guess, tolerances).
     periodic : bool
+        Whether the manoeuvre is a periodic orbit.
+    name : str
+        Manoeuvre name.
+    offset : ndarray, shape (nq,)
+        Offset added to the positions.
+    robot : CartPendulum
+        The model.
+    series : CartSeries
+        The cart series.
     """
 
     def __init__(self, robot: CartPendulum, series: CartSeries, p: np.ndarray, t_grid: np.ndarray,
                  y_grid: np.ndarray, *, settings: dict[str, Any], stats: dict[str, Any], success: bool,
                  status: int, message: str, periodic: bool, name: str, offset: np.ndarray | None = None) -> None:
-        self.robot = robot
+        self.robot = check_robot(robot)
         self.series = series
         self.p = np.asarray(p, float).copy()
         self.settings = dict(settings)
@@ -154,6 +207,16 @@ class Maneuver:
     def states(self, ts: np.ndarray) -> np.ndarray:
         """Reference states at times ``ts`` (clipped to [0, T]), shape (len(ts), nx).
 
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Manoeuvre times [s] (a scalar gives M = 1).
+
+        Returns
+        -------
+        ndarray, shape (M, nx)
+            States ``x* = [q; v]`` (report order, absolute angles, ``offset`` included).
+
         Raises
         ------
         ShapeError
@@ -172,20 +235,84 @@ class Maneuver:
         return join_state(q + self.offset, v)
 
     def state(self, t: float) -> np.ndarray:
-        """Reference state at time ``t``, shape (nx,) (report order)."""
+        """Reference state at time ``t``, shape (nx,) (report order).
+
+        Parameters
+        ----------
+        t : float
+            Manoeuvre time [s] (clipped to [0, T]).
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            ``x*(t) = [q; v]``.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return self.states(np.array([as_scalar("t", t)]))[0]
 
     def controls(self, ts: np.ndarray) -> np.ndarray:
-        """Feedforward cart acceleration u*(t) [m/s^2], shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        """Feedforward cart acceleration u*(t) [m/s^2], shape (len(ts),) (``ts`` as in :meth:`states`).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Manoeuvre times [s] (clipped to [0, T]).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            ``u*`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`states`.
+        """
         ts = np.clip(as_times("ts", ts), 0.0, self.duration)
         return self.series.evaluate(ts, self.p, 2)
 
     def control(self, t: float) -> float:
-        """Feedforward cart acceleration u*(t) [m/s^2] (eq. 2.11)."""
+        """Feedforward cart acceleration u*(t) [m/s^2] (eq. 2.11).
+
+        Parameters
+        ----------
+        t : float
+            Manoeuvre time [s] (clipped to [0, T]).
+
+        Returns
+        -------
+        float
+            ``u*(t)`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return float(self.controls(np.array([as_scalar("t", t)]))[0])
 
     def forces(self, ts: np.ndarray) -> np.ndarray:
-        """Cart force along the reference by inverse dynamics [N], shape (len(ts),)."""
+        """Cart force along the reference by inverse dynamics [N], shape (len(ts),).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Manoeuvre times [s] (clipped to [0, T]).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            Cart force [N] realising ``u*`` along ``x*``.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`states` (and :class:`NonFiniteError` for a reference holding NaN).
+        """
         X = self.states(ts)
         U = self.controls(ts)
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):  # let cart_force name the bad value
@@ -193,7 +320,23 @@ class Maneuver:
         return self.robot.kernels().cart_forces(X, U)
 
     def force(self, t: float) -> float:
-        """Cart force along the reference at time ``t`` [N]."""
+        """Cart force along the reference at time ``t`` [N].
+
+        Parameters
+        ----------
+        t : float
+            Manoeuvre time [s] (clipped to [0, T]).
+
+        Returns
+        -------
+        float
+            Cart force [N].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return float(self.forces(np.array([as_scalar("t", t)]))[0])
 
     @property
@@ -222,7 +365,13 @@ class Maneuver:
 
     # --------------------------------------------------------------- diagnostics
     def feasibility(self) -> Feasibility:
-        """Peaks on the dense grid against the robot's limits."""
+        """Peaks on the dense grid against the robot's limits.
+
+        Returns
+        -------
+        Feasibility
+            Peak acceleration, force, cart speed and travel, link speeds, and the limits.
+        """
         X, U, F = self.x, self.u, self.forces(self._t)
         nq = self.robot.nq
         p = self.robot.parameters
@@ -239,6 +388,16 @@ class Maneuver:
 
         Uses an implicit integrator (Radau) independent of the explicit one used
         in the design, on the full state with the cart-acceleration input.
+
+        Parameters
+        ----------
+        rtol : float, optional
+            Relative and absolute tolerance of the integrator (default 1e-12).
+
+        Returns
+        -------
+        Verification
+            End-state errors and the largest deviation of the link angles.
         """
         x0 = self.state(0.0)
         # u*(t) evaluated with the very operations of controls(), without its per-call overhead
@@ -262,7 +421,24 @@ class Maneuver:
         )
 
     def with_offset(self, offset: np.ndarray) -> "Maneuver":
-        """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,))."""
+        """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,)).
+
+        Parameters
+        ----------
+        offset : array_like, shape (nq,)
+            The new :attr:`offset` [m, rad]; it replaces the current one (it is
+            not added to it).
+
+        Returns
+        -------
+        Maneuver
+            A new manoeuvre sharing the design data.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``offset``.
+        """
         return Maneuver(self.robot, self.series, self.p, self._t, self._y, settings=self.settings, stats=self.stats,
                         success=self.success, status=self.status, message=self.message, periodic=self.periodic,
                         name=self.name, offset=as_vector("offset", offset, self.robot.nq))

@@ -34,7 +34,9 @@ class Candidate:
     Attributes
     ----------
     kind : str
+        Manoeuvre kind (one of :data:`KINDS`).
     duration : float
+        Duration (period) [s].
     guess : float
         Initial guess of all free parameters.
     directions : tuple of float or None
@@ -44,9 +46,12 @@ class Candidate:
     feasible : bool
         Converged and within all limits.
     p : tuple of float
+        Free series parameters of the design (empty when it did not converge).
     peak_acceleration, peak_force, boundary_error : float
-        NaN when the design did not converge.
+        Peak ``|u|`` [m/s^2], peak ``|F|`` [N] and the verification's end-state
+        error (NaN unless ``verify``); NaN when the design did not converge.
     message : str
+        Limit violations, else the solver message or the error.
     """
 
     kind: str
@@ -64,7 +69,13 @@ class Candidate:
 
 @dataclass(frozen=True)
 class SearchOutcome:
-    """All grid points (``results``, in grid order) and the feasible ones ranked (``ranked``)."""
+    """All grid points (``results``, in grid order) and the feasible ones ranked (``ranked``).
+
+    Attributes
+    ----------
+    results : list of Candidate
+        Every grid point, in grid order (durations x guesses x directions).
+    """
 
     results: list[Candidate] = field(default_factory=list)
 
@@ -110,19 +121,21 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
     Parameters
     ----------
     robot : CartPendulum
+        Model the designs are made on (its URDF is sent to the workers).
     kind : {"periodic", "swing_up", "swing_down"}
+        Manoeuvre to design.
     durations : sequence of float
         Durations (periods) to try [s].
-    guesses : sequence of float
-        Initial guesses (all free parameters equal to the value).
+    guesses : sequence of float, optional
+        Initial guesses (all free parameters equal to the value); default ``(0.01,)``.
     directions : sequence of sequences of +-1, optional
         Turning directions per link (swing manoeuvres); default: all 2**n combinations.
     executor : concurrent.futures.Executor, optional
         Where to run the designs; default a process pool with one worker per core.
-    progress : bool
-        Show a progress bar (tqdm).
-    verify : bool
-        Also run the forward-simulation check of each converged design.
+    progress : bool, optional
+        Show a progress bar (tqdm); default True.
+    verify : bool, optional
+        Also run the forward-simulation check of each converged design; default False.
 
     Returns
     -------
@@ -135,6 +148,8 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
         ``robot`` is not a CartPendulum, an unknown ``kind``, or no durations or guesses.
     ParameterError
         A duration not > 0.
+    ShapeError, NonFiniteError
+        A duration or guess that is not a finite number.
     """
     check_robot(robot)
     if kind not in KINDS:

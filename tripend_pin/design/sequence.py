@@ -19,7 +19,17 @@ __all__ = ["Phase", "ManeuverSequence", "full_sequence"]
 
 @dataclass(frozen=True)
 class Phase:
-    """One phase of a :class:`ManeuverSequence`: a manoeuvre starting at ``start`` [s]."""
+    """One phase of a :class:`ManeuverSequence`: a manoeuvre starting at ``start`` [s].
+
+    Attributes
+    ----------
+    name : str
+        Phase label.
+    maneuver : Maneuver
+        The manoeuvre (with the offset that makes the sequence continuous).
+    start : float
+        Start time of the phase in the sequence [s].
+    """
 
     name: str
     maneuver: Maneuver
@@ -27,6 +37,7 @@ class Phase:
 
     @property
     def end(self) -> float:
+        """End time of the phase in the sequence [s], ``start + maneuver.duration``."""
         return self.start + self.maneuver.duration
 
 
@@ -40,6 +51,23 @@ class ManeuverSequence:
         the angles) so that it starts where the previous one ended.
     names : sequence of str, optional
         Phase labels (default: the manoeuvres' names).
+
+    Raises
+    ------
+    ArgumentError
+        No manoeuvre, an element that is not a :class:`Maneuver`, as many names
+        as manoeuvres not given, or manoeuvres designed for different robots.
+
+    Attributes
+    ----------
+    robot : CartPendulum
+        The robot of the manoeuvres.
+    phases : list of Phase
+        The phases in order.
+    duration : float
+        Total duration [s].
+    boundaries : ndarray, shape (n_phases + 1,)
+        Phase start times and the end time [s].
     """
 
     def __init__(self, maneuvers: Sequence[Maneuver], names: Sequence[str] | None = None) -> None:
@@ -72,7 +100,18 @@ class ManeuverSequence:
         self.boundaries = np.array([p.start for p in phases] + [t])
 
     def phase_at(self, t: float) -> Phase:
-        """The phase active at time ``t`` (the later one at a junction)."""
+        """The phase active at time ``t`` (the later one at a junction).
+
+        Parameters
+        ----------
+        t : float
+            Sequence time [s] (before 0: the first phase, after the end: the last).
+
+        Returns
+        -------
+        Phase
+            The active phase.
+        """
         i = int(np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, len(self.phases) - 1))
         return self.phases[i]
 
@@ -95,6 +134,16 @@ class ManeuverSequence:
     def states(self, ts: np.ndarray) -> np.ndarray:
         """Reference states, shape (len(ts), nx).
 
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Sequence times [s] (clipped to [0, duration]; a scalar gives M = 1).
+
+        Returns
+        -------
+        ndarray, shape (M, nx)
+            States ``x* = [q; v]`` (report order, absolute angles).
+
         Raises
         ------
         ShapeError
@@ -105,19 +154,83 @@ class ManeuverSequence:
         return self._per_phase(ts, Maneuver.states, self.robot.nx)
 
     def controls(self, ts: np.ndarray) -> np.ndarray:
-        """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        """Feedforward cart accelerations, shape (len(ts),) (``ts`` as in :meth:`states`).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Sequence times [s] (clipped to [0, duration]).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            ``u*`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`states`.
+        """
         return self._per_phase(ts, Maneuver.controls, None)
 
     def forces(self, ts: np.ndarray) -> np.ndarray:
-        """Cart force along the reference by inverse dynamics [N], shape (len(ts),) (``ts`` as in :meth:`states`)."""
+        """Cart force along the reference by inverse dynamics [N], shape (len(ts),) (``ts`` as in :meth:`states`).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Sequence times [s] (clipped to [0, duration]).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            Cart force [N].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            As :meth:`states`.
+        """
         return self._per_phase(ts, Maneuver.forces, None)
 
     def state(self, t: float) -> np.ndarray:
-        """Reference state at time ``t``, shape (nx,)."""
+        """Reference state at time ``t``, shape (nx,).
+
+        Parameters
+        ----------
+        t : float
+            Sequence time [s] (clipped to [0, duration]).
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+            ``x*(t) = [q; v]``.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return self.states(np.array([as_scalar("t", t)]))[0]
 
     def control(self, t: float) -> float:
-        """Feedforward cart acceleration at time ``t``."""
+        """Feedforward cart acceleration at time ``t`` [m/s^2].
+
+        Parameters
+        ----------
+        t : float
+            Sequence time [s] (clipped to [0, duration]).
+
+        Returns
+        -------
+        float
+            ``u*(t)`` [m/s^2].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``t`` is not a finite number.
+        """
         return float(self.controls(np.array([as_scalar("t", t)]))[0])
 
     @property
@@ -136,7 +249,13 @@ class ManeuverSequence:
         return self.controls(self.t)
 
     def junction_errors(self) -> np.ndarray:
-        """Largest state mismatch at each junction, shape (n_phases - 1,)."""
+        """Largest state mismatch at each junction, shape (n_phases - 1,).
+
+        Returns
+        -------
+        ndarray, shape (n_phases - 1,)
+            ``max |x_end(phase k) - x_start(phase k+1)|`` (mixed units: m, rad, m/s, rad/s).
+        """
         return np.array([np.max(np.abs(a.maneuver.state(a.maneuver.duration) - b.maneuver.state(0.0)))
                          for a, b in zip(self.phases[:-1], self.phases[1:])])
 
@@ -154,6 +273,29 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     (modulo 2 pi), so that links 1 and 2 stay near 0 while upright.  The periodic orbit is
     designed once and repeated.  ``progress(name, seconds)``
     is called after each design.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Model the manoeuvres are designed on.
+    cycles : int, optional
+        Number of periods of the orbit, >= 0 (default 5).
+    progress : callable, optional
+        ``progress(name, seconds)``, called after each of the five designs.
+
+    Returns
+    -------
+    ManeuverSequence
+        The phases ``swing_up, entry, periodic_1 .. periodic_<cycles>, defuse, swing_down``.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ParameterError
+        ``cycles`` not an integer >= 0.
+    DesignError
+        A design did not converge.
     """
     check_robot(robot)
     cycles = as_count("cycles", cycles, 0)

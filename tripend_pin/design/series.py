@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_vector
-from ..errors import DesignError
+from ..errors import ArgumentError, ParameterError
 
 __all__ = ["CartSeries", "BASES"]
 
@@ -38,12 +38,32 @@ class CartSeries:
     Parameters
     ----------
     basis : {"sine", "cosine"}
+        Basis functions (see the module docstring).
     duration : float
-        T [s].
+        T [s], > 0.
     n_params : int
-        Number of free coefficients.
-    x0, v0, xT, vT : float
-        Cart position [m] and velocity [m/s] at t = 0 and t = T.
+        Number of free coefficients, >= 0.
+    x0, v0, xT, vT : float, optional
+        Cart position [m] and velocity [m/s] at t = 0 and t = T (default 0; the
+        cosine basis needs ``v0 = vT = 0``).
+
+    Attributes
+    ----------
+    _F, _f : ndarray, shapes (2, n_params), (2,)
+        Private: the fixed coefficients are ``_F p + _f``.
+    _w : ndarray, shape (n_params + 2,)
+        Private: :attr:`omegas`.
+    _Cj : ndarray, shape (n_params + 2, n_params)
+        Private: :meth:`coefficient_jacobian`.
+
+    Raises
+    ------
+    ArgumentError
+        Unknown ``basis``, or the cosine basis with non-zero end velocities.
+    ParameterError
+        ``duration`` not > 0, or ``n_params`` not an integer >= 0.
+    ShapeError, NonFiniteError
+        ``duration`` not a finite number.
     """
 
     basis: str
@@ -60,13 +80,13 @@ class CartSeries:
 
     def __post_init__(self) -> None:
         if self.basis not in BASES:
-            raise DesignError(f"basis must be one of {BASES}, got {self.basis!r}")
+            raise ArgumentError(f"basis must be one of {BASES}, got {self.basis!r}")
         T = as_scalar("duration", self.duration)
         if T <= 0:
-            raise DesignError(f"duration must be > 0, got {T}")
-        object.__setattr__(self, "n_params", as_count("n_params", self.n_params, 0, DesignError))
+            raise ParameterError(f"duration must be > 0, got {T}")
+        object.__setattr__(self, "n_params", as_count("n_params", self.n_params, 0))
         if self.basis == "cosine" and (self.v0 != 0.0 or self.vT != 0.0):
-            raise DesignError("the cosine basis has zero cart velocity at both ends; use basis='sine' for v0, vT != 0")
+            raise ArgumentError("the cosine basis has zero cart velocity at both ends; use basis='sine' for v0, vT != 0")
         K = self.n_params + 2
         w = self.omegas
         # Two linear conditions on the leading pair (c_1, c_2) or (c_0, c_1):  A c_fixed + P p = b
@@ -93,12 +113,34 @@ class CartSeries:
         return k * np.pi / self.duration
 
     def coefficients(self, p: np.ndarray) -> np.ndarray:
-        """All coefficients ``c`` (fixed ones first), shape (n_params + 2,)."""
+        """All coefficients ``c`` (fixed ones first), shape (n_params + 2,).
+
+        Parameters
+        ----------
+        p : array_like, shape (n_params,)
+            Free coefficients [m].
+
+        Returns
+        -------
+        ndarray, shape (n_params + 2,)
+            ``c``: the two fixed coefficients, then ``p``.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``p``.
+        """
         p = as_vector("p", p, self.n_params)
         return np.concatenate([self._F @ p + self._f, p])
 
     def coefficient_jacobian(self) -> np.ndarray:
-        """d c / d p, shape (n_params + 2, n_params) (constant: c is affine in p)."""
+        """d c / d p, shape (n_params + 2, n_params) (constant: c is affine in p).
+
+        Returns
+        -------
+        ndarray, shape (n_params + 2, n_params)
+            A copy of the constant Jacobian.
+        """
         return self._Cj.copy()
 
     def acceleration_kernel(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
@@ -108,6 +150,27 @@ class CartSeries:
         ``s = sin(w t)`` if ``sine`` else ``cos(w t)``: ``u(t) = a . s`` and
         ``du/dp(t) = s @ G``; ``a`` has shape (n_params + 2,), ``G`` shape
         (n_params + 2, n_params).  Used by the integrators' right-hand sides.
+
+        Parameters
+        ----------
+        p : array_like, shape (n_params,)
+            Free coefficients [m].
+
+        Returns
+        -------
+        w : ndarray, shape (n_params + 2,)
+            Angular frequencies [rad/s] (:attr:`omegas`).
+        a : ndarray, shape (n_params + 2,)
+            Acceleration amplitudes ``-w^2 c`` [m/s^2].
+        G : ndarray, shape (n_params + 2, n_params)
+            ``-w^2`` times :meth:`coefficient_jacobian`.
+        sine : bool
+            True for the sine basis.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``p``.
         """
         w2 = -self._w ** 2
         return self._w, w2 * self.coefficients(p), w2[:, None] * self._Cj, self.basis == "sine"
@@ -123,7 +186,27 @@ class CartSeries:
         return funcs[order % 4](arg) * w ** order
 
     def evaluate(self, t: np.ndarray | float, p: np.ndarray, order: int = 0) -> np.ndarray:
-        """Cart position (order 0), velocity (1), acceleration (2) or jerk (3) at times t, shape (len(t),)."""
+        """Cart position (order 0), velocity (1), acceleration (2) or jerk (3) at times t, shape (len(t),).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (M,)
+            Times [s].
+        p : array_like, shape (n_params,)
+            Free coefficients [m].
+        order : int, optional
+            Time-derivative order (default 0).
+
+        Returns
+        -------
+        ndarray, shape (M,)
+            Position [m], velocity [m/s], acceleration [m/s^2] or jerk [m/s^3].
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``p``.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = self._basis(t, order) @ self.coefficients(p)
         if self.basis == "sine":
@@ -135,6 +218,17 @@ class CartSeries:
         return out
 
     def acceleration_jacobian(self, t: np.ndarray) -> np.ndarray:
-        """d u(t) / d p for u = cart acceleration, shape (len(t), n_params)."""
+        """d u(t) / d p for u = cart acceleration, shape (len(t), n_params).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (M,)
+            Times [s].
+
+        Returns
+        -------
+        ndarray, shape (M, n_params)
+            Sensitivity of the cart acceleration to ``p`` [1/s^2].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         return self._basis(t, 2) @ self.coefficient_jacobian()

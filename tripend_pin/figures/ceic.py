@@ -37,7 +37,24 @@ def _axes(n: int, title: str) -> tuple[Figure, list[Any]]:
 
 
 def plot_cart_tracking(t: np.ndarray, X: np.ndarray, trace: CEICTrace, path: str | Path) -> Path:
-    """Cart position against the reference ``x_d`` and the tracking error; returns the PNG path."""
+    """Cart position against the reference ``x_d`` and the tracking error; returns the PNG path.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s].
+    X : ndarray, shape (N, nx)
+        States at ``t``.
+    trace : CEICTrace
+        The controller's trace at the same samples (:meth:`tripend_pin.control.CEIC.trace`).
+    path : str or Path
+        PNG file to write (atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     fig, (a0, a1) = _axes(2, "CEIC: cart tracking")
     a0.plot(t, trace.targets[:, 0], "k--", label="x_d")
     a0.plot(t, X[:, 0], label="x_c")
@@ -51,7 +68,24 @@ def plot_cart_tracking(t: np.ndarray, X: np.ndarray, trace: CEICTrace, path: str
 
 
 def plot_bem_tracking(t: np.ndarray, X: np.ndarray, trace: CEICTrace, path: str | Path) -> Path:
-    """Each joint angle with its BEM target ``r_i`` (report fig. 3.1); returns the PNG path."""
+    """Each joint angle with its BEM target ``r_i`` (report fig. 3.1); returns the PNG path.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s].
+    X : ndarray, shape (N, nx)
+        States at ``t``.
+    trace : CEICTrace
+        The controller's trace at the same samples (:meth:`tripend_pin.control.CEIC.trace`).
+    path : str or Path
+        PNG file to write (atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     n = trace.targets.shape[1] - 1
     fig, axes = _axes(n, "CEIC: joints and their balance equilibria")
     for i, ax in enumerate(axes):
@@ -65,7 +99,24 @@ def plot_bem_tracking(t: np.ndarray, X: np.ndarray, trace: CEICTrace, path: str 
 
 
 def plot_bem_errors(t: np.ndarray, X: np.ndarray, trace: CEICTrace, path: str | Path) -> Path:
-    """``|theta_i - r_i|`` per joint on a log scale (report fig. 3.2); returns the PNG path."""
+    """``|theta_i - r_i|`` per joint on a log scale (report fig. 3.2); returns the PNG path.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s].
+    X : ndarray, shape (N, nx)
+        States at ``t``.
+    trace : CEICTrace
+        The controller's trace at the same samples (:meth:`tripend_pin.control.CEIC.trace`).
+    path : str or Path
+        PNG file to write (atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     err = np.abs(trace.bem_errors(X))
     fig = Figure(figsize=(8.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
@@ -83,6 +134,22 @@ def plot_phase_portraits(X: np.ndarray, n_links: int, path: str | Path, settle_i
     """Phase portrait ``(theta_i, theta_i')`` of every joint (report fig. 3.3); returns the PNG path.
 
     Samples before ``settle_index`` (the transient) are drawn light grey.
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, nx)
+        States.
+    n_links : int
+        Number of links (one portrait each).
+    path : str or Path
+        PNG file to write (atomically).
+    settle_index : int, optional
+        First sample of the settled part.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     nq = n_links + 1
     fig = Figure(figsize=(4.0 * n_links, 4.0))
@@ -118,6 +185,11 @@ def ceic_figures(result: Any, controller: CEIC, folder: str | Path, *, prefix: s
     Returns
     -------
     list of Path, length 4
+
+    Raises
+    ------
+    ShapeError
+        ``result.t`` is not (N,) with N >= 2, or ``result.x`` is not (N, nx).
     """
     t = np.asarray(result.t, dtype=float)
     X = np.asarray(result.x, dtype=float)

@@ -145,10 +145,20 @@ def plot_links(t: Sequence[float] | np.ndarray, X: Any, path: str | Path, *, pha
     reference : (t_ref (M,), X_ref (M, nx)), optional
         Drawn dashed (e.g. the BVP design under a closed-loop simulation).
     title : str, optional
+        Figure title (default ``"links"``).
 
     Returns
     -------
     Path
+        ``path``.
+
+    Raises
+    ------
+    ShapeError
+        ``t`` not (N,) non-decreasing with N >= 2, ``X`` not (N, nx) with an even
+        ``nx >= 4``, a malformed ``reference`` or phase.
+    NonFiniteError
+        NaN or inf in ``t``, ``X`` or ``reference``.
     """
     t = _times(t)
     X = _states(X, t.size)
@@ -184,21 +194,36 @@ def plot_cart(t: Sequence[float] | np.ndarray, X: Any, path: str | Path, *, u: A
     Parameters
     ----------
     t : array_like, shape (N,)
+        Non-decreasing times [s].
     X : array_like, shape (N, nx)
+        States (absolute angles).
     path : path
         PNG file to write.
     u : array_like, shape (N,) or (N-1,), optional
         Cart acceleration [m/s^2] (shape (N-1,): held constant on each step).
     force : array_like, shape (N,) or (N-1,), optional
         Cart force [N].
-    phases, reference, title
+    phases : sequence of (str, float, float), optional
         As in :func:`plot_links`.
+    reference : (t_ref (M,), X_ref (M, nx)), optional
+        Reference cart position and velocity, drawn dashed (as in :func:`plot_links`).
     limits : Parameters, optional
         Draw the track, speed, acceleration and force limits as dashed lines.
+    title : str, optional
+        Figure title (default ``"cart"``).
 
     Returns
     -------
     Path
+        ``path``.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        As :func:`plot_links`; also ``u`` or ``force`` of another shape, or
+        containing inf (NaN marks unknown samples, drawn as gaps).
+    ArgumentError
+        ``limits`` is not a :class:`~tripend_pin.parameters.Parameters`.
     """
     t = _times(t)
     X = _states(X, t.size)
@@ -234,11 +259,32 @@ def plot_overview(t: Sequence[float] | np.ndarray, X: Any, path: str | Path, *, 
                   phases: Phases | None = None, title: str | None = None) -> Path:
     """One figure of a whole run: link angles, cart position, cart acceleration/force (report fig. 2.9).
 
-    Parameters are those of :func:`plot_cart`.
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Non-decreasing times [s].
+    X : array_like, shape (N, nx)
+        States (absolute angles).
+    path : path
+        PNG file to write.
+    u : array_like, shape (N,) or (N-1,), optional
+        Cart acceleration [m/s^2] (as in :func:`plot_cart`).
+    force : array_like, shape (N,) or (N-1,), optional
+        Cart force [N].
+    phases : sequence of (str, float, float), optional
+        As in :func:`plot_links`.
+    title : str, optional
+        Figure title (default ``"complete run"``).
 
     Returns
     -------
     Path
+        ``path``.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        As :func:`plot_cart`.
     """
     t = _times(t)
     X = _states(X, t.size)
@@ -272,10 +318,36 @@ def plot_trajectory(t: Sequence[float] | np.ndarray, X: Any, out_dir: str | Path
                     title: str | None = None) -> tuple[Path, Path]:
     """Both figures of a trajectory: ``<name>_links.png`` and ``<name>_cart.png`` in ``out_dir``.
 
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Non-decreasing times [s].
+    X : array_like, shape (N, nx)
+        States (absolute angles).
+    out_dir : str or Path
+        Folder of the two PNG files.
+    name : str, optional
+        File name prefix.
+    u, force : array_like, shape (N,) or (N-1,), optional
+        Cart acceleration [m/s^2] and force [N], for :func:`plot_cart`.
+    phases : sequence of (str, float, float), optional
+        As in :func:`plot_links`.
+    reference : (t_ref (M,), X_ref (M, nx)), optional
+        Drawn dashed in both figures.
+    limits : Parameters, optional
+        Limits drawn in the cart figure.
+    title : str, optional
+        Prefix of both figure titles (``"<title>: links"``, ``"<title>: cart"``).
+
     Returns
     -------
     (Path, Path)
         The links figure and the cart figure.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ArgumentError
+        As :func:`plot_links` and :func:`plot_cart`.
     """
     out = Path(out_dir)
     prefix = f"{title}: " if title else ""
@@ -312,18 +384,29 @@ def plot_gains(t: Sequence[float] | np.ndarray, K: Any, path: str | Path, *, lab
     Parameters
     ----------
     t : array_like, shape (N,)
+        Non-decreasing times [s].
     K : array_like, shape (N, nx) or (N, 1, nx)
         Gain row of the single input at each time.
     path : path
         PNG file to write.
     labels : sequence of str, length nx, optional
         Component names (default: the state labels).
-    phases, title
+    phases : sequence of (str, float, float), optional
         As in :func:`plot_links`.
+    title : str, optional
+        Figure title (default ``"feedback gains K(t)"``).
 
     Returns
     -------
     Path
+        ``path``.
+
+    Raises
+    ------
+    ShapeError
+        ``t`` or ``K`` of the wrong shape, ``labels`` of the wrong length, a malformed phase.
+    NonFiniteError
+        NaN or inf in ``t`` or ``K``.
     """
     t = _times(t)
     K = _gains(K, t.size)
