@@ -72,7 +72,6 @@ PARAMETER_CASES = {
     "no_links": (lambda: Parameters(l=(), a=(), m=(), J=(), d=()), "at least one link"),
     "dict_missing_fields": (lambda: Parameters.from_dict({"l": [0.3]}), "lacks the per-link field(s) ['a', 'm', 'J', 'd']"),
     "dict_not_a_dict": (lambda: Parameters.from_dict([0.3, 0.2]), "a parameter dictionary is required, got list"),
-    "generate_from_dict": (lambda: generate_urdf({"l": (0.3,)}), "params must be a Parameters instance, got dict"),
     "with_parameters_negative_mass": (lambda: CartPendulum.default().with_parameters(m=(0.6, -0.8, 0.6)),
                                       "mass m of link 2 must be > 0"),
     "scaled_by_zero": (lambda: ADJUSTED.scaled(length=0.0), "length l of link 1 must be > 0"),
@@ -111,6 +110,8 @@ def test_bad_options_and_types_in_model_calls(robot):
         robot.to_absolute(np.zeros(4), kind="torque")
     with pytest.raises(ArgumentError, match="params must be a Parameters instance, got dict"):
         CartPendulum.from_parameters({"l": (0.3,)})
+    with pytest.raises(ArgumentError, match="params must be a Parameters instance, got dict"):
+        generate_urdf({"l": (0.3,)})
     with pytest.raises(TypeError):  # still a TypeError for code that does not know the package
         CartPendulum.from_parameters([0.3])
 

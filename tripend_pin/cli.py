@@ -87,7 +87,7 @@ def _design(robot, name: str, args: argparse.Namespace):
         return full_sequence(robot, cycles=args.cycles)
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
     if missing or d is None:
-        raise TripendError(f"custom design needs --duration and {', '.join('--' + m.replace('_', '-') for m in missing)}")
+        raise ArgumentError(f"custom design needs --duration and {', '.join('--' + m.replace('_', '-') for m in missing)}")
     return design(robot, d, args.eta0, args.eta_dot0, args.eta_T, args.eta_dot_T, cart=args.cart, basis=args.basis,
                   guess=args.guess, name="custom")
 
@@ -154,7 +154,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.controller == "tvlqr":
         if args.file is None:
-            raise TripendError("simulate --controller tvlqr needs a trajectory FILE (see 'tripend design')")
+            raise ArgumentError("simulate --controller tvlqr needs a trajectory FILE (see 'tripend design')")
         from ._validate import as_count
         from .closed_loop import run_sequence, stabilize
         from .control import tvlqr
@@ -184,7 +184,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             if obj.periodic:
                 _say(f"closed-loop Floquet multipliers: largest modulus {np.max(np.abs(ctl.floquet_multipliers())):.4f}")
         else:
-            raise TripendError(f"{args.file}: a simulation record cannot be simulated again; give a design file")
+            raise ArgumentError(f"{args.file}: a simulation record cannot be simulated again; give a design file")
     else:
         from .control import CEIC
 

@@ -43,6 +43,13 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         Write the replay HTML / the PNG figures.
     say : callable
         Where progress lines go.
+
+    Returns
+    -------
+    int
+        0 when the closed-loop run succeeded, 1 otherwise.  The files written
+        (``full_sequence.npz``, ``closed_loop.npz``, ``summary.json``, and the
+        figures and ``replay.html`` when asked for) are listed through ``say``.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -25,7 +25,25 @@ _TOL = 1e-9
 
 @dataclass(frozen=True)
 class PlanarChain:
-    """A validated planar n-link chain on a cart (see module docstring)."""
+    """A validated planar n-link chain on a cart (see module docstring).
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        The Pinocchio model (relative URDF joint coordinates).
+    topology : ChainTopology
+        What :func:`tripend_pin.urdf.normalize_urdf` learned about the URDF.
+    signs : ndarray, shape (n,)
+        +1/-1: joint axis along / against the reference axis ``e_c x z``.
+    phi : ndarray, shape (n,)
+        Absolute angle of each link at zero URDF joint angles [rad].
+    parameters : Parameters
+        Physical parameters read back from the model.
+    cart_axis : ndarray, shape (3,)
+        World direction of ``+x_c``.
+    plane_normal : ndarray, shape (3,)
+        Reference rotation axis ``e_c x z``.
+    """
 
     model: pin.Model
     topology: ChainTopology
@@ -69,6 +87,19 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
         Name used in error messages.
     g : float, optional
         Gravity; defaults to the ``<tripend g=...>`` attribute, else 9.81.
+
+    Returns
+    -------
+    PlanarChain
+
+    Raises
+    ------
+    URDFError
+        ``text`` is not a planar cart-pendulum URDF (see
+        :func:`tripend_pin.urdf.normalize_urdf`), Pinocchio cannot build it, its
+        joint axes are not parallel and perpendicular to a horizontal cart axis, a
+        link has zero length or its CoM off the joint-to-joint line, or the
+        parameters read back are non-physical.
 
     Warns
     -----

@@ -272,6 +272,7 @@ class StudySettings:
             ``impulse_axis`` not an integer in ``[0, n_links]``, or ``impulse_window``
             not within the simulated time.
         """
+        check_robot(robot)
         from .design.catalog import MANEUVERS
 
         n = robot.n_links

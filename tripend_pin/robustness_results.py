@@ -250,7 +250,22 @@ class RobustnessStudy:
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """Wilson score interval ``(lo, hi)`` of a success rate ``k / n`` (``z = 1.96``: 95 %); NaN for ``n = 0``."""
+    """Wilson score interval ``(lo, hi)`` of a success rate ``k / n`` (``z = 1.96``: 95 %); NaN for ``n = 0``.
+
+    Parameters
+    ----------
+    k : int
+        Successes.
+    n : int
+        Trials.
+    z : float, optional
+        Standard-normal quantile of the confidence level.
+
+    Returns
+    -------
+    lo, hi : float
+        Bounds of the interval, clipped to [0, 1].
+    """
     if n == 0:
         return math.nan, math.nan
     p = k / n

@@ -45,14 +45,22 @@ class SimulationRecord:
     Attributes
     ----------
     robot : CartPendulum
+        The robot the states belong to (e.g. the simulated plant).
     t : ndarray, shape (N,)
+        Sample times [s].
     x : ndarray, shape (N, nx)
+        States at ``t`` (absolute angles).
     u : ndarray, shape (N,)
-        Cart acceleration (NaN where unknown).
+        Cart acceleration [m/s^2] (NaN where unknown).
     force : ndarray, shape (N,)
-        Cart force (NaN where unknown).
+        Cart force [N] (NaN where unknown).
     info : dict
         Settings and results stored with the record (JSON-compatible).
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a :class:`~tripend_pin.model.CartPendulum`.
     """
 
     robot: CartPendulum
@@ -118,6 +126,12 @@ def save(obj: Saveable, path: str | os.PathLike, settings: dict[str, Any] | None
     Returns
     -------
     Path
+        The file written.
+
+    Raises
+    ------
+    ArgumentError
+        ``obj`` is none of the saveable kinds.
     """
     from . import __version__
 
@@ -167,8 +181,15 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
         If given, the file must have been made for this robot (same URDF hash) and
         the result uses it; otherwise the robot is rebuilt from the URDF stored in the file.
 
+    Returns
+    -------
+    Maneuver, ManeuverSequence or SimulationRecord
+        What was saved.
+
     Raises
     ------
+    ArgumentError
+        ``robot`` is given but is not a :class:`~tripend_pin.model.CartPendulum`.
     TrajectoryFileError
         Missing, truncated or edited file (checksum), other format or version,
         wrong shapes or non-finite values, or a file made for another robot.

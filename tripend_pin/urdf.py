@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError, URDFError
+from .errors import ArgumentError, URDFError
 from .parameters import Parameters
 
 __all__ = ["generate_urdf", "normalize_urdf", "urdf_hash", "ChainTopology", "example_robot_data_urdf"]
@@ -56,7 +56,7 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
         other URDF tools ignore.  The rail is a massless visual fixed to the world.
     """
     if not isinstance(params, Parameters):
-        raise ParameterError(f"params must be a Parameters instance, got {type(params).__name__}")
+        raise ArgumentError(f"params must be a Parameters instance, got {type(params).__name__}")
     p = params
     rail = 2.0 * p.x_max + 0.3
     out = [

@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy import linalg
 
-from .._validate import as_scalar, as_vector, fast_vector, positive
+from .._validate import as_scalar, as_vector, fast_number, fast_vector, positive
 from ..errors import ArgumentError, ControlError, NonFiniteError, ShapeError
 from ..model import CartPendulum, check_robot
 from .bem import BEMSolver
@@ -438,7 +438,7 @@ class CEIC:
         Parameters
         ----------
         t : float
-            Controller time [s] (converted with ``float``, not otherwise checked).
+            Controller time [s].
         x : array_like, shape (nx,)
             State ``[q; v]`` (report order, absolute angles).
 
@@ -450,13 +450,13 @@ class CEIC:
         Raises
         ------
         ShapeError, NonFiniteError
-            Bad ``x``.
+            Bad ``t`` or ``x``.
         ArgumentError, NonFiniteError
             ``reference(t)`` does not return three finite numbers.
         ControlError
             A BEM has no solution near the present state.
         """
-        return self._cascade(float(t), fast_vector("x", x, self.robot.nx), False)[0]
+        return self._cascade(fast_number("t", t), fast_vector("x", x, self.robot.nx), False)[0]
 
     def acceleration(self, t: float, x: Sequence[float] | np.ndarray) -> float:
         """Cart acceleration [m/s^2] that :meth:`force` produces on the controller's model.
@@ -464,7 +464,7 @@ class CEIC:
         Parameters
         ----------
         t : float
-            Controller time [s] (converted with ``float``, not otherwise checked).
+            Controller time [s].
         x : array_like, shape (nx,)
             State ``[q; v]`` (report order, absolute angles).
 
@@ -480,7 +480,7 @@ class CEIC:
         """
         x = fast_vector("x", x, self.robot.nx)
         nq = self.robot.nq
-        tau = self._cascade(float(t), x, False)[0]
+        tau = self._cascade(fast_number("t", t), x, False)[0]
         return float(self.robot.forward_dynamics(x[:nq], x[nq:], tau)[0])
 
 

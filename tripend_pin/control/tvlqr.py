@@ -225,8 +225,7 @@ class BalancingLQR:
     ------
     ArgumentError
         ``robot`` is not a CartPendulum, ``reference`` is not callable (or, when
-        called by the evaluation methods, raises ``TypeError``/``ValueError`` or
-        returns something that does not unpack into three values), or
+        called by the evaluation methods, does not return three numbers), or
         non-numeric weights.
     ParameterError, ShapeError, NonFiniteError
         Bad weights (see :func:`~.riccati.check_weights`).
@@ -269,13 +268,17 @@ class BalancingLQR:
         xs = np.zeros(self.robot.nx)
         if self._reference is None:
             return xs, 0.0
+        ref = self._reference(t)
         try:
-            xd, vd, ad = self._reference(t)
+            xd, vd, ad = (float(r) for r in ref)
         except (TypeError, ValueError) as exc:
-            raise ArgumentError(f"reference(t) must return (x_d, xdot_d, xddot_d): {exc}") from exc
-        xs[0] = float(xd)
-        xs[self.robot.nq] = float(vd)
-        return xs, float(ad)
+            raise ArgumentError(f"reference(t) must return three numbers (x_d, xdot_d, xddot_d), "
+                                f"got {ref!r:.80}") from exc
+        if not math.isfinite(xd + vd + ad):
+            raise NonFiniteError(f"reference(t) must return finite numbers, got {(xd, vd, ad)}")
+        xs[0] = xd
+        xs[self.robot.nq] = vd
+        return xs, ad
 
     def reference_state(self, t: float) -> np.ndarray:
         """Reference state ``x*(t)``, shape (nx,).
@@ -334,7 +337,7 @@ class BalancingLQR:
         ShapeError, NonFiniteError
             ``x`` of the wrong shape or ``t``/``x`` not finite numbers.
         ArgumentError
-            ``reference(t)`` does not return three values.
+            ``reference(t)`` does not return three numbers.
         """
         x = as_vector("x", x, self.robot.nx)
         xs, us = self._ref(_time(t))

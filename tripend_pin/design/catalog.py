@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .._validate import as_vector, positive
+from .._validate import as_count, as_scalar, as_vector, positive
 from .bvp import continuation_step, design
 from ..errors import ArgumentError, DesignError
 from .maneuver import Maneuver
@@ -38,7 +38,7 @@ def default_rates(n_links: int, rate: float = 1.89) -> np.ndarray:
     Parameters
     ----------
     n_links : int
-        Number of links (>= 1; not validated).
+        Number of links, >= 1.
     rate : float, optional
         Rate of the top link [rad/s] (default 1.89, the report's).
 
@@ -46,9 +46,14 @@ def default_rates(n_links: int, rate: float = 1.89) -> np.ndarray:
     -------
     ndarray, shape (n_links,)
         ``(0, ..., 0, rate)`` [rad/s].
+
+    Raises
+    ------
+    ParameterError
+        ``n_links`` not an integer >= 1.
     """
-    out = np.zeros(n_links)
-    out[-1] = rate
+    out = np.zeros(as_count("n_links", n_links, 1))
+    out[-1] = as_scalar("rate", rate)
     return out
 
 
@@ -58,14 +63,19 @@ def default_turns(n_links: int) -> np.ndarray:
     Parameters
     ----------
     n_links : int
-        Number of links (>= 1; not validated).
+        Number of links, >= 1.
 
     Returns
     -------
     ndarray, shape (n_links,)
         ``(0, ..., 0, 1)``.
+
+    Raises
+    ------
+    ParameterError
+        ``n_links`` not an integer >= 1.
     """
-    out = np.zeros(n_links)
+    out = np.zeros(as_count("n_links", n_links, 1))
     out[-1] = 1.0
     return out
 

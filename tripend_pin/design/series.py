@@ -47,15 +47,6 @@ class CartSeries:
         Cart position [m] and velocity [m/s] at t = 0 and t = T (default 0; the
         cosine basis needs ``v0 = vT = 0``).
 
-    Attributes
-    ----------
-    _F, _f : ndarray, shapes (2, n_params), (2,)
-        Private: the fixed coefficients are ``_F p + _f``.
-    _w : ndarray, shape (n_params + 2,)
-        Private: :attr:`omegas`.
-    _Cj : ndarray, shape (n_params + 2, n_params)
-        Private: :meth:`coefficient_jacobian`.
-
     Raises
     ------
     ArgumentError
