@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from tripend_pin import CartPendulum, Parameters
-from tripend_pin.control.ceic import CEIC, default_reference, linearize_closed_loop, DEFAULT_GAINS
+from tripend_pin.control.ceic import CEIC, DEFAULT_GAINS, default_reference, linearize_closed_loop
 from tripend_pin.simulate import simulate
 
 DURATION = 60.0

@@ -6,8 +6,9 @@ Usage::
 
 ``VARIANT`` is any of ``tvlqr``, ``tvlqr_acceleration``, ``tvlqr_measurement``, ``tvlqr_process``,
 ``tvlqr_impulse``, ``ceic`` (default: all), or ``oat``: one parameter at a time changed by
--5, -2, -1, +1, +2, +5 % on the nominal orbit under TV-LQR (same success test as the study). Each one writes ``OUT/<variant>/robustness_<controller>.{json,md,png}``
-and prints its table. Every variant uses ``seed = 0``, so reruns give identical files;
+-5, -2, -1, +1, +2, +5 % on the nominal orbit under TV-LQR (same success test as the study).
+Each one writes ``OUT/<variant>/robustness_<controller>.{json,md,png}`` and prints its table.
+Every variant uses ``seed = 0``, so reruns give identical files;
 :func:`tripend_pin.robustness.rerun` repeats a saved study from its JSON.
 """
 

@@ -32,8 +32,9 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -41,16 +42,15 @@ import pinocchio as pin
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import drake_peer  # noqa: E402
 from tripend_pin import CartPendulum  # noqa: E402
 from tripend_pin._io import atomic_write_text  # noqa: E402
 from tripend_pin.closed_loop import run_sequence, stabilize  # noqa: E402
 from tripend_pin.control.ceic import CEIC  # noqa: E402
 from tripend_pin.control.tvlqr import tvlqr  # noqa: E402
 from tripend_pin.design.catalog import periodic_orbit  # noqa: E402
-from tripend_pin.design.sequence import full_sequence
+from tripend_pin.design.sequence import full_sequence  # noqa: E402
 from tripend_pin.simulate import simulate  # noqa: E402
-
-import drake_peer  # noqa: E402
 
 P_REPORT = np.array([-0.0138, 0.0912, 0.0258, -0.0104, -0.0127, -0.0165])
 WORLD = pin.Convention.WORLD
@@ -185,7 +185,8 @@ def per_call(robot: CartPendulum, repeat: int, target: float) -> dict[str, Any]:
         ops["internal dynamics"]["Drake"] = lambda: drake.internal_dynamics(qd, vd, u)
         try:
             checks["mass matrix"]["Drake"] = _maxdiff(
-                robot.maps.TinvT @ drake.to_pinocchio_matrix(drake.mass_matrix(qd)) @ robot.maps.Tinv, robot.mass_matrix(q))
+                robot.maps.TinvT @ drake.to_pinocchio_matrix(drake.mass_matrix(qd)) @ robot.maps.Tinv,
+                robot.mass_matrix(q))
             checks["forward dynamics"]["Drake"] = _maxdiff(
                 robot.maps.T @ drake.to_pinocchio_vector(drake.forward_dynamics(qd, vd, tau)),
                 robot.forward_dynamics(q, v, tau))
@@ -254,7 +255,7 @@ def sequence_design(robot: CartPendulum, repeat: int) -> tuple[dict[str, Any], A
     for _ in range(repeat):
         phases: dict[str, float] = {}
         t0 = time.perf_counter()
-        seq = full_sequence(robot, progress=lambda name, s: phases.__setitem__(name, s))
+        seq = full_sequence(robot, progress=lambda name, s: phases.__setitem__(name, s))  # noqa: B023 - called in this iteration
         t1 = time.perf_counter()
         ctl = stabilize(robot, seq)
         t2 = time.perf_counter()
@@ -360,7 +361,8 @@ def _table(results: dict[str, Any]) -> str:
         cells = []
         for p in peers:
             if p not in res:
-                cells.append(f"{('absent' if pc['drake'].startswith('absent') else 'n/a') if p == 'Drake' else '-':>22}")
+                missing = ("absent" if pc["drake"].startswith("absent") else "n/a") if p == "Drake" else "-"
+                cells.append(f"{missing:>22}")
             elif p == "tripend-pin":
                 cells.append(f"{res[p]['median_us']:>22.2f}")
             else:

@@ -24,7 +24,7 @@ cart force ``tau`` or the cart acceleration ``u``.  Requires ``sympy`` (the
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import sympy as sp

@@ -7,14 +7,14 @@ import inspect
 from pathlib import Path
 
 MODULES = [
-    "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.kernels", "tripend_pin.urdf", "tripend_pin.state",
-    "tripend_pin.errors", "tripend_pin.design", "tripend_pin.design.series", "tripend_pin.design.bvp", "tripend_pin.design.maneuver",
-    "tripend_pin.design.catalog", "tripend_pin.design.sequence",
-    "tripend_pin.design.search", "tripend_pin.trajectory", "tripend_pin.trajio", "tripend_pin.control", "tripend_pin.control.riccati",
-    "tripend_pin.control.tvlqr", "tripend_pin.control.cascade", "tripend_pin.control.bem", "tripend_pin.control.ceic",
-    "tripend_pin.simulate", "tripend_pin.closed_loop", "tripend_pin.robustness", "tripend_pin.robustness_results", "tripend_pin.viz",
-    "tripend_pin.figures.trajectory", "tripend_pin.figures.ceic", "tripend_pin.info", "tripend_pin.demo",
-    "tripend_pin.cli",
+    "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.kernels", "tripend_pin.urdf",
+    "tripend_pin.state", "tripend_pin.errors", "tripend_pin.design", "tripend_pin.design.series",
+    "tripend_pin.design.bvp", "tripend_pin.design.maneuver", "tripend_pin.design.catalog",
+    "tripend_pin.design.sequence", "tripend_pin.design.search", "tripend_pin.trajectory", "tripend_pin.trajio",
+    "tripend_pin.control", "tripend_pin.control.riccati", "tripend_pin.control.tvlqr", "tripend_pin.control.cascade",
+    "tripend_pin.control.bem", "tripend_pin.control.ceic", "tripend_pin.simulate", "tripend_pin.closed_loop",
+    "tripend_pin.robustness", "tripend_pin.robustness_results", "tripend_pin.viz", "tripend_pin.figures.trajectory",
+    "tripend_pin.figures.ceic", "tripend_pin.info", "tripend_pin.demo", "tripend_pin.cli",
 ]
 
 

@@ -14,7 +14,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "tripend_pin"
 
 LAYERS = ["base", "model", "design", "control", "simulation", "viz", "app"]
 LAYER_OF = {
-    "errors": "base", "_validate": "base", "_io": "base", "state": "base", "trajectory": "model",  # a protocol over a robot's states
+    "errors": "base", "_validate": "base", "_io": "base", "state": "base",
+    "trajectory": "model",  # a protocol over a robot's states
     "trajio": "design",  # files of design objects: above design, below control
     "parameters": "model", "urdf": "model", "loader": "model", "kernels": "model", "model": "model",
     "design": "design", "control": "control",

@@ -15,15 +15,29 @@ import re
 import numpy as np
 import pytest
 
-from tripend_pin import (ArgumentError, CartPendulum, ControlError, DesignError, NonFiniteError, Parameters, ParameterError,
-                         ShapeError, SimulationError, TrajectoryFileError, TripendError, URDFError, generate_urdf)
-from tripend_pin import cli, robustness, trajio
+from test_urdf import BAD_URDFS
+from tripend_pin import (
+    ArgumentError,
+    CartPendulum,
+    ControlError,
+    DesignError,
+    NonFiniteError,
+    ParameterError,
+    Parameters,
+    ShapeError,
+    SimulationError,
+    TrajectoryFileError,
+    TripendError,
+    URDFError,
+    cli,
+    generate_urdf,
+    robustness,
+    trajio,
+)
 from tripend_pin.control import BalancingLQR, tvlqr
 from tripend_pin.control.ceic import CEIC, CEICGains
 from tripend_pin.design.catalog import periodic_orbit, swing_up
 from tripend_pin.simulate import MAX_SAMPLES, simulate
-
-from test_urdf import BAD_URDFS
 
 ADJUSTED = Parameters.preset("adjusted")
 

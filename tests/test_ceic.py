@@ -8,8 +8,14 @@ from conftest import random_state
 from tripend_pin import ArgumentError, CartPendulum, ControlError, NonFiniteError, Parameters, ShapeError
 from tripend_pin.control.bem import BEMSolver, bem_level0
 from tripend_pin.control.cascade import cascade
-from tripend_pin.control.ceic import (CEIC, DEFAULT_GAINS, CEICGains, default_reference, linearize_closed_loop,
-                                      tune_gains)
+from tripend_pin.control.ceic import (
+    CEIC,
+    DEFAULT_GAINS,
+    CEICGains,
+    default_reference,
+    linearize_closed_loop,
+    tune_gains,
+)
 
 
 def _sub_robot(n):
@@ -95,11 +101,11 @@ def test_bem_rate_matches_finite_differences(robot, rng):
         sol = solver.solve(i, q, v, w)
         rate = solver.rate(sol, q, v, w, a, w_dot)
 
-        def y_at(s):
+        def y_at(s):  # called within this iteration, so the loop variables are the current ones
             qs, vs = q.copy(), v.copy()
-            qs[:i + 1] += s * v[:i + 1] + 0.5 * s * s * a
-            vs[:i + 1] += s * a
-            return solver.solve(i, qs, vs, w + s * w_dot, guess=sol.y).y
+            qs[:i + 1] += s * v[:i + 1] + 0.5 * s * s * a  # noqa: B023
+            vs[:i + 1] += s * a  # noqa: B023
+            return solver.solve(i, qs, vs, w + s * w_dot, guess=sol.y).y  # noqa: B023
 
         h = 1e-5
         np.testing.assert_allclose(rate, (y_at(h) - y_at(-h)) / (2 * h), rtol=1e-5, atol=1e-6)

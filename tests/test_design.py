@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tripend_pin import ArgumentError, CartPendulum, DesignError, Parameters, ParameterError
+from tripend_pin import ArgumentError, CartPendulum, DesignError, ParameterError, Parameters
 from tripend_pin.design import design
 from tripend_pin.design.bvp import BVPOptions, BVPProblem
 from tripend_pin.design.catalog import periodic_orbit, swing_down, swing_up
@@ -25,7 +25,8 @@ def test_periodic_orbit_reproduces_report(orbit):
     feas = orbit.feasibility()
     assert feas.ok, feas.violations
     # figures decoded from the reference notebooks: travel about -0.20 .. +0.14 m, peak acceleration about +29 m/s^2
-    assert feas.cart_travel[0] == pytest.approx(-0.20, abs=0.01) and feas.cart_travel[1] == pytest.approx(0.14, abs=0.01)
+    assert feas.cart_travel[0] == pytest.approx(-0.20, abs=0.01)
+    assert feas.cart_travel[1] == pytest.approx(0.14, abs=0.01)
     assert orbit.u.max() == pytest.approx(29, abs=1.0) and orbit.u.min() == pytest.approx(-20, abs=1.5)
 
 
@@ -42,7 +43,7 @@ def test_orbit_boundary_states_and_cart(orbit):
         rate = (orbit.state(ti + h)[5:] - orbit.state(ti - h)[5:]) / (2 * h)
         assert np.allclose(rate, robot.internal_dynamics(x[1:4], x[5:], orbit.control(ti)), atol=1e-5)
     # the cart follows its series: u is the second derivative of x_c
-    xc = lambda s: orbit.state(s)[0]
+    xc = lambda s: orbit.state(s)[0]  # noqa: E731
     assert (xc(0.3 + h) - 2 * xc(0.3) + xc(0.3 - h)) / h**2 == pytest.approx(orbit.control(0.3), abs=1e-3)
 
 

@@ -26,16 +26,40 @@ import numpy as np
 import pytest
 
 import tripend_pin
-from tripend_pin import (ArgumentError, CartPendulum, ControlError, DesignError, NonFiniteError, ParameterError,
-                         ShapeError, SimulationError, TripendError, info, robustness, trajio, viz)
+from tripend_pin import (
+    ArgumentError,
+    CartPendulum,
+    ControlError,
+    DesignError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+    SimulationError,
+    TripendError,
+    info,
+    robustness,
+    trajio,
+    viz,
+)
 from tripend_pin.closed_loop import SwitchedController, run_sequence, stabilize
 from tripend_pin.control import CEIC, DEFAULT_GAINS, TVLQR, BalancingLQR, default_weights, lqr, tune_gains, tvlqr
 from tripend_pin.control.bem import BEMSolver, bem_level0
 from tripend_pin.control.cascade import cascade
 from tripend_pin.control.ceic import linearize_closed_loop
 from tripend_pin.demo import run_demo
-from tripend_pin.design import (MANEUVERS, CartSeries, Maneuver, ManeuverSequence, defuse, design, entry,
-                                full_sequence, periodic_orbit, swing_down, swing_up)
+from tripend_pin.design import (
+    MANEUVERS,
+    CartSeries,
+    Maneuver,
+    ManeuverSequence,
+    defuse,
+    design,
+    entry,
+    full_sequence,
+    periodic_orbit,
+    swing_down,
+    swing_up,
+)
 from tripend_pin.design.bvp import BVPOptions, BVPProblem, continuation_step
 from tripend_pin.design.search import search
 from tripend_pin.simulate import simulate

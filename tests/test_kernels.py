@@ -9,9 +9,9 @@ import threading
 
 import numpy as np
 import pytest
+
 from closed_form import report_terms
 from conftest import random_state
-
 from tripend_pin import ArgumentError, CartPendulum, NonFiniteError, Parameters, ShapeError
 from tripend_pin.kernels import CoordinateMaps, Kernels
 

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from closed_form import chain_terms, energy, report_terms
+from conftest import random_state
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.state import join_state, split_state
 
-from closed_form import chain_terms, energy, report_terms
-from conftest import random_state
-
 SWAPPED = Parameters.preset("adjusted").replace(
-    l=(0.25, 0.5, 0.3), a=(0.1, 0.3, 0.2), m=(1.1, 0.4, 0.9), J=(0.02, 0.011, 0.005), d=(0.1, 0.0, 0.03), m0=2.5, d0=1.2, g=9.7
+    l=(0.25, 0.5, 0.3), a=(0.1, 0.3, 0.2), m=(1.1, 0.4, 0.9), J=(0.02, 0.011, 0.005), d=(0.1, 0.0, 0.03),
+    m0=2.5, d0=1.2, g=9.7,
 )
 
 
@@ -49,7 +49,8 @@ def test_other_link_counts_match_chain_closed_form(n, rng):
 
 
 def test_cart_pole_textbook_equations(rng):
-    """n = 1: (M+m) x'' - m a cos(th) th'' + m a sin(th) th'^2 = F and (J + m a^2) th'' - m a cos(th) x'' - m g a sin(th) = 0."""
+    """n = 1: (M+m) x'' - m a cos(th) th'' + m a sin(th) th'^2 = F
+    and (J + m a^2) th'' - m a cos(th) x'' - m g a sin(th) = 0."""
     p = Parameters(l=(0.5,), a=(0.25,), m=(0.4,), J=(0.008,), d=(0.0,), m0=1.3, d0=0.0)
     robot = CartPendulum.from_parameters(p)
     for _ in range(20):

@@ -1,10 +1,10 @@
 """The README's Python examples run as written."""
 
-import pytest
 import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 

@@ -86,7 +86,8 @@ def test_same_seed_same_results_on_any_executor(pool_study, tmp_path):
     with ThreadPoolExecutor(max_workers=2) as threads:
         again = robustness.rerun(pool_study.files["json"], executor=threads, progress=False)
     assert _key(again.outcomes) == _key(pool_study.outcomes)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
             on_dask = robustness.run(settings=SMALL, executor=client.get_executor(), progress=False)
     assert _key(on_dask.outcomes) == _key(pool_study.outcomes)

@@ -55,14 +55,14 @@ def test_continuous_acceleration_input_matches_an_adaptive_integrator(robot):
 
 
 def test_sample_and_hold_holds_the_first_value_of_each_interval(robot):
-    rate, a = 50.0, (lambda t: 3.0 * np.cos(5 * t))  # noqa: E731
+    rate, a = 50.0, (lambda t: 3.0 * np.cos(5 * t))
     x0 = robot.hanging_state()
     res = simulate(robot, Open(a=a), x0, 0.4, rate=rate, input="acceleration", limits=False)
     assert res.t.shape == (21,)
     x, xs = x0.copy(), [x0]
     for k in range(20):
         uk = a(k / rate)
-        x = solve_ivp(lambda t, z: robot.dynamics(z, uk), (k / rate, (k + 1) / rate), x,
+        x = solve_ivp(lambda t, z: robot.dynamics(z, uk), (k / rate, (k + 1) / rate), x,  # noqa: B023 (used now)
                       rtol=1e-12, atol=1e-12).y[:, -1]
         xs.append(x)
     assert np.max(np.abs(res.x - np.array(xs))) < 1e-8

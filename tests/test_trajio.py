@@ -6,8 +6,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from tripend_pin import CartPendulum, Parameters, TrajectoryFileError
-from tripend_pin import trajio
+from tripend_pin import CartPendulum, Parameters, TrajectoryFileError, trajio
 from tripend_pin.design.catalog import periodic_orbit
 from tripend_pin.design.sequence import ManeuverSequence
 

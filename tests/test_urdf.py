@@ -7,12 +7,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
+from closed_form import chain_terms
+from conftest import random_state
 from tripend_pin import CartPendulum, ParameterError, Parameters, URDFError, generate_urdf
 from tripend_pin.model import DEFAULT_URDF
 from tripend_pin.urdf import example_robot_data_urdf, normalize_urdf
-
-from closed_form import chain_terms
-from conftest import random_state
 
 PI = repr(math.pi)
 

@@ -17,8 +17,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tripend_pin import ArgumentError, CartPendulum, ParameterError, ShapeError, TripendError
-from tripend_pin import viz
+from tripend_pin import ArgumentError, CartPendulum, ParameterError, ShapeError, TripendError, viz
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -265,7 +264,8 @@ def test_live_server_serves_the_replay_on_localhost(tmp_path, robot, motion, cap
 def test_mesh_visuals_are_drawn_from_their_triangles(tmp_path, robot):
     from tripend_pin.urdf import example_robot_data_urdf
 
-    stl = example_robot_data_urdf("double_pendulum_description/urdf/double_pendulum.urdf").parents[1] / "meshes" / "link1.stl"
+    description = example_robot_data_urdf("double_pendulum_description/urdf/double_pendulum.urdf").parents[1]
+    stl = description / "meshes" / "link1.stl"
     text = robot.urdf.replace('<geometry><box size="0.025 0.012 0.319"/></geometry>',
                               '<geometry><mesh filename="package://meshes/link1.stl"/></geometry>', 1)
     assert text != robot.urdf

@@ -9,13 +9,16 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import ArgumentError, TripendError
-from .trajectory import Trajectory
+
+if TYPE_CHECKING:  # the subcommands import what they need when they run (a quick start for --help)
+    from .trajio import Saveable
 
 __all__ = ["main", "build_parser"]
 
@@ -87,7 +90,8 @@ def _design(robot, name: str, args: argparse.Namespace):
         return full_sequence(robot, cycles=args.cycles)
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
     if missing or d is None:
-        raise ArgumentError(f"custom design needs --duration and {', '.join('--' + m.replace('_', '-') for m in missing)}")
+        options = ", ".join("--" + m.replace("_", "-") for m in missing)
+        raise ArgumentError(f"custom design needs --duration and {options}")
     return design(robot, d, args.eta0, args.eta_dot0, args.eta_T, args.eta_dot_T, cart=args.cart, basis=args.basis,
                   guess=args.guess, name="custom")
 
@@ -182,7 +186,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             _say(f"max tracking error {res.max_angle_error:.3e} rad, final error "
                  f"{np.max(np.abs(res.final_error)):.3e}")
             if obj.periodic:
-                _say(f"closed-loop Floquet multipliers: largest modulus {np.max(np.abs(ctl.floquet_multipliers())):.4f}")
+                largest = np.max(np.abs(ctl.floquet_multipliers()))
+                _say(f"closed-loop Floquet multipliers: largest modulus {largest:.4f}")
         else:
             raise ArgumentError(f"{args.file}: a simulation record cannot be simulated again; give a design file")
     else:
@@ -190,18 +195,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         robot = _robot(args)
         plant = _plant(robot, args)
-        ctl = CEIC(robot)
-        res = simulate(plant, ctl, robot.upright_state(), args.duration or 60.0, rate=args.rate, input="force",
+        ceic = CEIC(robot)
+        res = simulate(plant, ceic, robot.upright_state(), args.duration or 60.0, rate=args.rate, input="force",
                        process_noise=args.process_noise, measurement_noise=args.measurement_noise,
                        seed=args.seed, impulses=args.impulse)
         nq = robot.nq
-        ref = np.array([ctl.reference_state(t)[0] for t in res.t])
+        ref = np.array([ceic.reference_state(t)[0] for t in res.t])
         _say(f"max |theta| = {np.round(np.max(np.abs(res.x[:, 1:nq]), axis=0), 4).tolist()} rad, "
              f"max cart error {np.max(np.abs(res.x[:, 0] - ref)):.4f} m")
         if args.figures:
             from .figures.ceic import ceic_figures
 
-            for p in ceic_figures(res, ctl, args.figures):
+            for p in ceic_figures(res, ceic, args.figures):
                 _say(f"wrote {p}")
     _say(f"{'success' if res.success else 'FAILED'}: {res.message}")
     if args.out:
@@ -244,12 +249,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def plot_file(obj: Trajectory, out: Path, name: str) -> list[Path]:
+def plot_file(obj: Saveable, out: Path, name: str) -> list[Path]:
     """Write the figures of a loaded trajectory file into ``out``; returns the paths.
 
     Parameters
     ----------
-    obj : Trajectory
+    obj : Maneuver, ManeuverSequence or SimulationRecord
         A loaded :class:`~tripend_pin.design.Maneuver`,
         :class:`~tripend_pin.design.ManeuverSequence` or
         :class:`~tripend_pin.trajio.SimulationRecord`.
@@ -343,8 +348,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """
     from .demo import run_demo
 
-    return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html, figures=not args.no_figures,
-                    say=_say)
+    return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html,
+                    figures=not args.no_figures, say=_say)
 
 
 # ---------------------------------------------------------------- parser
@@ -395,7 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_options(p)
     p.add_argument("file", nargs="?", type=Path, help="design file (TV-LQR)")
     p.add_argument("--controller", choices=["tvlqr", "ceic"], default="tvlqr")
-    p.add_argument("--plant-preset", choices=["adjusted", "experimental"], help="simulate another parameter set (mismatch)")
+    p.add_argument("--plant-preset", choices=["adjusted", "experimental"],
+                   help="simulate another parameter set (mismatch)")
     p.add_argument("--mass-scale", type=float, default=1.0, help="scale the plant's link masses (mismatch)")
     p.add_argument("--length-scale", type=float, default=1.0, help="scale the plant's link lengths (mismatch)")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
@@ -406,7 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--process-noise", type=float, default=0.0, help="std of generalised force noise")
     p.add_argument("--measurement-noise", type=float, default=0.0, help="std of state measurement noise")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0: runs are reproducible)")
-    p.add_argument("--impulse", type=_impulse, action="append", default=[], help="impulse 'TIME:P0,P1,...' (repeatable)")
+    p.add_argument("--impulse", type=_impulse, action="append", default=[],
+                   help="impulse 'TIME:P0,P1,...' (repeatable)")
     p.add_argument("--figures", type=Path, help="CEIC: write figures into this folder")
     p.add_argument("-o", "--out", type=Path, help="save the simulation record here")
     p.set_defaults(func=cmd_simulate)

@@ -9,15 +9,16 @@ junctions; :func:`run_sequence` simulates the result and summarises each phase.
 from __future__ import annotations
 
 import bisect
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from ._validate import as_vector
-from .errors import ArgumentError
 from .control.tvlqr import TVLQR, tvlqr
 from .design.sequence import ManeuverSequence
+from .errors import ArgumentError
 from .model import CartPendulum, check_robot
 from .simulate import SimulationResult, simulate
 from .state import wrap_angle_error

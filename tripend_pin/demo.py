@@ -13,8 +13,8 @@ at 1 kHz with the cart force as input, and writes
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

@@ -68,7 +68,8 @@ def describe(robot: CartPendulum) -> str:
     """
     check_robot(robot)
     p = robot.parameters
-    lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "", "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]
+    lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "",
+             "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]
     for i in range(p.n_links):
         lines.append(f"{i + 1:>4}  {p.l[i]:8.4f} {p.a[i]:8.4f} {p.m[i]:8.4f} {p.J[i]:10.5f} {p.d[i]:9.4f}")
     lines += [
@@ -79,6 +80,7 @@ def describe(robot: CartPendulum) -> str:
     ]
     for eq in equilibria(robot):
         unstable = np.sum(eq["eigenvalues"].real > 1e-9)
-        eig = ", ".join(f"{z.real:+.3f}{z.imag:+.3f}j" if abs(z.imag) > 1e-9 else f"{z.real:+.3f}" for z in eq["eigenvalues"])
+        eig = ", ".join(f"{z.real:+.3f}{z.imag:+.3f}j" if abs(z.imag) > 1e-9 else f"{z.real:+.3f}"
+                        for z in eq["eigenvalues"])
         lines.append(f"  {eq['name']}: {unstable} unstable  [{eig}]")
     return "\n".join(lines)

@@ -120,7 +120,8 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
         n = ang[0] / np.linalg.norm(ang[0])
         e = np.cross(_UP, n)
         if np.linalg.norm(e) < 1e-6:
-            raise URDFError(f"{source}: joint {topo.joints[0]!r} has a vertical axis; the pendulum must swing in a vertical plane")
+            raise URDFError(f"{source}: joint {topo.joints[0]!r} has a vertical axis; "
+                            "the pendulum must swing in a vertical plane")
         topo = normalize_urdf(text, source, cart_axis=tuple(e / np.linalg.norm(e)))
     model = _build(topo.xml, source)
     names = [model.names[j] for j in range(1, model.njoints)]
@@ -131,7 +132,8 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
 
     e_c = lin[0] / np.linalg.norm(lin[0])
     if abs(e_c @ _UP) > 1e-6:
-        raise URDFError(f"{source}: cart joint {topo.cart_joint!r} is not horizontal (axis {np.round(e_c, 6)} in the world)")
+        raise URDFError(f"{source}: cart joint {topo.cart_joint!r} is not horizontal "
+                        f"(axis {np.round(e_c, 6)} in the world)")
     ref = np.cross(e_c, _UP)
     signs = []
     for name, axis in zip(topo.joints, ang[1:]):
@@ -189,14 +191,13 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
     try:
         gval = float(extra.get("g", 9.81)) if g is None else float(g)
         lower, upper = float(model.lowerPositionLimit[0]), float(model.upperPositionLimit[0])
-        defaults = Parameters.__dataclass_fields__
         params = Parameters(
-            l=l, a=a, m=m, J=J, d=tuple(float(v) for v in model.damping[1:]),
+            l=tuple(l), a=tuple(a), m=tuple(m), J=tuple(J), d=tuple(float(v) for v in model.damping[1:]),
             m0=float(model.inertias[1].mass), d0=float(model.damping[0]), g=gval,
-            x_max=min(-lower, upper) if upper > lower else defaults["x_max"].default,
-            v_max=float(model.velocityLimit[0]) or defaults["v_max"].default,
-            u_max=float(extra.get("u_max", defaults["u_max"].default)),
-            f_max=float(model.effortLimit[0]) or defaults["f_max"].default,
+            x_max=min(-lower, upper) if upper > lower else Parameters.x_max,  # class attributes: the defaults
+            v_max=float(model.velocityLimit[0]) or Parameters.v_max,
+            u_max=float(extra.get("u_max", Parameters.u_max)),
+            f_max=float(model.effortLimit[0]) or Parameters.f_max,
             name=model.name,
         )
     except ParameterError as exc:

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -144,12 +145,12 @@ class CartPendulum:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def default(cls) -> "CartPendulum":
+    def default(cls) -> CartPendulum:
         """The bundled triple pendulum (``urdf/triple_pendulum_cart.urdf``, "adjusted" set)."""
         return cls.from_parameters(Parameters.preset("adjusted"))
 
     @classmethod
-    def from_parameters(cls, params: Parameters, name: str = "triple_pendulum_cart") -> "CartPendulum":
+    def from_parameters(cls, params: Parameters, name: str = "triple_pendulum_cart") -> CartPendulum:
         """Generate the URDF of ``params`` (any ``n >= 1``) and load it.
 
         Parameters
@@ -179,7 +180,7 @@ class CartPendulum:
         return cls(chain, text, f"generated:{params.name}")
 
     @classmethod
-    def from_urdf(cls, path: str | Path) -> "CartPendulum":
+    def from_urdf(cls, path: str | Path) -> CartPendulum:
         """Load any planar pendulum URDF (see :func:`tripend_pin.urdf.normalize_urdf`).
 
         A cart (prismatic joint) followed by a serial chain of revolute or
@@ -214,7 +215,7 @@ class CartPendulum:
         return cls(load_chain(text, str(path)), text, str(path))
 
     @classmethod
-    def from_urdf_text(cls, text: str, source: str = "URDF text") -> "CartPendulum":
+    def from_urdf_text(cls, text: str, source: str = "URDF text") -> CartPendulum:
         """Like :meth:`from_urdf` for URDF XML given as a string.
 
         Parameters
@@ -237,7 +238,7 @@ class CartPendulum:
             raise URDFError(f"{source}: URDF text must be a string, got {type(text).__name__}")
         return cls(load_chain(text, source), text, source)
 
-    def with_parameters(self, **changes: Any) -> "CartPendulum":
+    def with_parameters(self, **changes: Any) -> CartPendulum:
         """Return a new robot built from a regenerated URDF with some parameters changed.
 
         Keyword names are the fields of :class:`Parameters` (``l, a, m, J, d, m0,

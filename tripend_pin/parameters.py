@@ -138,7 +138,8 @@ class Parameters:
                 raise ParameterError(f"length l of {link} must be > 0, got {self.l[i]}")
             if not 0.0 <= self.a[i] <= self.l[i]:
                 raise ParameterError(
-                    f"centre of mass of {link} must lie inside the link (0 <= a <= l = {self.l[i]}), got a = {self.a[i]}"
+                    f"centre of mass of {link} must lie inside the link (0 <= a <= l = {self.l[i]}), "
+                    f"got a = {self.a[i]}"
                 )
             if self.J[i] <= 0:
                 raise ParameterError(f"inertia J of {link} must be > 0, got {self.J[i]}")
@@ -160,7 +161,7 @@ class Parameters:
         return len(self.l)
 
     @classmethod
-    def preset(cls, name: str = "adjusted") -> "Parameters":
+    def preset(cls, name: str = "adjusted") -> Parameters:
         """Return a named parameter set.
 
         Parameters
@@ -181,9 +182,10 @@ class Parameters:
         """
         if name not in PRESETS:
             raise ParameterError(f"unknown parameter preset {name!r}; choose one of {sorted(PRESETS)}")
-        return cls(**PRESETS[name], name=name)
+        p = PRESETS[name]
+        return cls(l=p["l"], a=p["a"], m=p["m"], J=p["J"], d=p["d"], name=name)
 
-    def replace(self, **changes: Any) -> "Parameters":
+    def replace(self, **changes: Any) -> Parameters:
         """Return a copy with some fields changed (validated like a new instance).
 
         Parameters
@@ -210,7 +212,7 @@ class Parameters:
             changes["name"] = "custom"
         return dataclasses.replace(self, **changes)
 
-    def scaled(self, *, mass: float = 1.0, length: float = 1.0) -> "Parameters":
+    def scaled(self, *, mass: float = 1.0, length: float = 1.0) -> Parameters:
         """Return the parameters with all link masses and lengths scaled uniformly.
 
         Inertias scale as ``mass * length**2`` so that the links stay geometrically
@@ -242,10 +244,11 @@ class Parameters:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python dictionary (JSON serialisable) of all fields."""
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in dataclasses.fields(self)}
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+                for f in dataclasses.fields(self)}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Parameters":
+    def from_dict(cls, data: dict[str, Any]) -> Parameters:
         """Inverse of :meth:`to_dict` (validated).
 
         Parameters
@@ -274,7 +277,7 @@ class Parameters:
             raise ParameterError(f"parameter dictionary lacks the per-link field(s) {missing}")
         return cls(**data)
 
-    def allclose(self, other: "Parameters", rtol: float = 1e-12, atol: float = 1e-15) -> bool:
+    def allclose(self, other: Parameters, rtol: float = 1e-12, atol: float = 1e-15) -> bool:
         """True when every physical field of ``other`` equals this one to tolerance.
 
         Compares the link and cart values, ``g`` and the limits (not ``name``) with

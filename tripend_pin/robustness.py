@@ -57,8 +57,9 @@ import dataclasses
 import functools
 import math
 import os
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -101,7 +102,7 @@ def _draw(child: np.random.SeedSequence, params: Parameters) -> _Draw:
     return _Draw(z, sim_seed, float(rng.uniform()), float(rng.choice((-1.0, 1.0))))
 
 
-def perturbed_parameters(params: Parameters, z: dict[str, Sequence[float]], sigma: float) -> dict[str, Any]:
+def perturbed_parameters(params: Parameters, z: Mapping[str, Sequence[float]], sigma: float) -> dict[str, Any]:
     """The perturbed fields ``v (1 + sigma z)`` of ``params`` (``a`` capped at the new ``l``).
 
     Parameters
@@ -222,7 +223,8 @@ class StudySettings:
             try:
                 w0, w1 = (as_scalar("impulse_window", w) for w in self.impulse_window)
             except (TypeError, ValueError) as exc:
-                raise ArgumentError(f"impulse_window must be two times (start, end), got {self.impulse_window!r:.60}") from exc
+                raise ArgumentError("impulse_window must be two times (start, end), "
+                                    f"got {self.impulse_window!r:.60}") from exc
             checked["impulse_window"] = (w0, w1)
         for name in ("angle_tolerance", "cart_tolerance"):
             if getattr(self, name) is not None:
@@ -298,6 +300,14 @@ class StudySettings:
 
 
 # ---------------------------------------------------------------------------- worker side
+def _filled(s: StudySettings) -> tuple[int, tuple[float, float], float, float]:
+    """``(impulse_axis, impulse_window, angle_tolerance, cart_tolerance)`` of resolved settings, none of them None."""
+    axis, window, angle, cart = s.impulse_axis, s.impulse_window, s.angle_tolerance, s.cart_tolerance
+    if axis is None or window is None or angle is None or cart is None:
+        raise ArgumentError("these StudySettings are not resolved for a robot: call .resolved(robot) first")
+    return axis, window, angle, cart
+
+
 @dataclasses.dataclass(frozen=True)
 class _Task:
     settings: StudySettings  # resolved (StudySettings.resolved)
@@ -411,10 +421,11 @@ def _evaluate(task: _Task) -> PlantOutcome:
         angle = float(np.max(np.abs(res.x[:, 1:1 + n])))
         window = res.t >= 0.5 * s.horizon - 1e-9
         cart = float(np.max(np.abs(res.error[window, 0]))) if window.any() else math.nan
-    if reason == "ok" and not angle < s.angle_tolerance:
-        reason, detail = "angle", f"angle error {angle:.3g} rad >= {s.angle_tolerance:g} rad"
-    if reason == "ok" and not cart < s.cart_tolerance:
-        reason, detail = "cart", f"cart error {cart:.3g} m >= {s.cart_tolerance:g} m"
+    _, _, angle_tol, cart_tol = _filled(s)
+    if reason == "ok" and not angle < angle_tol:
+        reason, detail = "angle", f"angle error {angle:.3g} rad >= {angle_tol:g} rad"
+    if reason == "ok" and not cart < cart_tol:
+        reason, detail = "cart", f"cart error {cart:.3g} m >= {cart_tol:g} m"
     peak = float(np.nanmax(np.abs(res.force))) if np.any(np.isfinite(res.force)) else math.nan
     return PlantOutcome(task.sigma, task.index, reason == "ok", reason, t_end, angle, cart, turns, peak,
                         (float(t_imp), float(p_imp)),
@@ -431,35 +442,45 @@ def _run_tasks(pool: Executor, tasks: list[_Task], bar: Any) -> list[PlantOutcom
     return [o for o in out if o is not None]
 
 
+@dataclasses.dataclass
+class _Bracket:
+    """The impulse search of one sign: largest magnitude survived, smallest failed, next to try (None: done)."""
+
+    lo: float
+    hi: float
+    next: float | None
+    doublings: int = 0
+    bisections: int = 0
+
+
 def _impulse_limit(pool: Executor, base: _Task, bar: Any) -> ImpulseLimit:
     """Doubling then bisection of the impulse magnitude for both signs, on the nominal plant (``base``)."""
     cfg = base.settings
-    w0, w1 = cfg.impulse_window
+    axis, (w0, w1), _, _ = _filled(cfg)
     time, start, steps = 0.5 * (w0 + w1), cfg.impulse_start, cfg.bisection_steps
-    state = {s: {"lo": 0.0, "hi": math.inf, "next": start, "doublings": 0, "bisections": 0} for s in (1.0, -1.0)}
+    state = {s: _Bracket(lo=0.0, hi=math.inf, next=start) for s in (1.0, -1.0)}
     while True:
-        active = [s for s, st in state.items() if st["next"] is not None]
+        active = [(s, st.next) for s, st in state.items() if st.next is not None]  # (sign, magnitude to try)
         if not active:
             break
-        tasks = [dataclasses.replace(base, impulse=(time, s * state[s]["next"])) for s in active]
+        tasks = [dataclasses.replace(base, impulse=(time, s * magnitude)) for s, magnitude in active]
         bar.total += len(tasks)
         bar.refresh()
-        for s, outcome in zip(active, _run_tasks(pool, tasks, bar)):
+        for (s, magnitude), outcome in zip(active, _run_tasks(pool, tasks, bar)):
             st = state[s]
-            bisecting = math.isfinite(st["hi"])
+            bisecting = math.isfinite(st.hi)
             if outcome.success:
-                st["lo"] = st["next"]
+                st.lo = magnitude
             else:
-                st["hi"] = st["next"]
+                st.hi = magnitude
             if bisecting:
-                st["bisections"] += 1
-            if math.isinf(st["hi"]):  # every magnitude so far survived: keep doubling
-                st["doublings"] += 1
-                st["next"] = 2.0 * st["next"] if st["doublings"] <= _IMPULSE_DOUBLINGS else None
+                st.bisections += 1
+            if math.isinf(st.hi):  # every magnitude so far survived: keep doubling
+                st.doublings += 1
+                st.next = 2.0 * magnitude if st.doublings <= _IMPULSE_DOUBLINGS else None
             else:
-                st["next"] = 0.5 * (st["lo"] + st["hi"]) if st["bisections"] < steps else None
-    return ImpulseLimit(cfg.impulse_axis, time, state[1.0]["lo"], state[-1.0]["lo"], state[1.0]["hi"],
-                        state[-1.0]["hi"])
+                st.next = 0.5 * (st.lo + st.hi) if st.bisections < steps else None
+    return ImpulseLimit(axis, time, state[1.0].lo, state[-1.0].lo, state[1.0].hi, state[-1.0].hi)
 
 
 def run(robot: CartPendulum | None = None, settings: StudySettings | None = None, *,
@@ -511,14 +532,14 @@ def run(robot: CartPendulum | None = None, settings: StudySettings | None = None
 
     nominal = robot.parameters
     draws = [_draw(c, nominal) for c in np.random.SeedSequence(s.seed).spawn(s.plants)]
-    w0, w1 = s.impulse_window
+    _, (w0, w1), _, _ = _filled(s)
     tasks = [_Task(s, robot.urdf, sigma, k, perturbed_parameters(nominal, d.z, sigma), d.sim_seed,
                    (w0 + d.impulse_u * (w1 - w0), d.impulse_sign * s.impulse))
              for sigma in s.sigmas for k, d in enumerate(draws)]
     quiet = _Task(dataclasses.replace(s, process_noise=0.0, measurement_noise=0.0), robot.urdf, 0.0, -1, None, 0,
                   (0.0, 0.0))
     own = executor is None
-    pool = ProcessPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if own else executor
+    pool = ProcessPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if executor is None else executor
     try:
         with tqdm(total=len(tasks), desc=f"robustness {s.controller}", disable=not progress, leave=False) as bar:
             outcomes = _run_tasks(pool, tasks, bar)

@@ -291,7 +291,8 @@ def _plot(study: RobustnessStudy) -> bytes:
     a0.set_ylim(-5, 105)
     a0.grid(alpha=0.3)
     for ok, color, label in ((True, "tab:green", "success"), (False, "tab:red", "failure")):
-        pts = [(100 * o.sigma, o.angle_error) for o in study.outcomes if o.success == ok and math.isfinite(o.angle_error)]
+        pts = [(100 * o.sigma, o.angle_error) for o in study.outcomes
+               if o.success == ok and math.isfinite(o.angle_error)]
         if pts:
             xs, ys = np.array(pts).T
             a1.scatter(xs, np.maximum(ys, 1e-6), s=10, color=color, alpha=0.6, label=label)

@@ -49,7 +49,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -275,7 +276,7 @@ class _Samples:
 def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndarray, duration: float, *,
              rate: float | None = 1000.0, input: str = "force", limits: bool = True,
              process_noise: float | Sequence[float] = 0.0, measurement_noise: float | Sequence[float] = 0.0,
-             seed: int | None = None, impulses: Sequence[tuple[float, Sequence[float]]] = (),
+             seed: int | None = None, impulses: Sequence[tuple[float, Sequence[float] | np.ndarray]] = (),
              t0: float = 0.0, max_step: float = 1e-3, runaway_speed: float = 100.0) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` from ``x0`` for ``duration`` seconds.
 

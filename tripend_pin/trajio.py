@@ -21,16 +21,16 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from ._io import atomic_write_bytes, json_dumps
-from .errors import ArgumentError, TrajectoryFileError, TripendError
 from .design.maneuver import Maneuver
 from .design.sequence import ManeuverSequence
-from .model import CartPendulum, check_robot
 from .design.series import CartSeries
+from .errors import ArgumentError, TrajectoryFileError, TripendError
+from .model import CartPendulum, check_robot
 
 __all__ = ["save", "load", "SimulationRecord", "FORMAT_VERSION", "atomic_write_bytes"]
 
@@ -81,7 +81,7 @@ class SimulationRecord:
 
 
 #: What a trajectory file holds: one of the three :class:`~tripend_pin.trajectory.Trajectory` classes.
-Saveable = Union[Maneuver, ManeuverSequence, SimulationRecord]
+Saveable: TypeAlias = Maneuver | ManeuverSequence | SimulationRecord
 
 
 def _checksum(meta: str, arrays: dict[str, np.ndarray]) -> str:
@@ -149,16 +149,18 @@ def save(obj: Saveable, path: str | os.PathLike, settings: dict[str, Any] | None
             val = getattr(obj, key, None)
             arrays[key] = np.full(n, np.nan) if val is None else np.asarray(val, dtype=float)
     else:
-        raise ArgumentError(f"cannot save a {type(obj).__name__}: expected Maneuver, ManeuverSequence or a record with robot, t, x")
+        raise ArgumentError(f"cannot save a {type(obj).__name__}: "
+                            "expected Maneuver, ManeuverSequence or a record with robot, t, x")
     info = dict(getattr(obj, "info", {}) or {})
     info.update(settings or {})
     meta = json_dumps({"format": FORMAT, "version": FORMAT_VERSION, "kind": kind, "package_version": __version__,
                        "robot": _robot_meta(robot), "phases": phases, "info": info})
-    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    # Any values: mypy would match a **dict of arrays against savez's keyword ``allow_pickle: bool``
+    members: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
     import io
 
     buf = io.BytesIO()
-    np.savez(buf, meta=np.array(meta), checksum=np.array(_checksum(meta, arrays)), **arrays)
+    np.savez(buf, meta=np.array(meta), checksum=np.array(_checksum(meta, members)), **members)
     return atomic_write_bytes(path, buf.getvalue())
 
 
@@ -167,7 +169,8 @@ def _array(arrays: dict[str, np.ndarray], key: str, ndim: int, path: Path) -> np
         raise TrajectoryFileError(f"{path}: missing array {key!r}")
     a = arrays[key]
     if a.ndim != ndim or a.dtype.kind != "f":
-        raise TrajectoryFileError(f"{path}: array {key!r} has shape {a.shape} / dtype {a.dtype}, expected {ndim}-d floats")
+        raise TrajectoryFileError(f"{path}: array {key!r} has shape {a.shape} / dtype {a.dtype}, "
+                                  f"expected {ndim}-d floats")
     return a
 
 
@@ -200,7 +203,7 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except Exception as exc:  # noqa: BLE001 - a corrupted archive or .npy header fails in many ways
+    except Exception as exc:  # a corrupted archive or .npy header fails in many ways
         # (BadZipFile, zlib.error, an unsupported compression method, tokenize.TokenError, SyntaxError, ...)
         reason = str(exc).split(". ")[0][:160]  # first sentence only: numpy's advice to unpickle is not ours to give
         raise TrajectoryFileError(f"{path}: not a readable trajectory file (truncated or corrupted?): "
@@ -216,7 +219,8 @@ def load(path: str | os.PathLike, robot: CartPendulum | None = None) -> Saveable
     if meta.get("format") != FORMAT:
         raise TrajectoryFileError(f"{path}: not a tripend-pin trajectory file (format {meta.get('format')!r})")
     if meta.get("version") != FORMAT_VERSION:
-        raise TrajectoryFileError(f"{path}: format version {meta.get('version')!r} is not supported (expected {FORMAT_VERSION})")
+        raise TrajectoryFileError(f"{path}: format version {meta.get('version')!r} is not supported "
+                                  f"(expected {FORMAT_VERSION})")
     if _checksum(meta_text, arrays) != stored:
         raise TrajectoryFileError(f"{path}: checksum mismatch: the file was edited or corrupted")
     rmeta = meta["robot"]

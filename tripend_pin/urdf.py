@@ -100,7 +100,8 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
             f'<geometry><sphere radius="0.018"/></geometry><material name="link_{k}"/></visual>',
             "  </link>",
             f'  <joint name="joint_{k}" type="continuous">',
-            f'    <parent link="{parent}"/><child link="link_{k}"/><origin xyz="0 0 {_f(offset)}"/><axis xyz="0 -1 0"/>',
+            f'    <parent link="{parent}"/><child link="link_{k}"/>'
+            f'<origin xyz="0 0 {_f(offset)}"/><axis xyz="0 -1 0"/>',
             f'    <dynamics damping="{_f(p.d[i])}" friction="0"/>',
             "  </joint>",
         ]
@@ -177,7 +178,8 @@ def _parse(text: str, source: str) -> ET.Element:
     return root
 
 
-def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, float, float] | None = None) -> ChainTopology:
+def normalize_urdf(text: str, source: str = "URDF",
+                   cart_axis: tuple[float, float, float] | None = None) -> ChainTopology:
     """Check the topology of a URDF and return what Pinocchio should load.
 
     Parameters
@@ -201,7 +203,7 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
         positive mass.
     """
     root = _parse(text, source)
-    links = {}
+    links: dict[str, ET.Element] = {}
     for el in root.findall("link"):
         name = el.get("name")
         if not name:
@@ -211,24 +213,30 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
         links[name] = el
     if not links:
         raise URDFError(f"{source}: the URDF defines no link")
-    joints, child_of, children = {}, {}, {name: [] for name in links}
+    joints: dict[str, ET.Element] = {}
+    child_of: dict[str, str] = {}  # link -> the joint it is the child of
+    child_link: dict[str, str] = {}  # joint -> its child link
+    children: dict[str, list[str]] = {name: [] for name in links}  # link -> the joints it is the parent of
     for el in root.findall("joint"):
         name, jtype = el.get("name"), el.get("type")
         parent, child = el.find("parent"), el.find("child")
         if not name or jtype is None or parent is None or child is None:
             raise URDFError(f"{source}: joint {name!r} needs a name, a type, a <parent> and a <child>")
         pl, cl = parent.get("link"), child.get("link")
-        for role, ln in (("parent", pl), ("child", cl)):
-            if ln not in links:
-                raise URDFError(f"{source}: joint {name!r} refers to unknown {role} link {ln!r}")
+        if pl not in links:
+            raise URDFError(f"{source}: joint {name!r} refers to unknown parent link {pl!r}")
+        if cl not in links:
+            raise URDFError(f"{source}: joint {name!r} refers to unknown child link {cl!r}")
         if jtype in _REJECTED:
-            raise URDFError(f"{source}: joint {name!r} is of type {jtype!r}; a cart-pendulum has no floating or planar joint")
+            raise URDFError(f"{source}: joint {name!r} is of type {jtype!r}; "
+                            "a cart-pendulum has no floating or planar joint")
         if jtype not in _MOVABLE | {"fixed"}:
             raise URDFError(f"{source}: joint {name!r} has unsupported type {jtype!r}")
         if cl in child_of:
             raise URDFError(f"{source}: link {cl!r} is the child of two joints ({child_of[cl]!r} and {name!r})")
         joints[name] = el
         child_of[cl] = name
+        child_link[name] = cl
         children[pl].append(name)
     roots = [ln for ln in links if ln not in child_of]
     if len(roots) != 1:
@@ -236,29 +244,31 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
 
     def movable_below(link: str) -> int:
         return sum(
-            (joints[j].get("type") in _MOVABLE) + movable_below(joints[j].find("child").get("link")) for j in children[link]
+            int(joints[j].get("type") in _MOVABLE) + movable_below(child_link[j]) for j in children[link]
         )
 
     # Walk the chain of movable joints from the root.
     chain: list[str] = []
     link = roots[0]
     while True:
-        branches = [j for j in children[link] if joints[j].get("type") in _MOVABLE or movable_below(joints[j].find("child").get("link"))]
+        branches = [j for j in children[link] if joints[j].get("type") in _MOVABLE or movable_below(child_link[j])]
         if len(branches) > 1:
-            raise URDFError(f"{source}: the chain branches at link {link!r} (joints {branches}); only serial chains are supported")
+            raise URDFError(f"{source}: the chain branches at link {link!r} (joints {branches}); "
+                            "only serial chains are supported")
         if not branches:
             break
         j = branches[0]
         if joints[j].get("type") in _MOVABLE:
             chain.append(j)
-        link = joints[j].find("child").get("link")
+        link = child_link[j]
     if not chain:
         raise URDFError(f"{source}: no movable joint found")
     types = [joints[j].get("type") for j in chain]
     prismatic = [j for j, t in zip(chain, types) if t == "prismatic"]
     if len(prismatic) > 1 or (prismatic and types[0] != "prismatic"):
         bad = prismatic[1] if types[0] == "prismatic" else prismatic[0]
-        raise URDFError(f"{source}: joint {bad!r} is prismatic; only the first movable joint (the cart) may be prismatic")
+        raise URDFError(f"{source}: joint {bad!r} is prismatic; "
+                        "only the first movable joint (the cart) may be prismatic")
     revolute = [j for j, t in zip(chain, types) if t != "prismatic"]
     if not revolute:
         raise URDFError(f"{source}: no revolute joint after the cart; at least one pendulum link is required")
@@ -268,15 +278,15 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
         mass = _link_mass(links[link], source)
         for j in children[link]:
             if joints[j].get("type") == "fixed":
-                mass += subtree_mass(joints[j].find("child").get("link"))
+                mass += subtree_mass(child_link[j])
         return mass
 
     for j in chain:
-        child = joints[j].find("child").get("link")
-        if subtree_mass(child) <= 0.0:
-            raise URDFError(f"{source}: link {child!r} (moved by joint {j!r}) has no inertial with positive mass")
-    last = joints[chain[-1]].find("child").get("link")
-    fixed_children = [joints[j].find("child").get("link") for j in children[last] if joints[j].get("type") == "fixed"]
+        moved = child_link[j]
+        if subtree_mass(moved) <= 0.0:
+            raise URDFError(f"{source}: link {moved!r} (moved by joint {j!r}) has no inertial with positive mass")
+    last = child_link[chain[-1]]
+    fixed_children = [child_link[j] for j in children[last] if joints[j].get("type") == "fixed"]
     tip = fixed_children[0] if fixed_children else None
 
     locked = tuple(lock for lock in (_locking_limit(j, joints[j], source) for j in chain) if lock is not None)
@@ -293,20 +303,19 @@ def normalize_urdf(text: str, source: str = "URDF", cart_axis: tuple[float, floa
             lim.set("velocity", lim.get("velocity", "0"))
     mounted = not prismatic and cart_axis is not None
     cart_joint = prismatic[0] if prismatic else (_MOUNT_JOINT if mounted else None)
-    if mounted:
+    if mounted and cart_axis is not None:  # mounted implies cart_axis; the second test narrows its type
         ET.SubElement(root, "link", name=_MOUNT_WORLD)
         cart = ET.SubElement(root, "link", name=_MOUNT_CART)
         inertial = ET.SubElement(cart, "inertial")
-        ET.SubElement(inertial, "mass", value=_f(Parameters.__dataclass_fields__["m0"].default))
+        ET.SubElement(inertial, "mass", value=_f(Parameters.m0))  # the class attributes are the field defaults
         ET.SubElement(inertial, "inertia", ixx="0.01", ixy="0", ixz="0", iyy="0.01", iyz="0", izz="0.01")
         jc = ET.SubElement(root, "joint", name=_MOUNT_JOINT, type="prismatic")
         ET.SubElement(jc, "parent", link=_MOUNT_WORLD)
         ET.SubElement(jc, "child", link=_MOUNT_CART)
         ET.SubElement(jc, "axis", xyz=" ".join(_f(c) for c in cart_axis))
-        d = Parameters.__dataclass_fields__
-        ET.SubElement(jc, "limit", lower=_f(-d["x_max"].default), upper=_f(d["x_max"].default),
-                      effort=_f(d["f_max"].default), velocity=_f(d["v_max"].default))
-        ET.SubElement(jc, "dynamics", damping=_f(d["d0"].default))
+        ET.SubElement(jc, "limit", lower=_f(-Parameters.x_max), upper=_f(Parameters.x_max),
+                      effort=_f(Parameters.f_max), velocity=_f(Parameters.v_max))
+        ET.SubElement(jc, "dynamics", damping=_f(Parameters.d0))
         jf = ET.SubElement(root, "joint", name="tripend_mount", type="fixed")
         ET.SubElement(jf, "parent", link=_MOUNT_CART)
         ET.SubElement(jf, "child", link=roots[0])
@@ -365,7 +374,8 @@ def _link_mass(el: ET.Element, source: str) -> float:
         if not np.all(np.isfinite(I)):
             raise URDFError(f"{source}: link {el.get('name')!r} has a non-finite inertia")
         if mass > 0 and np.linalg.eigvalsh(I).min() < -1e-12 * max(1.0, abs(I).max()):
-            raise URDFError(f"{source}: link {el.get('name')!r} has an inertia matrix that is not positive semi-definite")
+            raise URDFError(f"{source}: link {el.get('name')!r} has an inertia matrix "
+                            "that is not positive semi-definite")
     return mass
 
 

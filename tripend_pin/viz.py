@@ -30,9 +30,10 @@ import io
 import re
 import time
 import webbrowser
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -219,7 +220,7 @@ class Replay:
         finally:
             self.close()
 
-    def __enter__(self) -> "Replay":
+    def __enter__(self) -> Replay:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -602,7 +603,8 @@ def write_html(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence
 def _unpack(obj: Any, robot: CartPendulum | None) -> tuple[CartPendulum, np.ndarray, np.ndarray, np.ndarray | None]:
     for name in ("t", "x"):
         if not hasattr(obj, name):
-            raise ArgumentError(f"replay needs an object with attributes .t and .x; {type(obj).__name__} has no .{name}")
+            raise ArgumentError("replay needs an object with attributes .t and .x; "
+                                f"{type(obj).__name__} has no .{name}")
     robot = robot if robot is not None else getattr(obj, "robot", None)
     if robot is None:
         raise ArgumentError(f"{type(obj).__name__} has no .robot; pass robot=...")
@@ -772,7 +774,8 @@ def show(obj: Any, *, robot: CartPendulum | None = None, speed: float = 1.0, fps
     page = htmllib.escape(anim.html(), quote=True)
     # sandbox: the page's scripts run in an opaque origin, without access to the notebook's page
     return display.HTML(f'<div class="tripend-replay"><iframe sandbox="allow-scripts" srcdoc="{page}" '
-                        f'title="tripend-pin replay" style="width: 100%; height: {pixels}px; border: 0;"></iframe></div>')
+                        f'title="tripend-pin replay" style="width: 100%; height: {pixels}px; border: 0;">'
+                        '</iframe></div>')
 
 
 def show_figure(figure: Any, *, dpi: int = 110) -> Any:

@@ -33,8 +33,8 @@ The BEM rates follow from the implicit function theorem,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -491,16 +491,17 @@ class BEMSolver:
         ControlError
             No equilibrium with ``max |F| <= tol`` on the present branch (see :meth:`solve`).
         """
+        guess: list[float] | None
         if y0 is None:
-            y0 = self._warm.get(level)
-            if y0 is None:
-                y0 = self._initial_guess(level, q, v, w).tolist()
+            guess = self._warm.get(level)
+            if guess is None:
+                guess = self._initial_guess(level, q, v, w).tolist()
         else:
-            y0 = y0.tolist()
+            guess = y0.tolist()
         ql = q.tolist()
-        y, res, it = self._newton(level, y0, ql, v.tolist(), w)
+        y, res, it = self._newton(level, guess, ql, v.tolist(), w)
         if it < 0 or not self._same_branch(level, y, ql):
-            starts = [np.array(y0), self._initial_guess(level, q, v, w)]
+            starts = [np.array(guess), self._initial_guess(level, q, v, w)]
             for start in starts:
                 ya, res = self._fallback(level, start, q, v, w)
                 y = ya.tolist()

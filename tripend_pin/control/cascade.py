@@ -24,8 +24,8 @@ kept inside ``H`` (``h`` already contains it), so the identities hold exactly fo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -133,7 +133,7 @@ class CascadeLevel:
         a = as_vector("a", a, self.index + self.size)
         return self.D @ a[self.index:] + self.H - self.B * as_scalar("tau", tau)
 
-    def next(self) -> "CascadeLevel":
+    def next(self) -> CascadeLevel:
         """The level ``index + 1`` obtained by eliminating the actuated acceleration (eq. 3.21).
 
         Returns

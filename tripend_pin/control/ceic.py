@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import functools
 import math
-
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import overload
 
 import numpy as np
 from scipy import linalg
@@ -46,7 +46,11 @@ __all__ = ["CEIC", "CEICGains", "CEICStep", "CEICTrace", "GainTuning", "DEFAULT_
 Reference = Callable[[float], tuple[float, float, float]]
 
 
-def default_reference(t: float) -> tuple[float, float, float]:
+@overload
+def default_reference(t: float) -> tuple[float, float, float]: ...
+@overload
+def default_reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+def default_reference(t: float | np.ndarray) -> tuple[float, float, float] | tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2].
 
     Parameters
@@ -61,9 +65,9 @@ def default_reference(t: float) -> tuple[float, float, float]:
     """
     if isinstance(t, (float, int)):
         s, c = math.sin(0.5 * t), math.cos(0.5 * t)
-    else:
-        s, c = np.sin(0.5 * t), np.cos(0.5 * t)
-    return 0.5 * s, 0.25 * c, -0.125 * s
+        return 0.5 * s, 0.25 * c, -0.125 * s
+    sa, ca = np.sin(0.5 * t), np.cos(0.5 * t)
+    return 0.5 * sa, 0.25 * ca, -0.125 * sa
 
 
 def _zero_reference(t: float) -> tuple[float, float, float]:
@@ -309,14 +313,14 @@ class CEIC:
             return ref  # the common case, without the array checks below
         message = f"reference({t}) must return 3 finite numbers (x_d, xd_d, xdd_d), got {ref!r:.80}"
         try:
-            ref = np.asarray(ref, dtype=float)
+            arr = np.asarray(ref, dtype=float)
         except (TypeError, ValueError) as exc:
             raise ArgumentError(message) from exc
-        if ref.shape != (3,):
+        if arr.shape != (3,):
             raise ArgumentError(message)
-        if not np.all(np.isfinite(ref)):
+        if not np.all(np.isfinite(arr)):
             raise NonFiniteError(message)
-        return tuple(ref.tolist())
+        return tuple(arr.tolist())
 
     def _cascade(self, t: float, x: np.ndarray, record: bool):
         """Levels 0 .. n on plain floats: ``(tau, w, r, rd, bem)``, lists except ``bem`` (None unless ``record``)."""
@@ -335,7 +339,7 @@ class CEIC:
         for i in range(nq - 1):
             if i == 0:
                 r[1] = S.first_angle(ql, w[0])
-                if record:
+                if bem is not None:  # (record)
                     bem[0] = S.closed_form(q, v, w[0]).q_u
             else:
                 y = S.solve_stacked(i, q, v, w[i])[0]
@@ -343,7 +347,7 @@ class CEIC:
                 if self.bem_rates:
                     a_low = np.array(y[:i] + [w[i]])
                     rd[i + 1] = float(S.stacked_rate(i, np.array(y), q, v, w[i], a_low, 0.0)[i + 1])
-                if record:
+                if bem is not None:  # (record)
                     bem[i, i:] = y[i + 1:]
             w[i + 1] = kd[i + 1] * (rd[i + 1] - vl[i + 1]) + kp[i + 1] * (r[i + 1] - ql[i + 1])
         tau = self._top_force(q, v, w[-1])

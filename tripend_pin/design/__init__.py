@@ -11,12 +11,23 @@ Modules, bottom up:
 """
 
 from .bvp import BVPOptions, design
-from .catalog import (DEFAULT_DURATIONS, MANEUVERS, ManeuverSpec, default_rates, default_turns, defuse, entry,
-                      periodic_orbit, swing_down, swing_up)
+from .catalog import (
+    DEFAULT_DURATIONS,
+    MANEUVERS,
+    ManeuverSpec,
+    default_rates,
+    default_turns,
+    defuse,
+    entry,
+    periodic_orbit,
+    swing_down,
+    swing_up,
+)
 from .maneuver import Maneuver
 from .sequence import ManeuverSequence, Phase, full_sequence
 from .series import CartSeries
 
-__all__ = ["design", "BVPOptions", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry", "defuse",
+__all__ = ["design", "BVPOptions", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry",
+           "defuse",
            "default_rates", "default_turns", "ManeuverSequence", "Phase", "full_sequence", "MANEUVERS", "ManeuverSpec",
            "DEFAULT_DURATIONS"]

@@ -14,16 +14,17 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
 from .._validate import as_array, as_count, as_scalar, as_vector, positive
 from ..errors import ArgumentError, DesignError, ParameterError
-from .maneuver import Maneuver
 from ..kernels import Kernels
 from ..model import CartPendulum, check_robot
+from .maneuver import Maneuver
 from .series import BASES, CartSeries
 
 __all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh"]
@@ -300,7 +301,8 @@ class BVPProblem:
         return f
 
 
-def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8, segment: float = 0.25) -> tuple[np.ndarray, float, int]:
+def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
+            segment: float = 0.25) -> tuple[np.ndarray, float, int]:
     """Newton's method on multiple shooting (segments of about ``segment`` s); returns (p, residual, iterations).
 
     Unknowns: the states at the interior segment starts and p; the start state is
@@ -536,7 +538,7 @@ def design(
         raise ArgumentError(f"basis must be one of {BASES}, got {basis!r}")
     ya = np.concatenate([as_vector("eta0", eta0, n), as_vector("eta_dot0", eta_dot0, n)])
     yb = np.concatenate([as_vector("eta_T", eta_T, n), as_vector("eta_dot_T", eta_dot_T, n)])
-    cart = as_vector("cart", cart, 4)
+    cart_bc = as_vector("cart", cart, 4)  # x0, v0, xT, vT of the cart
     k = 2 * n if n_params is None else as_count("n_params", n_params, 1)
     if k != 2 * n:
         raise ParameterError(f"n_params must equal 2 * n_links = {2 * n} (boundary conditions minus states), got {k}")
@@ -555,7 +557,7 @@ def design(
         p0 = as_vector("initial p", initial[2], k)
     else:
         p0 = as_vector("guess", np.full(k, as_scalar("guess", guess)) if np.ndim(guess) == 0 else guess, k)
-    series = CartSeries(basis, T, k, *map(float, cart))
+    series = CartSeries(basis, T, k, *map(float, cart_bc))
     prob = BVPProblem(robot, series, ya, yb)
     t_mesh, y_mesh = initial_mesh(ya, yb, T, int(nodes)) if initial is None else (t_init, y_init)
     t_start = time.perf_counter()
@@ -573,7 +575,7 @@ def design(
         "max_rms_residual": float(np.max(res.rms_residuals)), "bc_residual": float(np.max(np.abs(bc_res))),
         "bvp_time": t_bvp, "polish_iterations": 0, "shooting_residual": float("nan"),
     }
-    success = bool(res.success) and np.all(np.isfinite(p))
+    success = bool(res.success) and bool(np.all(np.isfinite(p)))
     message = str(res.message)
     if success and polish:
         t0 = time.perf_counter()
@@ -589,13 +591,13 @@ def design(
             message += f"; polish did not converge (shooting residual {err:.3g})"
     settings = {
         "duration": T, "eta0": ya[:n].tolist(), "eta_dot0": ya[n:].tolist(), "eta_T": yb[:n].tolist(),
-        "eta_dot_T": yb[n:].tolist(), "cart": cart.tolist(), "basis": basis, "n_params": k,
+        "eta_dot_T": yb[n:].tolist(), "cart": cart_bc.tolist(), "basis": basis, "n_params": k,
         "guess": p0.tolist(), "nodes": int(nodes), "tol": tol, "max_nodes": max_nodes, "polish": polish,
     }
     if periodic is None:
         d = yb - ya
         periodic = bool(np.allclose(np.mod(d[:n] + np.pi, 2 * np.pi) - np.pi, 0, atol=1e-12)
-                        and np.allclose(d[n:], 0) and cart[0] == cart[2] and cart[1] == cart[3])
+                        and np.allclose(d[n:], 0) and cart_bc[0] == cart_bc[2] and cart_bc[1] == cart_bc[3])
     # Dense reference: forward integration from the start blended smoothly with backward integration from the
     # end (both with the final p), so that the stored trajectory meets both boundary states exactly.
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))

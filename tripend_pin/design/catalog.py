@@ -10,17 +10,18 @@ on the default robot; docs/design.md explains the choice and the measured number
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_vector, positive
-from .bvp import continuation_step, design
 from ..errors import ArgumentError, DesignError
-from .maneuver import Maneuver
 from ..model import CartPendulum, check_robot
+from .bvp import continuation_step, design
+from .maneuver import Maneuver
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
@@ -80,7 +81,7 @@ def default_turns(n_links: int) -> np.ndarray:
     return out
 
 
-def _rates(robot: CartPendulum, theta_dot0: Sequence[float] | None) -> np.ndarray:
+def _rates(robot: CartPendulum, theta_dot0: Sequence[float] | np.ndarray | None) -> np.ndarray:
     return default_rates(robot.n_links) if theta_dot0 is None else as_vector("theta_dot0", theta_dot0, robot.n_links)
 
 
@@ -91,8 +92,9 @@ def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.n
     return d
 
 
-def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["periodic"], theta_dot0: Sequence[float] | None = None,
-                   turns: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
+def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["periodic"],
+                   theta_dot0: Sequence[float] | np.ndarray | None = None, turns: Sequence[float] | None = None,
+                   guess: float | Sequence[float] = 0.01) -> Maneuver:
     """The report's periodic orbit: links start upright with rates ``theta_dot0`` and come back after ``period``.
 
     Parameters
@@ -133,8 +135,8 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
                   name="periodic")
 
 
-def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"], directions: Sequence[float] | None = None,
-             guess: float | Sequence[float] = 0.01) -> Maneuver:
+def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"],
+             directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
     """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
 
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
@@ -173,8 +175,8 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
     return design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
 
 
-def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_down"], directions: Sequence[float] | None = None,
-               guess: float | Sequence[float] = 0.01) -> Maneuver:
+def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_down"],
+               directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
     """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
 
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
@@ -255,7 +257,7 @@ def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray)
     return orbit
 
 
-def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | None, kind: str,
+def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | np.ndarray | None, kind: str,
                 orbit: Maneuver | None) -> Maneuver:
     """Entry or defuse by continuation from the periodic orbit (same rates, same period at first).
 
@@ -288,8 +290,8 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     return design(robot, T, *bcs(1.0), initial=seed, name=kind)
 
 
-def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"], theta_dot0: Sequence[float] | None = None,
-           orbit: Maneuver | None = None) -> Maneuver:
+def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
+           theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
     Designed by continuation from :func:`periodic_orbit` (docs/design.md); pass
@@ -329,8 +331,8 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"], t
     return _from_orbit(robot, duration, theta_dot0, "defuse", orbit)
 
 
-def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"], theta_dot0: Sequence[float] | None = None,
-          orbit: Maneuver | None = None) -> Maneuver:
+def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
+          theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
     The links start at ``-2 pi`` turns (the same upright pose) so that the end

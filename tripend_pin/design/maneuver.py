@@ -11,8 +11,8 @@ from scipy.interpolate import CubicHermiteSpline
 
 from .._validate import as_scalar, as_times, as_vector
 from ..model import CartPendulum, check_robot
-from .series import CartSeries
 from ..state import join_state
+from .series import CartSeries
 
 __all__ = ["Maneuver", "Feasibility", "Verification"]
 
@@ -420,7 +420,7 @@ class Maneuver:
             max_deviation=float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))),
         )
 
-    def with_offset(self, offset: np.ndarray) -> "Maneuver":
+    def with_offset(self, offset: np.ndarray) -> Maneuver:
         """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,)).
 
         Parameters
@@ -444,5 +444,5 @@ class Maneuver:
                         name=self.name, offset=as_vector("offset", offset, self.robot.nq))
 
     def __repr__(self) -> str:
-        return (f"Maneuver({self.name!r}, T={self.duration:.4g} s, basis={self.series.basis!r}, success={self.success}, "
-                f"p={np.array2string(self.p, precision=4)})")
+        return (f"Maneuver({self.name!r}, T={self.duration:.4g} s, basis={self.series.basis!r}, "
+                f"success={self.success}, p={np.array2string(self.p, precision=4)})")

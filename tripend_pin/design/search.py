@@ -12,9 +12,9 @@ from __future__ import annotations
 import functools
 import itertools
 import os
+from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import Sequence
 
 from tqdm.auto import tqdm
 
@@ -166,7 +166,7 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
         dirs = [tuple(float(v) for v in d) for d in directions]
     tasks = list(itertools.product(durations, guesses, dirs))
     own = executor is None
-    pool = ProcessPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
+    pool = ProcessPoolExecutor(max_workers=os.cpu_count() or 1) if executor is None else executor
     results: list[Candidate | None] = [None] * len(tasks)
     try:
         futures = {pool.submit(_evaluate, robot.urdf, kind, T, g, d, verify): i for i, (T, g, d) in enumerate(tasks)}

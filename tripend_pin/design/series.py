@@ -19,6 +19,7 @@ acceleration ``u(t, p) = u_0(t) + G(t) p``: this gives the BVP Jacobian d/dp.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,7 +78,8 @@ class CartSeries:
             raise ParameterError(f"duration must be > 0, got {T}")
         object.__setattr__(self, "n_params", as_count("n_params", self.n_params, 0))
         if self.basis == "cosine" and (self.v0 != 0.0 or self.vT != 0.0):
-            raise ArgumentError("the cosine basis has zero cart velocity at both ends; use basis='sine' for v0, vT != 0")
+            raise ArgumentError("the cosine basis has zero cart velocity at both ends; "
+                                "use basis='sine' for v0, vT != 0")
         K = self.n_params + 2
         w = self.omegas
         # Two linear conditions on the leading pair (c_1, c_2) or (c_0, c_1):  A c_fixed + P p = b
@@ -170,6 +172,7 @@ class CartSeries:
         """Basis function derivatives of ``order`` at times t: shape (len(t), K)."""
         w = self.omegas
         arg = np.outer(t, w)
+        funcs: tuple[Callable[[np.ndarray], np.ndarray], ...]  # the derivatives of orders 0 .. 3
         if self.basis == "sine":
             funcs = (np.sin, np.cos, lambda a: -np.sin(a), lambda a: -np.cos(a))
         else:
