@@ -24,10 +24,10 @@ from .catalog import (
     swing_up,
 )
 from .maneuver import Maneuver
+from .optimal import OBJECTIVES, OptimalOptions, optimize
 from .sequence import ManeuverSequence, Phase, full_sequence
 from .series import CartSeries
 
 __all__ = ["design", "BVPOptions", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry",
-           "defuse",
-           "default_rates", "default_turns", "ManeuverSequence", "Phase", "full_sequence", "MANEUVERS", "ManeuverSpec",
-           "DEFAULT_DURATIONS"]
+           "defuse", "default_rates", "default_turns", "ManeuverSequence", "Phase", "full_sequence", "MANEUVERS",
+           "ManeuverSpec", "DEFAULT_DURATIONS", "optimize", "OptimalOptions", "OBJECTIVES"]

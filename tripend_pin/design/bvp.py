@@ -27,7 +27,8 @@ from ..model import CartPendulum, check_robot
 from .maneuver import Maneuver
 from .series import BASES, CartSeries
 
-__all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh"]
+__all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh", "shooting_nodes",
+           "shooting_residual", "two_sided_reference"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -301,6 +302,62 @@ class BVPProblem:
         return f
 
 
+def shooting_nodes(duration: float, segment: float = 0.25) -> np.ndarray:
+    """Segment boundaries of multiple shooting on ``[0, duration]``: ``ceil(duration / segment)`` equal segments.
+
+    Parameters
+    ----------
+    duration : float
+        T [s].
+    segment : float, optional
+        Largest segment length [s] (0.25 s keeps the unstable internal dynamics, growth
+        rates of about 12 1/s, well conditioned).
+
+    Returns
+    -------
+    ndarray, shape (m + 1,)
+        ``0 = t_0 < ... < t_m = T``.
+    """
+    m = max(1, int(np.ceil(duration / segment)))
+    return np.linspace(0.0, duration, m + 1)
+
+
+def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray],
+                      p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Continuity and end conditions of multiple shooting, and their Jacobian.
+
+    Parameters
+    ----------
+    prob : BVPProblem
+    nodes : ndarray, shape (m + 1,)
+        Segment boundaries (:func:`shooting_nodes`).
+    S : sequence of m ndarrays, shape (2n,)
+        Link states at the segment starts; ``S[0]`` is the (fixed) start state.
+    p : ndarray, shape (k,)
+        Series coefficients.
+
+    Returns
+    -------
+    R : ndarray, shape (m * 2n,)
+        ``y(t_{i+1}; S_i, p) - S_{i+1}`` for each segment (``S_m = yb``).
+    J : ndarray, shape (m * 2n, (m - 1) * 2n + k)
+        Jacobian with respect to ``[S_1, ..., S_{m-1}, p]`` (variational equations).
+    """
+    N, k, m = 2 * prob.n, len(p), len(nodes) - 1
+    R = np.zeros(m * N)
+    J = np.zeros((m * N, (m - 1) * N + k))
+    for i in range(m):
+        yT, Phi, Psi = prob.flow(nodes[i], nodes[i + 1], S[i], p)
+        target = prob.yb if i == m - 1 else S[i + 1]
+        R[i * N:(i + 1) * N] = yT - target
+        if i > 0:
+            J[i * N:(i + 1) * N, (i - 1) * N:i * N] = Phi
+        if i < m - 1:
+            J[i * N:(i + 1) * N, i * N:(i + 1) * N] = -np.eye(N)
+        J[i * N:(i + 1) * N, (m - 1) * N:] = Psi
+    return R, J
+
+
 def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
             segment: float = 0.25) -> tuple[np.ndarray, float, int]:
     """Newton's method on multiple shooting (segments of about ``segment`` s); returns (p, residual, iterations).
@@ -310,24 +367,13 @@ def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
     Multiple shooting keeps the Newton steps well conditioned although the
     internal dynamics are strongly unstable (growth rates of about 12 1/s).
     """
-    T, N, k = prob.series.duration, 2 * prob.n, len(p)
-    m = max(1, int(np.ceil(T / segment)))
-    nodes = np.linspace(0.0, T, m + 1)
+    N = 2 * prob.n
+    nodes = shooting_nodes(prob.series.duration, segment)
+    m = nodes.size - 1
     S = [prob.ya] + [np.asarray(sol(t), float) for t in nodes[1:-1]]
 
-    def residual(S, p):
-        R = np.zeros(m * N)
-        J = np.zeros((m * N, (m - 1) * N + k))
-        for i in range(m):
-            yT, Phi, Psi = prob.flow(nodes[i], nodes[i + 1], S[i], p)
-            target = prob.yb if i == m - 1 else S[i + 1]
-            R[i * N:(i + 1) * N] = yT - target
-            if i > 0:
-                J[i * N:(i + 1) * N, (i - 1) * N:i * N] = Phi
-            if i < m - 1:
-                J[i * N:(i + 1) * N, i * N:(i + 1) * N] = -np.eye(N)
-            J[i * N:(i + 1) * N, (m - 1) * N:] = Psi
-        return R, J
+    def residual(S: Sequence[np.ndarray], p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return shooting_residual(prob, nodes, S, p)
 
     R, J = residual(S, p)
     err = float(np.max(np.abs(R)))
@@ -345,8 +391,29 @@ def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
     return p, err, it
 
 
-def _two_sided(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, float]:
-    """Blend forward (from ya) and backward (from yb) integrations with a smoothstep weight."""
+def two_sided_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray,
+                        fallback: np.ndarray) -> tuple[np.ndarray, float]:
+    """Dense link states meeting both boundary states exactly: forward and backward integrations blended.
+
+    The forward integration from ``ya`` and the backward one from ``yb`` (DOP853,
+    rtol 1e-12) are blended with the smoothstep weight ``3 s^2 - 2 s^3``, ``s = t / T``.
+
+    Parameters
+    ----------
+    prob : BVPProblem
+    p : ndarray, shape (k,)
+        Series coefficients.
+    t_grid : ndarray, shape (M,)
+        Times on ``[0, T]`` [s].
+    fallback : ndarray, shape (2n, M)
+        Returned when an integration fails.
+
+    Returns
+    -------
+    y : ndarray, shape (2n, M)
+    gap : float
+        Largest difference between the two integrations (NaN when one failed).
+    """
     T = prob.series.duration
     rhs = prob.rhs(p)
     fwd = solve_ivp(rhs, (0.0, T), prob.ya, method="DOP853", t_eval=t_grid, rtol=1e-12, atol=1e-12)
@@ -603,7 +670,7 @@ def design(
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
     y_grid = res.sol(t_grid)
     if success:
-        y_grid, gap = _two_sided(prob, p, t_grid, y_grid)
+        y_grid, gap = two_sided_reference(prob, p, t_grid, y_grid)
         stats["two_sided_gap"] = gap
     man = Maneuver(robot, series, p, t_grid, y_grid.T, settings=settings, stats=stats, success=success,
                    status=int(res.status), message=message, periodic=periodic, name=name)

@@ -22,6 +22,7 @@ from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .bvp import continuation_step, design
 from .maneuver import Maneuver
+from .optimal import Objective, OptimalOptions, optimize
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
@@ -94,7 +95,8 @@ def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.n
 
 def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["periodic"],
                    theta_dot0: Sequence[float] | np.ndarray | None = None, turns: Sequence[float] | None = None,
-                   guess: float | Sequence[float] = 0.01) -> Maneuver:
+                   guess: float | Sequence[float] = 0.01, *, objective: Objective | None = None,
+                   optimal: OptimalOptions | None = None) -> Maneuver:
     """The report's periodic orbit: links start upright with rates ``theta_dot0`` and come back after ``period``.
 
     Parameters
@@ -109,6 +111,12 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
         Full turns per period of each link; default ``(0, ..., 0, 1)``.
     guess : float or array_like, shape (2 n_links,), optional
         Initial guess of the series parameters (report and default: 0.01 for all six).
+
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the square design of the report.  Otherwise the design is
+        re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
+    optimal : OptimalOptions, optional
+        Settings of the optimisation (spare terms, basis, grid).
 
     Returns
     -------
@@ -131,12 +139,14 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
     rates = _rates(robot, theta_dot0)
     k = default_turns(n) if turns is None else as_vector("turns", turns, n)
     zero = np.zeros(n)
-    return design(robot, period, zero, rates, TWO_PI * k, rates, basis="sine", guess=guess, periodic=True,
-                  name="periodic")
+    m = design(robot, period, zero, rates, TWO_PI * k, rates, basis="sine", guess=guess, periodic=True,
+               name="periodic")
+    return _optimised(m, objective, optimal)
 
 
 def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"],
-             directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
+             directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01, *,
+             objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
     """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
 
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
@@ -152,6 +162,12 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
         +1 or -1 per link (default all -1).
     guess : float or array_like, shape (2 n_links,), optional
         Initial guess of the series parameters (default 0.01).
+
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the square design of the report.  Otherwise the design is
+        re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
+    optimal : OptimalOptions, optional
+        Settings of the optimisation (spare terms, basis, grid).
 
     Returns
     -------
@@ -172,11 +188,13 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
     check_robot(robot)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
-    return design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
+    m = design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
+    return _optimised(m, objective, optimal)
 
 
 def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_down"],
-               directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01) -> Maneuver:
+               directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01, *,
+               objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
     """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
 
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
@@ -192,6 +210,12 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
         +1 or -1 per link (default all -1).
     guess : float or array_like, shape (2 n_links,), optional
         Initial guess of the series parameters (default 0.01).
+
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the square design of the report.  Otherwise the design is
+        re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
+    optimal : OptimalOptions, optional
+        Settings of the optimisation (spare terms, basis, grid).
 
     Returns
     -------
@@ -212,7 +236,8 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
     check_robot(robot)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
-    return design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
+    m = design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
+    return _optimised(m, objective, optimal)
 
 
 def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -241,6 +266,11 @@ def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarr
     return prev
 
 
+def _optimised(m: Maneuver, objective: Objective | None, optimal: OptimalOptions | None) -> Maneuver:
+    """``m`` itself (``objective`` None) or its optimal re-design."""
+    return m if objective is None else optimize(m, objective, optimal)
+
+
 def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray) -> Maneuver:
     """The periodic orbit to continue from: ``orbit`` (checked) or a new :func:`periodic_orbit`."""
     if orbit is None:
@@ -249,6 +279,9 @@ def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray)
         raise ArgumentError(f"orbit must be a Maneuver from periodic_orbit, got {type(orbit).__name__}")
     if orbit.robot.urdf_hash != robot.urdf_hash or not orbit.periodic or not orbit.success:
         raise ArgumentError("orbit must be a converged periodic manoeuvre designed for this robot")
+    if orbit.series.basis != "sine" or orbit.series.n_params != 2 * robot.n_links:
+        raise ArgumentError("orbit must be the square orbit (periodic_orbit with objective=None): entry and defuse "
+                            "are continued from its series; pass objective= to entry/defuse to optimise them")
     n = robot.n_links
     x0 = orbit.state(0.0)
     if np.max(np.abs(x0[robot.nq + 1:] - rates)) > 1e-9 or np.max(np.abs(x0[1:robot.nq] - orbit.offset[1:])) > 1e-9:
@@ -291,7 +324,8 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
 
 
 def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
-           theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None) -> Maneuver:
+           theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None, *,
+           objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
     Designed by continuation from :func:`periodic_orbit` (docs/design.md); pass
@@ -311,6 +345,12 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
         A converged :func:`periodic_orbit` of this robot with the rates
         ``theta_dot0``; default: designed here.
 
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the square design of the report.  Otherwise the design is
+        re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
+    optimal : OptimalOptions, optional
+        Settings of the optimisation (spare terms, basis, grid).
+
     Returns
     -------
     Maneuver
@@ -328,11 +368,12 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
     DesignError
         The continuation stalled or the final BVP did not converge.
     """
-    return _from_orbit(robot, duration, theta_dot0, "defuse", orbit)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "defuse", orbit), objective, optimal)
 
 
 def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
-          theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None) -> Maneuver:
+          theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None, *,
+          objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
     The links start at ``-2 pi`` turns (the same upright pose) so that the end
@@ -351,6 +392,12 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
         A converged :func:`periodic_orbit` of this robot with the rates
         ``theta_dot0``; default: designed here.
 
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the square design of the report.  Otherwise the design is
+        re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
+    optimal : OptimalOptions, optional
+        Settings of the optimisation (spare terms, basis, grid).
+
     Returns
     -------
     Maneuver
@@ -361,7 +408,7 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
     ArgumentError, ParameterError, ShapeError, NonFiniteError, DesignError
         As :func:`defuse`.
     """
-    return _from_orbit(robot, duration, theta_dot0, "entry", orbit)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "entry", orbit), objective, optimal)
 
 
 # ---------------------------------------------------------------------------- registry
@@ -421,9 +468,11 @@ class ManeuverSpec:
 #: The report's manoeuvres by name (read-only): what the CLI, :func:`~tripend_pin.design.search.search`
 #: and the robustness study design.
 MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for spec in (
-    ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"], ("theta_dot0", "turns", "guess")),
-    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"], ("directions", "guess")),
-    ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"], ("directions", "guess")),
-    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"], ("theta_dot0", "orbit")),
-    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"], ("theta_dot0", "orbit")),
+    ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"],
+                 ("theta_dot0", "turns", "guess", "objective", "optimal")),
+    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"], ("directions", "guess", "objective", "optimal")),
+    ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"],
+                 ("directions", "guess", "objective", "optimal")),
+    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"], ("theta_dot0", "orbit", "objective", "optimal")),
+    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"], ("theta_dot0", "orbit", "objective", "optimal")),
 )})

@@ -13,6 +13,7 @@ from ..errors import ArgumentError
 from ..model import CartPendulum, check_robot
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
+from .optimal import Objective, OptimalOptions, optimize
 
 __all__ = ["Phase", "ManeuverSequence", "full_sequence"]
 
@@ -265,7 +266,8 @@ class ManeuverSequence:
 
 
 def full_sequence(robot: CartPendulum, cycles: int = 5,
-                  progress: Callable[[str, float], None] | None = None) -> ManeuverSequence:
+                  progress: Callable[[str, float], None] | None = None, *, objective: Objective | None = None,
+                  optimal: OptimalOptions | None = None) -> ManeuverSequence:
     """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
 
     Starts at the hanging rest where :func:`swing_up` starts (theta = +pi with the default
@@ -282,6 +284,12 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         Number of periods of the orbit, >= 0 (default 5).
     progress : callable, optional
         ``progress(name, seconds)``, called after each of the five designs.
+    objective : {"effort", "peak"} or callable, optional
+        None (default): the report's square designs.  Otherwise every phase is
+        re-optimised (:func:`~tripend_pin.design.optimal.optimize`); entry and defuse are
+        continued from the square orbit first, then optimised.
+    optimal : OptimalOptions, optional
+        Settings of the optimisation.
 
     Returns
     -------
@@ -300,11 +308,18 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     check_robot(robot)
     cycles = as_count("cycles", cycles, 0)
     made: dict[str, Maneuver] = {}
-    # the orbit first: entry and defuse are continued from it instead of designing it twice more
+    # the square orbit first: entry and defuse are continued from it instead of designing it twice more
+    square: dict[str, Maneuver] = {}
+
+    def orbit() -> Maneuver:
+        square["periodic"] = periodic_orbit(robot)
+        return square["periodic"] if objective is None else optimize(square["periodic"], objective, optimal)
+
     makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
-        ("periodic", lambda: periodic_orbit(robot)), ("swing_up", lambda: swing_up(robot)),
-        ("entry", lambda: entry(robot, orbit=made["periodic"])),
-        ("defuse", lambda: defuse(robot, orbit=made["periodic"])), ("swing_down", lambda: swing_down(robot)))
+        ("periodic", orbit), ("swing_up", lambda: swing_up(robot, objective=objective, optimal=optimal)),
+        ("entry", lambda: entry(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
+        ("defuse", lambda: defuse(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
+        ("swing_down", lambda: swing_down(robot, objective=objective, optimal=optimal)))
     for name, maker in makers:
         t0 = time.perf_counter()
         made[name] = maker()
