@@ -57,3 +57,32 @@ def test_sympy_linearisation_matches_its_own_finite_differences(pair):
         assert np.allclose(A[:, i], fd, atol=1e-6 * max(1.0, np.abs(A).max()))
     fd = (closed.dynamics(x, u + h) - closed.dynamics(x, u - h)) / (2 * h)
     assert np.allclose(B[:, 0], fd, atol=1e-6)
+
+
+def test_drake_collocation_system_matches_tripend_pin():
+    # the peer of benchmarks/optimal_peer.py optimises the same dynamics: values and the AutoDiffXd
+    # gradients DirectCollocation uses agree with robot.dynamics / robot.linearize
+    pytest.importorskip("pydrake")
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    import optimal_peer
+
+    robot = CartPendulum.default()
+    system = optimal_peer.cart_acceleration_system(robot)
+    ad = system.ToAutoDiffXd()
+    ctx = ad.CreateDefaultContext()
+    rng = np.random.default_rng(17)
+    for _ in range(5):
+        x = np.concatenate([[rng.uniform(-0.5, 0.5)], rng.uniform(-np.pi, np.pi, 3), rng.uniform(-4.0, 4.0, 4)])
+        u = rng.uniform(-30, 30)
+        expected = robot.dynamics(x, u)
+        assert rel(optimal_peer.system_derivatives(system, x, u), expected) < 1e-9
+        z = InitializeAutoDiff(np.r_[x, u]).reshape(-1)
+        ctx.SetContinuousState(z[:8])
+        ad.get_input_port(0).FixValue(ctx, z[8:])
+        xdot = ad.EvalTimeDerivatives(ctx).CopyToVector()
+        A, B = robot.linearize(x, u)
+        G = ExtractGradient(xdot)
+        assert rel(ExtractValue(xdot).ravel(), expected) < 1e-9
+        assert rel(G[:, :8], A) < 1e-9
+        assert rel(G[:, 8:], B) < 1e-9

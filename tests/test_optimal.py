@@ -68,8 +68,8 @@ def test_peak_optimal_swing_up_lowers_the_peak_everywhere():
     m = optimize(square, "peak", OptimalOptions(spare=6))
     fine = np.linspace(0.0, m.duration, 50001)
     peak = float(np.max(np.abs(m.controls(fine))))
-    assert peak < float(np.max(np.abs(square.controls(fine))))
-    assert peak == pytest.approx(m.stats["objective"], rel=0.01)  # the grid bound holds between grid points
+    assert peak < 0.75 * float(np.max(np.abs(square.controls(fine))))
+    assert peak == pytest.approx(m.stats["objective"], rel=2e-3)  # the recorded peak is the one between grid points
     assert m.verify().boundary_error <= 1e-6
 
 
@@ -108,3 +108,28 @@ def test_limits_that_leave_no_feasible_design_raise(square_orbit):
     square = periodic_orbit(tight)
     with pytest.raises(DesignError, match="orbit|limit|converge"):
         optimize(square, "effort", OptimalOptions(spare=4, max_iter=40))
+
+
+def test_optimised_sequence_runs_in_closed_loop_to_the_hanging_rest():
+    """Every phase re-optimised (effort), stabilised by its TV-LQR, simulated at 1 kHz with the force input."""
+    from tripend_pin.closed_loop import run_sequence
+    from tripend_pin.design import full_sequence
+
+    robot = CartPendulum.default()
+    seq = full_sequence(robot, cycles=1, objective="effort")
+    assert all(p.maneuver.settings["objective"] == "effort" for p in seq.phases)
+    assert max(seq.junction_errors()) < 1e-9
+    for phase in seq.phases:
+        m = phase.maneuver
+        assert m.stats["objective"] < m.stats["square_objective"] and m.verify().boundary_error <= 1e-6
+    run = run_sequence(robot, seq, rate=1000.0)
+    assert run.result.success and run.final_error < 1e-3
+
+
+def test_cli_designs_an_optimal_orbit(tmp_path, capsys):
+    from tripend_pin import trajio
+    from tripend_pin.cli import main
+
+    assert main(["design", "periodic", "--objective", "effort", "-o", str(tmp_path / "o.npz")]) == 0
+    m = trajio.load(tmp_path / "o.npz")
+    assert m.settings["objective"] == "effort" and m.stats["objective"] <= 100.0

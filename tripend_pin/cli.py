@@ -83,17 +83,22 @@ def _design(robot, name: str, args: argparse.Namespace):
     from .design import MANEUVERS, design
 
     d = args.duration
+    objective = getattr(args, "objective", None)
     if name in MANEUVERS:  # options a manoeuvre does not take (e.g. --guess for entry) are left out
-        return MANEUVERS[name].design(robot, d, guess=args.guess, directions=args.directions)
+        return MANEUVERS[name].design(robot, d, guess=args.guess, directions=args.directions, objective=objective)
     if name == "sequence":
         from .design.sequence import full_sequence
-        return full_sequence(robot, cycles=args.cycles)
+        return full_sequence(robot, cycles=args.cycles, objective=objective)
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
     if missing or d is None:
         options = ", ".join("--" + m.replace("_", "-") for m in missing)
         raise ArgumentError(f"custom design needs --duration and {options}")
-    return design(robot, d, args.eta0, args.eta_dot0, args.eta_T, args.eta_dot_T, cart=args.cart, basis=args.basis,
-                  guess=args.guess, name="custom")
+    custom = design(robot, d, args.eta0, args.eta_dot0, args.eta_T, args.eta_dot_T, cart=args.cart,
+                    basis=args.basis, guess=args.guess, name="custom")
+    if objective is None:
+        return custom
+    from .design import optimize
+    return optimize(custom, objective)
 
 
 def cmd_design(args: argparse.Namespace) -> int:
@@ -362,7 +367,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``tripend`` argument parser (its manoeuvre choices come from :data:`tripend_pin.design.MANEUVERS`)."""
-    from .design import MANEUVERS
+    from .design import MANEUVERS, OBJECTIVES
 
     parser = _Parser(prog="tripend", description="Triple (n-link) pendulum on a cart with Pinocchio.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -394,6 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta-dot-T", dest="eta_dot_T", type=_floats, help="custom: link rates at t=T [rad/s]")
     p.add_argument("--cart", type=_floats, default=[0.0, 0.0, 0.0, 0.0], help="custom: x0,v0,xT,vT of the cart")
     p.add_argument("--basis", choices=["sine", "cosine"], default="sine", help="custom: cart series basis")
+    p.add_argument("--objective", choices=list(OBJECTIVES),
+                   help="re-optimise with spare series terms: least integral of u^2 (effort) or least peak |u|")
     p.set_defaults(func=cmd_design)
 
     p = sub.add_parser("simulate", help="closed-loop simulation (TV-LQR along a design file, or CEIC tracking)")

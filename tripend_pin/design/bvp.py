@@ -302,6 +302,9 @@ class BVPProblem:
         return f
 
 
+_BLOWUP = 1e4  #: link angles [rad] or rates [rad/s] at which a shooting integration is stopped as diverged
+
+
 def shooting_nodes(duration: float, segment: float = 0.25) -> np.ndarray:
     """Segment boundaries of multiple shooting on ``[0, duration]``: ``ceil(duration / segment)`` equal segments.
 
@@ -322,8 +325,8 @@ def shooting_nodes(duration: float, segment: float = 0.25) -> np.ndarray:
     return np.linspace(0.0, duration, m + 1)
 
 
-def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray],
-                      p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray], p: np.ndarray,
+                      rtol: float = 1e-12, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """Continuity and end conditions of multiple shooting, and their Jacobian.
 
     Parameters
@@ -335,19 +338,37 @@ def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarra
         Link states at the segment starts; ``S[0]`` is the (fixed) start state.
     p : ndarray, shape (k,)
         Series coefficients.
+    rtol : float, optional
+        Relative (and absolute) tolerance of the integrations (DOP853).
+    jacobian : bool, optional
+        Also integrate the variational equations for ``J`` (default); False integrates
+        the states alone (a fraction of the cost) and returns ``J = None``.
 
     Returns
     -------
     R : ndarray, shape (m * 2n,)
         ``y(t_{i+1}; S_i, p) - S_{i+1}`` for each segment (``S_m = yb``).
-    J : ndarray, shape (m * 2n, (m - 1) * 2n + k)
+    J : ndarray, shape (m * 2n, (m - 1) * 2n + k), or None
         Jacobian with respect to ``[S_1, ..., S_{m-1}, p]`` (variational equations).
     """
     N, k, m = 2 * prob.n, len(p), len(nodes) - 1
     R = np.zeros(m * N)
+    if not jacobian:
+        rhs = prob.rhs(p)
+
+        def blown_up(t: float, y: np.ndarray) -> float:  # a far-off iterate diverges: stop, R is large anyway
+            return _BLOWUP - float(np.max(np.abs(y)))
+
+        blown_up.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's attributes
+        for i in range(m):
+            sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", rtol=rtol, atol=rtol,
+                            events=blown_up)
+            target = prob.yb if i == m - 1 else S[i + 1]
+            R[i * N:(i + 1) * N] = (sol.y[:, -1] if sol.y.shape[1] else np.full(N, np.nan)) - target
+        return R, None
     J = np.zeros((m * N, (m - 1) * N + k))
     for i in range(m):
-        yT, Phi, Psi = prob.flow(nodes[i], nodes[i + 1], S[i], p)
+        yT, Phi, Psi = prob.flow(nodes[i], nodes[i + 1], S[i], p, rtol=rtol)
         target = prob.yb if i == m - 1 else S[i + 1]
         R[i * N:(i + 1) * N] = yT - target
         if i > 0:
@@ -373,7 +394,9 @@ def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
     S = [prob.ya] + [np.asarray(sol(t), float) for t in nodes[1:-1]]
 
     def residual(S: Sequence[np.ndarray], p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return shooting_residual(prob, nodes, S, p)
+        R, J = shooting_residual(prob, nodes, S, p)
+        assert J is not None
+        return R, J
 
     R, J = residual(S, p)
     err = float(np.max(np.abs(R)))

@@ -99,6 +99,12 @@ class OptimalOptions:
     continuous_acceleration : bool
         For a periodic manoeuvre, also require ``u(0) = u(T)`` (no jump of the cart
         acceleration from one period to the next).
+    rtol : float
+        Integration tolerance of the shooting during the optimisation; the result is
+        then polished by Newton's method at rtol 1e-12 (the square design's precision).
+    peak_grid : int
+        Grid points of the ``"peak"`` objective's bound ``|u(t_i)| <= gamma``, >= 10 (the peak
+        between grid points is about 1 % higher; ``stats["objective"]`` is the peak on a 10x finer grid).
     """
 
     spare: int | None = None
@@ -109,6 +115,8 @@ class OptimalOptions:
     tol: float = 1e-10
     limit_margin: float = 0.01
     continuous_acceleration: bool = False
+    rtol: float = 1e-9
+    peak_grid: int = 120
 
     def __post_init__(self) -> None:
         if self.spare is not None:
@@ -124,6 +132,8 @@ class OptimalOptions:
             raise ArgumentError(f"limit_margin must be in [0, 1), got {margin}")
         object.__setattr__(self, "limit_margin", margin)
         object.__setattr__(self, "continuous_acceleration", bool(self.continuous_acceleration))
+        object.__setattr__(self, "rtol", positive("rtol", self.rtol))
+        object.__setattr__(self, "peak_grid", as_count("peak_grid", self.peak_grid, 10))
 
 
 def effort(series: CartSeries, p: np.ndarray) -> tuple[float, np.ndarray]:
@@ -188,13 +198,13 @@ class _Objective:
         self.size = offset + k + (1 if self.kind == "peak" else 0)
 
     def value(self, p: np.ndarray) -> float:
-        """The objective at the coefficients ``p`` (peak: on the grid)."""
+        """The objective at the coefficients ``p`` (peak: on a grid 10x finer than the constraints')."""
         if self.kind == "effort":
             return effort(self.series, p)[0]
-        u = self.b + self.A @ p
         if self.kind == "peak":
-            return float(np.max(np.abs(u)))
-        return self.of_acceleration(u)
+            fine = np.linspace(0.0, self.series.duration, 10 * self.t.size)
+            return float(np.max(np.abs(self.series.evaluate(fine, p, 2))))
+        return self.of_acceleration(self.b + self.A @ p)
 
     def of_acceleration(self, u: np.ndarray) -> float:
         """A callable objective at the cart accelerations ``u`` on the grid, checked to be a finite number."""
@@ -290,7 +300,8 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
     m = nodes.size - 1
     o = (m - 1) * N  # the coefficients follow the interior states in z
     t = np.linspace(0.0, T, opts.grid)
-    obj = _Objective(objective, series, t, o)
+    # the peak's epigraph rows are many active constraints at once: a coarser grid keeps SLSQP's steps cheap
+    obj = _Objective(objective, series, np.linspace(0.0, T, opts.peak_grid) if objective == "peak" else t, o)
     # initial iterate: the square design's link states at the nodes and its cart motion fitted by the new series
     grid_states = square.grid_states
     S0 = [np.array([np.interp(tn, square.t, grid_states[:, j]) for j in range(N)]) for tn in nodes[1:-1]]
@@ -299,20 +310,27 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
     if obj.kind == "peak":
         z0 = np.append(z0, np.max(np.abs(obj.b + obj.A @ p0)))
 
-    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    residuals: dict[bytes, np.ndarray] = {}  # the last point's residual: SLSQP asks for it, then maybe its Jacobian
 
-    def shooting(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def nodes_of(z: np.ndarray) -> list[np.ndarray]:
+        return [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
+
+    def shooting(z: np.ndarray) -> np.ndarray:
         key = z.tobytes()
-        if key not in cache:
-            cache.clear()
-            S = [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
-            R, J = shooting_residual(prob, nodes, S, z[o:o + k])
-            Jz = np.zeros((R.size, z.size))
-            Jz[:, :o + k] = J
-            cache[key] = (R, Jz)
-        return cache[key]
+        if key not in residuals:
+            residuals.clear()
+            residuals[key] = shooting_residual(prob, nodes, nodes_of(z), z[o:o + k], rtol=opts.rtol,
+                                               jacobian=False)[0]
+        return residuals[key]
 
-    constraints = [{"type": "eq", "fun": lambda z: shooting(z)[0], "jac": lambda z: shooting(z)[1]}]
+    def shooting_jacobian(z: np.ndarray) -> np.ndarray:
+        R, J = shooting_residual(prob, nodes, nodes_of(z), z[o:o + k], rtol=opts.rtol)
+        assert J is not None
+        Jz = np.zeros((R.size, z.size))
+        Jz[:, :o + k] = J
+        return Jz
+
+    constraints = [{"type": "eq", "fun": shooting, "jac": shooting_jacobian}]
 
     def rows(b: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Az = np.zeros((A.shape[0], z0.size))
@@ -321,12 +339,20 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
 
     prm = robot.parameters
     keep = 1.0 - opts.limit_margin
+    coarse = np.linspace(0.0, T, max(20, opts.grid // 10))
+
+    def bound(order: int, lim: float, times: np.ndarray) -> dict[str, Any]:
+        """``|d^order x_c / dt^order| <= lim`` at ``times``, linear in the coefficients."""
+        b, Az = rows(*_linear_rows(series, times, order))
+        return {"type": "ineq", "fun": lambda z: np.r_[lim - b - Az @ z, lim + b + Az @ z],
+                "jac": lambda z: np.vstack([-Az, Az])}
+
+    # track, speed and acceleration of the cart: always on a coarse grid (they also keep SLSQP's steps, and
+    # the integrations from far-off iterates, bounded), on the full grid once a solution violates them
+    limits = []
     for order, limit in ((0, prm.x_max), (1, prm.v_max), (2, prm.u_max)):
-        b, Az = rows(*_linear_rows(series, t, order))
-        lim = keep * limit
-        constraints.append({"type": "ineq", "fun": lambda z, b=b, Az=Az, lim=lim: np.r_[lim - b - Az @ z,
-                                                                                          lim + b + Az @ z],
-                            "jac": lambda z, Az=Az: np.vstack([-Az, Az])})
+        constraints.append(bound(order, keep * limit, coarse))
+        limits.append((order, limit, bound(order, keep * limit, t)))
     if obj.kind == "peak":  # gamma - |u(t_i)| >= 0
         b, Az = rows(obj.b, obj.A)
         Ag = Az.copy()
@@ -335,29 +361,45 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
         An[:, -1] = 1.0
         constraints.append({"type": "ineq", "fun": lambda z: np.r_[Ag @ z - b, An @ z + b],
                             "jac": lambda z: np.vstack([Ag, An])})
+    linear: tuple[np.ndarray, np.ndarray] | None = None
     if square.periodic and opts.continuous_acceleration:  # u(0) = u(T): no jump from one period to the next
         b, Az = rows(*_linear_rows(series, np.array([0.0, T]), 2))
         d = Az[0] - Az[1]
         constraints.append({"type": "eq", "fun": lambda z: np.array([d @ z + b[0] - b[1]]),
                             "jac": lambda z: d[None, :]})
-    with np.errstate(all="ignore"):
-        try:
-            res = sopt.minimize(obj, z0, jac=True, method="SLSQP", constraints=constraints,
-                                options={"maxiter": opts.max_iter, "ftol": opts.tol})
-        except DesignError as exc:
-            raise DesignError(f"optimisation of {square.name!r} failed: {exc}") from exc
-    p = np.asarray(res.x[o:o + k], float)
-    R = shooting(res.x)[0]
-    residual = float(np.max(np.abs(R)))
+        linear = (d[None, :o + k], np.array([b[0] - b[1]]))
+    # the full-grid limits enter only once a solution violates them (checked on a 10x finer grid): most designs
+    # stay far from the rig's limits, and a few thousand inactive rows slow every SLSQP step
+    fine = np.linspace(0.0, T, 10 * opts.grid)
+    active: list[int] = []
+    z_start, iterations = z0, 0
+    while True:
+        with np.errstate(all="ignore"):
+            try:
+                res = sopt.minimize(obj, z_start, jac=True, method="SLSQP",
+                                    constraints=constraints + [limits[i][2] for i in active],
+                                    options={"maxiter": opts.max_iter, "ftol": opts.tol})
+            except DesignError as exc:
+                raise DesignError(f"optimisation of {square.name!r} failed: {exc}") from exc
+        iterations += int(res.nit)
+        p_try = res.x[o:o + k]
+        new = [i for i, (order, limit, _) in enumerate(limits)
+               if i not in active and np.max(np.abs(series.evaluate(fine, p_try, order))) > limit]
+        if not new or not res.success:
+            break
+        active += new
+        z_start = res.x
+    z, residual, polish_iterations = _polish(prob, nodes, res.x[:o + k], ya, o, k, linear)
+    p = np.asarray(z[o:o + k], float)
     stats: dict[str, Any] = {
         "objective": obj.value(p), "square_objective": _square_value(obj, square),
         "optimizer": {"success": bool(res.success), "status": int(res.status), "message": str(res.message),
-                      "iterations": int(res.nit)},
-        "shooting_residual": residual, "optimize_time": 0.0, "segments": m,
+                      "iterations": iterations, "active_limits": [("x_max", "v_max", "u_max")[i] for i in active]},
+        "shooting_residual": residual, "polish_iterations": polish_iterations, "optimize_time": 0.0, "segments": m,
     }
     success = bool(res.success) and residual < 1e-9 and bool(np.all(np.isfinite(p)))
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
-    fallback = _node_path(prob, nodes, [ya] + [res.x[i * N:(i + 1) * N] for i in range(m - 1)], p, t_grid)
+    fallback = _node_path(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], p, t_grid)
     y_grid, gap = two_sided_reference(prob, p, t_grid, fallback) if success else (fallback, math.nan)
     stats["two_sided_gap"] = gap
     stats["optimize_time"] = time.perf_counter() - started
@@ -377,12 +419,45 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
     return out
 
 
+def _polish(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, ya: np.ndarray, o: int, k: int,
+            linear: tuple[np.ndarray, np.ndarray] | None = None, max_iter: int = 6) -> tuple[np.ndarray, float, int]:
+    """Newton's method with least-norm steps on the shooting equations at rtol 1e-12.
+
+    ``z = [S_1..S_{m-1}, p]``; the steps are the smallest changes that meet the constraints, so
+    the objective barely moves.  ``linear = (A, b)`` adds the equalities ``A z + b = 0``.
+    Returns ``(z, max |R|, iterations)``.
+    """
+    N = ya.size
+    m = nodes.size - 1
+
+    def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R, J = shooting_residual(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], z[o:o + k])
+        assert J is not None
+        if linear is not None:
+            R, J = np.r_[R, linear[0] @ z + linear[1]], np.vstack([J, linear[0]])
+        return R, J
+
+    R, J = residual(z)
+    err = float(np.max(np.abs(R)))
+    it = 0
+    while err > 1e-11 and it < max_iter:
+        z_new = z - np.linalg.lstsq(J, R, rcond=None)[0]
+        R_new, J_new = residual(z_new)
+        err_new = float(np.max(np.abs(R_new)))
+        it += 1
+        if not err_new < err:
+            break
+        z, R, J, err = z_new, R_new, J_new, err_new
+    return z, err, it
+
+
 def _square_value(obj: _Objective, square: Maneuver) -> float:
     """The objective of the square design, on the same footing (effort in closed form)."""
     if obj.kind == "effort":
         return effort(square.series, square.p)[0]
-    u = square.controls(obj.t)
-    return float(np.max(np.abs(u))) if obj.kind == "peak" else obj.of_acceleration(u)
+    if obj.kind == "peak":
+        return float(np.max(np.abs(square.controls(np.linspace(0.0, square.duration, 10 * obj.t.size)))))
+    return obj.of_acceleration(square.controls(obj.t))
 
 
 def _node_path(prob: BVPProblem, nodes: np.ndarray, S: list[np.ndarray], p: np.ndarray,
