@@ -16,12 +16,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from tripend_pin import CartPendulum  # noqa: E402
-from tripend_pin.design import optimize, periodic_orbit, swing_up  # noqa: E402
-from tripend_pin.design.optimal import effort  # noqa: E402
+from tripend_pin import CartPendulum
+from tripend_pin.design import optimize, periodic_orbit, swing_up
+from tripend_pin.design.optimal import effort
 
 
 def main(argv: list[str]) -> int:
