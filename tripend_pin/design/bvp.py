@@ -28,7 +28,7 @@ from .maneuver import Maneuver
 from .series import BASES, CartSeries
 
 __all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh", "shooting_nodes",
-           "shooting_residual", "two_sided_reference"]
+           "shooting_residual", "shooting_newton", "two_sided_reference"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -379,39 +379,71 @@ def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarra
     return R, J
 
 
-def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
-            segment: float = 0.25) -> tuple[np.ndarray, float, int]:
-    """Newton's method on multiple shooting (segments of about ``segment`` s); returns (p, residual, iterations).
+def shooting_newton(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, *,
+                    linear: tuple[np.ndarray, np.ndarray] | None = None, tol: float = 1e-10,
+                    max_iter: int = 8) -> tuple[np.ndarray, float, int]:
+    """Newton's method with least-squares (least-norm) steps on the multiple-shooting equations.
 
-    Unknowns: the states at the interior segment starts and p; the start state is
-    fixed.  The initial iterate comes from the collocation solution ``sol``.
-    Multiple shooting keeps the Newton steps well conditioned although the
-    internal dynamics are strongly unstable (growth rates of about 12 1/s).
+    Multiple shooting keeps the steps well conditioned although the internal dynamics
+    are strongly unstable (growth rates of about 12 1/s).  With more unknowns than
+    equations (spare series terms) the least-norm steps are the smallest changes that
+    meet them.
+
+    Parameters
+    ----------
+    prob : BVPProblem
+    nodes : ndarray, shape (m + 1,)
+        Segment boundaries (:func:`shooting_nodes`).
+    z : ndarray, shape ((m - 1) * 2n + k,)
+        Initial iterate ``[S_1, ..., S_{m-1}, p]`` (interior segment-start states, then the coefficients).
+    linear : tuple (A, b), optional
+        Extra linear equalities ``A z + b = 0``.
+    tol : float, optional
+        Stop when ``max |R| <= tol``.
+    max_iter : int, optional
+        Newton steps at most; a step that does not lower ``max |R|`` ends the iteration.
+
+    Returns
+    -------
+    z : ndarray
+        The last accepted iterate.
+    residual : float
+        Its ``max |R|``.
+    iterations : int
+        Steps tried.
     """
     N = 2 * prob.n
-    nodes = shooting_nodes(prob.series.duration, segment)
     m = nodes.size - 1
-    S = [prob.ya] + [np.asarray(sol(t), float) for t in nodes[1:-1]]
+    o = (m - 1) * N
 
-    def residual(S: Sequence[np.ndarray], p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R, J = shooting_residual(prob, nodes, S, p)
+    def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R, J = shooting_residual(prob, nodes, [prob.ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], z[o:])
         assert J is not None
+        if linear is not None:
+            R, J = np.r_[R, linear[0] @ z + linear[1]], np.vstack([J, linear[0]])
         return R, J
 
-    R, J = residual(S, p)
+    R, J = residual(z)
     err = float(np.max(np.abs(R)))
     it = 0
-    while err > 1e-10 and it < max_iter:
-        step = np.linalg.lstsq(J, R, rcond=None)[0]
-        S_new = [prob.ya] + [S[i] - step[(i - 1) * N:i * N] for i in range(1, m)]
-        p_new = p - step[(m - 1) * N:]
-        R_new, J_new = residual(S_new, p_new)
+    while err > tol and it < max_iter:
+        z_new = z - np.linalg.lstsq(J, R, rcond=None)[0]
+        R_new, J_new = residual(z_new)
         err_new = float(np.max(np.abs(R_new)))
         it += 1
         if not err_new < err:
             break
-        S, p, R, J, err = S_new, p_new, R_new, J_new, err_new
-    return p, err, it
+        z, R, J, err = z_new, R_new, J_new, err_new
+    return z, err, it
+
+
+def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,
+            segment: float = 0.25) -> tuple[np.ndarray, float, int]:
+    """:func:`shooting_newton` from the collocation solution ``sol``; returns (p, residual, iterations)."""
+    nodes = shooting_nodes(prob.series.duration, segment)
+    z0 = np.concatenate([np.asarray(sol(t), float) for t in nodes[1:-1]] + [p])
+    z, err, it = shooting_newton(prob, nodes, z0, max_iter=max_iter)
+    return z[(nodes.size - 2) * 2 * prob.n:], err, it
 
 
 def two_sided_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray,

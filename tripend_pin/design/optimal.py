@@ -44,7 +44,7 @@ from scipy import optimize as sopt
 
 from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError
-from .bvp import BVPProblem, shooting_nodes, shooting_residual, two_sided_reference
+from .bvp import BVPProblem, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
 from .maneuver import Maneuver
 from .series import CartSeries
 
@@ -389,7 +389,8 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
             break
         active += new
         z_start = res.x
-    z, residual, polish_iterations = _polish(prob, nodes, res.x[:o + k], ya, o, k, linear)
+    z, residual, polish_iterations = shooting_newton(prob, nodes, res.x[:o + k], linear=linear, tol=1e-11,
+                                                     max_iter=6)
     p = np.asarray(z[o:o + k], float)
     stats: dict[str, Any] = {
         "objective": obj.value(p), "square_objective": _square_value(obj, square),
@@ -417,38 +418,6 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
         raise DesignError(f"the limits leave no feasible {name}-optimal design of {square.name!r}: "
                           + "; ".join(feas.violations), result=out)
     return out
-
-
-def _polish(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, ya: np.ndarray, o: int, k: int,
-            linear: tuple[np.ndarray, np.ndarray] | None = None, max_iter: int = 6) -> tuple[np.ndarray, float, int]:
-    """Newton's method with least-norm steps on the shooting equations at rtol 1e-12.
-
-    ``z = [S_1..S_{m-1}, p]``; the steps are the smallest changes that meet the constraints, so
-    the objective barely moves.  ``linear = (A, b)`` adds the equalities ``A z + b = 0``.
-    Returns ``(z, max |R|, iterations)``.
-    """
-    N = ya.size
-    m = nodes.size - 1
-
-    def residual(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R, J = shooting_residual(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], z[o:o + k])
-        assert J is not None
-        if linear is not None:
-            R, J = np.r_[R, linear[0] @ z + linear[1]], np.vstack([J, linear[0]])
-        return R, J
-
-    R, J = residual(z)
-    err = float(np.max(np.abs(R)))
-    it = 0
-    while err > 1e-11 and it < max_iter:
-        z_new = z - np.linalg.lstsq(J, R, rcond=None)[0]
-        R_new, J_new = residual(z_new)
-        err_new = float(np.max(np.abs(R_new)))
-        it += 1
-        if not err_new < err:
-            break
-        z, R, J, err = z_new, R_new, J_new, err_new
-    return z, err, it
 
 
 def _square_value(obj: _Objective, square: Maneuver) -> float:
