@@ -18,6 +18,9 @@ LAYER_OF = {
     "trajectory": "model",  # a protocol over a robot's states
     "trajio": "design",  # files of design objects: above design, below control
     "parameters": "model", "urdf": "model", "loader": "model", "kernels": "model", "model": "model",
+    "sensors": "model",  # the measurement model: encoders of the relative joint angles, cart encoder
+    "estimation": "control",  # state estimators (EKF, linear Kalman filter, dirty derivative)
+    "identification": "simulation", "rig": "simulation",  # excitation, identification, the rig pipeline
     "design": "design", "control": "control",
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
     "robustness_results": "simulation",

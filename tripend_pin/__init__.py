@@ -10,6 +10,7 @@ from .errors import (
     ArgumentError,
     ControlError,
     DesignError,
+    IdentificationError,
     MissingDependencyError,
     NonFiniteError,
     ParameterError,
@@ -40,5 +41,6 @@ __all__ = [
     "TrajectoryFileError",
     "ArgumentError",
     "MissingDependencyError",
+    "IdentificationError",
     "__version__",
 ]

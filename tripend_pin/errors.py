@@ -36,6 +36,10 @@ class                      raised for                                   builtin 
 ``ArgumentError``          an option outside its allowed values, or an  ``ValueError``,
                            argument of the wrong kind of object         ``TypeError``
 ``MissingDependencyError`` an optional package (IPython) not installed  ``ImportError``
+``IdentificationError``    a measured record that cannot identify the   ``ValueError``
+                           robot (NaN, non-monotone time, wrong
+                           columns, too short, unexciting data,
+                           physically impossible estimates)
 =========================  ===========================================  ==================
 """
 
@@ -53,6 +57,7 @@ __all__ = [
     "TrajectoryFileError",
     "ArgumentError",
     "MissingDependencyError",
+    "IdentificationError",
 ]
 
 
@@ -134,3 +139,13 @@ class ArgumentError(TripendError, ValueError, TypeError):
 
 class MissingDependencyError(TripendError, ImportError):
     """An optional package needed by the function called is not installed (e.g. IPython for inline display)."""
+
+
+class IdentificationError(TripendError, ValueError):
+    """A measured record cannot identify the robot.
+
+    Raised for NaN or inf samples, non-monotone time, a wrong column count, a record
+    too short or not exciting enough (rank-deficient regressor), and estimates that
+    are not physically consistent (non-positive masses or inertias, a centre of
+    mass outside its link).
+    """
