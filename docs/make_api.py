@@ -10,12 +10,18 @@ MODULES = [
     "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.kernels", "tripend_pin.urdf",
     "tripend_pin.state", "tripend_pin.errors", "tripend_pin.design", "tripend_pin.design.series",
     "tripend_pin.design.bvp", "tripend_pin.design.maneuver", "tripend_pin.design.catalog",
-    "tripend_pin.design.sequence", "tripend_pin.design.optimal", "tripend_pin.design.search", "tripend_pin.trajectory",
+    "tripend_pin.design.sequence", "tripend_pin.design.optimal", "tripend_pin.design.search",
+    "tripend_pin.design.cache", "tripend_pin.design.auto", "tripend_pin.design.homotopy",
+    "tripend_pin.design.transitions", "tripend_pin.design.transition_table", "tripend_pin.trajectory",
     "tripend_pin.trajio",
-    "tripend_pin.control", "tripend_pin.control.riccati", "tripend_pin.control.tvlqr", "tripend_pin.control.cascade",
-    "tripend_pin.control.bem", "tripend_pin.control.ceic", "tripend_pin.simulate", "tripend_pin.closed_loop",
-    "tripend_pin.robustness", "tripend_pin.robustness_results", "tripend_pin.viz", "tripend_pin.figures.trajectory",
-    "tripend_pin.figures.ceic", "tripend_pin.info", "tripend_pin.demo", "tripend_pin.cli",
+    "tripend_pin.control", "tripend_pin.control.riccati", "tripend_pin.control.balance", "tripend_pin.control.tvlqr",
+    "tripend_pin.control.cascade",
+    "tripend_pin.control.bem", "tripend_pin.control.ceic", "tripend_pin.sensors", "tripend_pin.estimation",
+    "tripend_pin.simulate", "tripend_pin.closed_loop", "tripend_pin.transitions_catalog",
+    "tripend_pin.robustness", "tripend_pin.robustness_results", "tripend_pin.identification",
+    "tripend_pin.viz", "tripend_pin.figures.trajectory",
+    "tripend_pin.figures.ceic", "tripend_pin.figures.transitions", "tripend_pin.info", "tripend_pin.demo",
+    "tripend_pin.cli",
 ]
 
 

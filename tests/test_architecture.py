@@ -23,6 +23,7 @@ LAYER_OF = {
     "identification": "simulation", "rig": "simulation",  # excitation, identification, the rig pipeline
     "design": "design", "control": "control",
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
+    "transitions_catalog": "simulation",  # the transition catalogue's closed loop (issue 14)
     "robustness_results": "simulation",
     "viz": "viz", "figures": "viz",
     "cli": "app", "demo": "app", "info": "app", "__init__": "app",

@@ -36,17 +36,29 @@ from tripend_pin import (
     ShapeError,
     SimulationError,
     TripendError,
+    identification,
     info,
     robustness,
     trajio,
     viz,
 )
 from tripend_pin.closed_loop import SwitchedController, run_sequence, stabilize
-from tripend_pin.control import CEIC, DEFAULT_GAINS, TVLQR, BalancingLQR, default_weights, lqr, tune_gains, tvlqr
+from tripend_pin.control import (
+    CEIC,
+    DEFAULT_GAINS,
+    TVLQR,
+    BalancingLQR,
+    default_weights,
+    equilibrium_of,
+    equilibrium_state,
+    lqr,
+    tune_gains,
+    tvlqr,
+)
 from tripend_pin.control.bem import BEMSolver, bem_level0
 from tripend_pin.control.cascade import cascade
 from tripend_pin.control.ceic import linearize_closed_loop
-from tripend_pin.demo import run_demo
+from tripend_pin.demo import run_demo, run_tour_demo
 from tripend_pin.design import (
     MANEUVERS,
     CartSeries,
@@ -61,8 +73,17 @@ from tripend_pin.design import (
     swing_up,
 )
 from tripend_pin.design.bvp import BVPOptions, BVPProblem, continuation_step
-from tripend_pin.design.search import search
+from tripend_pin.design.auto import duration_grid, find, find_error, rate_grid, time_scale
+from tripend_pin.design.cache import cache_key, read_design
+from tripend_pin.design.catalog import sweep_from_orbit
+from tripend_pin.design.homotopy import continue_design
+from tripend_pin.design.search import Candidate, SearchOutcome, design_candidate, search
+from tripend_pin.design.transition_table import hold, tour, transitions
+from tripend_pin.design.transitions import transition
+from tripend_pin.estimation import EKF, LinearKF
+from tripend_pin.sensors import DirtyDerivative, SensorChannel, Sensors
 from tripend_pin.simulate import simulate
+from tripend_pin.transitions_catalog import catalog, closed_loop_error, run_tour, stabilized_run
 
 Z3 = [0.0, 0.0, 0.0]
 
@@ -108,6 +129,18 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.catalog.defuse": ("robot", lambda bad, c: defuse(bad, orbit=c.orbit)),
     "tripend_pin.design.catalog.ManeuverSpec.design": ("robot", lambda bad, c: MANEUVERS["swing_up"].design(bad)),
     "tripend_pin.design.sequence.full_sequence": ("robot", lambda bad, c: full_sequence(bad)),
+    "tripend_pin.design.catalog.sweep_from_orbit": ("robot", lambda bad, c: sweep_from_orbit(bad, "entry", c.orbit,
+                                                                                             [1.5])),
+    "tripend_pin.design.auto.find": ("robot", lambda bad, c: find(bad, "swing_up", {"duration": 2.1})),
+    "tripend_pin.design.auto.find_error": ("robot", lambda bad, c: find_error(bad, "swing_up", SearchOutcome())),
+    "tripend_pin.design.auto.time_scale": ("robot", lambda bad, c: time_scale(bad)),
+    "tripend_pin.design.auto.duration_grid": ("robot", lambda bad, c: duration_grid(bad, "swing_up")),
+    "tripend_pin.design.auto.rate_grid": ("robot", lambda bad, c: rate_grid(bad)),
+    "tripend_pin.design.search.design_candidate": (
+        "robot", lambda bad, c: design_candidate(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),
+    "tripend_pin.design.cache.cache_key": ("robot", lambda bad, c: cache_key(bad, "swing_up", {})),
+    "tripend_pin.design.cache.read_design": ("robot", lambda bad, c: read_design(c.out, "none", bad)),
+    "tripend_pin.design.homotopy.continue_design": ("robot", lambda bad, c: continue_design(c.orbit, bad)),
     "tripend_pin.design.bvp.design": ("robot", lambda bad, c: design(bad, 1.0, Z3, Z3, Z3, Z3)),
     "tripend_pin.design.bvp.continuation_step": (
         "robot", lambda bad, c: continuation_step(bad, 1.0, np.zeros(6), np.zeros(6),
@@ -119,7 +152,18 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.control.tvlqr.tvlqr": ("robot", lambda bad, c: tvlqr(bad, c.orbit)),
     "tripend_pin.control.tvlqr.TVLQR": ("robot", lambda bad, c: TVLQR(bad, c.orbit, *default_weights(3), True, None,
                                                                       1e-3, 0.0, 10, 2, 1e-8)),
-    "tripend_pin.control.tvlqr.BalancingLQR": ("robot", lambda bad, c: BalancingLQR(bad)),
+    "tripend_pin.control.balance.BalancingLQR": ("robot", lambda bad, c: BalancingLQR(bad)),
+    "tripend_pin.control.balance.equilibrium_state": ("robot", lambda bad, c: equilibrium_state(bad, "udu")),
+    "tripend_pin.control.tvlqr.equilibrium_of": ("robot", lambda bad, c: equilibrium_of(bad, c.x)),
+    "tripend_pin.design.transitions.transition": ("robot", lambda bad, c: transition(bad, "ddd", "udu")),
+    "tripend_pin.design.transition_table.transitions": ("robot", lambda bad, c: transitions(bad, progress=False)),
+    "tripend_pin.design.transition_table.hold": ("robot", lambda bad, c: hold(bad, "udu")),
+    "tripend_pin.design.transition_table.tour": ("robot", lambda bad, c: tour(bad)),
+    "tripend_pin.transitions_catalog.stabilized_run": ("plant", lambda bad, c: stabilized_run(bad, c.orbit)),
+    "tripend_pin.transitions_catalog.closed_loop_error": ("plant", lambda bad, c: closed_loop_error(bad, c.orbit)),
+    "tripend_pin.transitions_catalog.catalog": ("robot", lambda bad, c: catalog(bad, progress=False)),
+    "tripend_pin.transitions_catalog.run_tour": ("robot", lambda bad, c: run_tour(bad)),
+    "tripend_pin.demo.run_tour_demo": ("robot", lambda bad, c: run_tour_demo(bad, c.out / "tour", say=_quiet)),
     "tripend_pin.control.ceic.CEIC": ("robot", lambda bad, c: CEIC(bad)),
     "tripend_pin.control.ceic.tune_gains": ("robot", lambda bad, c: tune_gains(bad)),
     "tripend_pin.control.ceic.linearize_closed_loop": ("robot", lambda bad, c: linearize_closed_loop(bad, DEFAULT_GAINS)),
@@ -139,9 +183,26 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.demo.run_demo": ("robot", lambda bad, c: run_demo(bad, c.out / "demo", say=_quiet)),
     "tripend_pin.design.maneuver.Maneuver": ("robot", lambda bad, c: _maneuver_of(bad, c)),
     "tripend_pin.trajio.load": ("robot", lambda bad, c: trajio.load(c.saved, robot=bad)),
+    "tripend_pin.identification.excitation": ("robot", lambda bad, c: identification.excitation(bad)),
+    "tripend_pin.identification.identification": (
+        "robot", lambda bad, c: identification.identification(bad, [0.0], [[0.0] * 4], [0.0])),
+    "tripend_pin.identification.identify": ("robot", lambda bad, c: identification.identify(bad, [0.0], [[0.0] * 4], [0.0])),
+    "tripend_pin.identification.record_of": ("robot", lambda bad, c: identification.record_of(None, bad)),
+    "tripend_pin.identification.read_record": ("robot", lambda bad, c: identification.read_record("x.csv", bad)),
     "tripend_pin.trajio.SimulationRecord": (
         "robot", lambda bad, c: trajio.save(trajio.SimulationRecord(bad, c.record.t, c.record.x, np.zeros(3), np.zeros(3)),
                                             c.out / "rec.npz")),
+    "tripend_pin.estimation.EKF": ("robot", lambda bad, c: EKF(bad)),
+    "tripend_pin.estimation.LinearKF": ("robot", lambda bad, c: LinearKF(bad)),
+    "tripend_pin.sensors.DirtyDerivative": ("robot", lambda bad, c: DirtyDerivative(bad)),
+    "tripend_pin.sensors.SensorChannel": ("robot", lambda bad, c: SensorChannel(Sensors(), bad)),
+    "tripend_pin.sensors.Sensors.steps": ("robot", lambda bad, c: Sensors().steps(bad)),
+    "tripend_pin.sensors.Sensors.noise_std": ("robot", lambda bad, c: Sensors().noise_std(bad)),
+    "tripend_pin.sensors.Sensors.variance": ("robot", lambda bad, c: Sensors().variance(bad)),
+    "tripend_pin.sensors.Sensors.exact": ("robot", lambda bad, c: Sensors().exact(bad, c.x)),
+    "tripend_pin.sensors.Sensors.quantize": ("robot", lambda bad, c: Sensors().quantize(bad, c.q)),
+    "tripend_pin.sensors.Sensors.measure": ("robot", lambda bad, c: Sensors().measure(bad, c.x)),
+    "tripend_pin.sensors.Sensors.channel": ("robot", lambda bad, c: Sensors().channel(bad)),
 }
 
 #: entry points taking another object than a robot: (message pattern, call with a wrong kind of that object)
@@ -254,14 +315,16 @@ BAD_SETTINGS = {
                                   lambda c: design(c.robot, 1.0, Z3, Z3, Z3, Z3, options=BVPOptions(tol=-1e-6))),
     "design NaN boundary": (NonFiniteError, "eta0 contains NaN or inf",
                             lambda c: design(c.robot, 1.0, [0.0, np.nan, 0.0], Z3, Z3, Z3)),
-    "search unknown kind": (ArgumentError, "kind must be one of ('periodic', 'swing_up', 'swing_down'), got 'cartwheel'",
+    "search unknown kind": (ArgumentError, "kind must be one of ('periodic', 'swing_up', 'swing_down', 'entry', "
+                                           "'defuse'), got 'cartwheel'",
                             lambda c: search(c.robot, "cartwheel", [1.0], progress=False)),
     "search negative duration": (ParameterError, "durations must be > 0, got -1.0",
                                  lambda c: search(c.robot, "periodic", [-1.0], progress=False)),
     "search empty grid": (ArgumentError, "durations and guesses must not be empty",
                           lambda c: search(c.robot, "periodic", [], progress=False)),
     # controllers
-    "tvlqr unknown terminal": (ArgumentError, "terminal must be 'zero', 'care' or an (nx, nx) matrix, got 'bogus'",
+    "tvlqr unknown terminal": (ArgumentError,
+                               "terminal must be 'zero', 'care', 'equilibrium' or an (nx, nx) matrix, got 'bogus'",
                                lambda c: tvlqr(c.robot, c.orbit, periodic=False, terminal="bogus")),
     "tvlqr negative tolerance": (ParameterError, "tol must be > 0, got -1e-08", lambda c: tvlqr(c.robot, c.orbit, tol=-1e-8)),
     "tvlqr zero step": (ParameterError, "dt must be > 0, got 0.0", lambda c: tvlqr(c.robot, c.orbit, dt=0.0)),

@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 
 from tripend_pin import ArgumentError, ParameterError, ShapeError
 from tripend_pin.control import BalancingLQR
-from tripend_pin.simulate import simulate
+from tripend_pin.simulate import IntegrationSettings, simulate
 
 
 class Open:
@@ -37,7 +37,7 @@ def test_free_motion_matches_an_adaptive_integrator(robot):
     err = np.max(np.abs(res.x - ref.y.T))
     assert err < 1e-5
     # fourth order: halving the step divides the error by about 16
-    fine = simulate(robot, Open(), x0, 1.0, limits=False, max_step=5e-4)
+    fine = simulate(robot, Open(), x0, 1.0, limits=False, integration=IntegrationSettings(max_step=5e-4))
     assert np.max(np.abs(fine.x - ref.y.T)) < err / 10
     np.testing.assert_allclose(res.force, 0.0)
     # recorded u is the plant's cart acceleration

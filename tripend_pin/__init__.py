@@ -20,8 +20,10 @@ from .errors import (
     TripendError,
     URDFError,
 )
+from .estimation import EKF
 from .model import CartPendulum
 from .parameters import Parameters
+from .sensors import Sensors
 from .urdf import generate_urdf
 
 __version__ = "0.1.0"
@@ -30,6 +32,8 @@ __all__ = [
     "CartPendulum",
     "Parameters",
     "generate_urdf",
+    "Sensors",
+    "EKF",
     "TripendError",
     "ParameterError",
     "URDFError",

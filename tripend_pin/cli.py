@@ -1,6 +1,7 @@
 """Command line interface: ``tripend <subcommand> --help``.
 
-Subcommands: ``info``, ``demo``, ``design``, ``simulate``, ``robustness``, ``replay``, ``plot``.
+Subcommands: ``info``, ``demo``, ``design``, ``transitions``, ``simulate``, ``identify``, ``robustness``,
+``replay``, ``plot``.
 Errors are printed as one line on stderr with exit code 2 (no traceback).
 """
 
@@ -31,15 +32,34 @@ def _robot(args: argparse.Namespace):
     from .model import CartPendulum
     from .parameters import Parameters
 
+    if getattr(args, "params", None):
+        if getattr(args, "urdf", None):
+            raise ArgumentError("give either --urdf or --params, not both")
+        return CartPendulum.from_parameters(_read_params(args.params))
     if getattr(args, "urdf", None):
         return CartPendulum.from_urdf(args.urdf)
     return CartPendulum.from_parameters(Parameters.preset(getattr(args, "preset", "adjusted")))
+
+
+def _read_params(path: Path):
+    """A :class:`~tripend_pin.parameters.Parameters` JSON file (``tripend identify -o``)."""
+    import json
+
+    from .parameters import Parameters
+
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ArgumentError(f"cannot read parameter file {path}: {exc}") from exc
+    return Parameters.from_dict(data)
 
 
 def _add_robot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--urdf", type=Path, help="load the robot from this URDF instead of the bundled default")
     p.add_argument("--preset", default="adjusted", choices=["adjusted", "experimental"],
                    help="parameter preset of the bundled robot (default: adjusted)")
+    p.add_argument("--params", type=Path, help="parameter JSON file (e.g. from 'tripend identify'): the robot is "
+                   "regenerated from it (takes precedence over --preset)")
 
 
 def _floats(text: str) -> list[float]:
@@ -140,6 +160,8 @@ def _plant(robot, args: argparse.Namespace):
     from .parameters import Parameters
 
     plant = robot if args.plant_preset is None else CartPendulum.from_parameters(Parameters.preset(args.plant_preset))
+    if getattr(args, "plant_params", None):
+        plant = CartPendulum.from_parameters(_read_params(args.plant_params))
     if args.mass_scale != 1.0 or args.length_scale != 1.0:
         plant = CartPendulum.from_parameters(plant.parameters.scaled(mass=args.mass_scale, length=args.length_scale))
     return plant
@@ -171,6 +193,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         obj = trajio.load(args.file)
         robot = obj.robot
+        if args.params is not None and not _robot(args).parameters.allclose(robot.parameters):
+            raise ArgumentError(f"{args.file} was designed for other parameters than --params {args.params}; "
+                                f"redesign it with 'tripend design ... --params {args.params}'")
         plant = _plant(robot, args)
         if isinstance(obj, ManeuverSequence):
             _say(f"stabilising {len(obj.phases)} phases ...")
@@ -351,10 +376,84 @@ def cmd_demo(args: argparse.Namespace) -> int:
     int
         The exit code: that of :func:`~tripend_pin.demo.run_demo`.
     """
-    from .demo import run_demo
+    from .demo import run_demo, run_tour_demo
 
+    if getattr(args, "tour", False):
+        return run_tour_demo(_robot(args), Path(args.out), html=not args.no_html, figures=not args.no_figures,
+                             say=_say)
     return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html,
                     figures=not args.no_figures, say=_say)
+
+
+# ---------------------------------------------------------------- transitions
+def cmd_transitions(args: argparse.Namespace) -> int:
+    """``tripend transitions``: design and stabilise every equilibrium transition, write the catalogue.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0 when every transition was designed and stabilised, 1 otherwise.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ._validate import as_count
+    from .errors import DesignError
+    from .figures.transitions import write_catalog
+    from .transitions_catalog import catalog, run_tour
+
+    robot = _robot(args)
+    workers = None if args.workers is None else as_count("--workers", args.workers, 1, ArgumentError)
+    t0 = time.perf_counter()
+    _say(f"designing all {2 ** robot.n_links * (2 ** robot.n_links - 1)} transitions of {robot!r} ...")
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        table = catalog(robot, pool, progress=True)
+    c = table.counts()
+    _say(f"{c['designed']}/{c['total']} designed, {c['feasible']} feasible, {c['stabilised']} stabilised "
+         f"in {time.perf_counter() - t0:.0f} s")
+    tour = None
+    if not args.no_tour:
+        try:
+            tour = run_tour(robot, table)
+            _say(f"tour: {tour.sequence!r}, final state error {tour.final_error:.2e}")
+        except DesignError as exc:
+            _say(f"tour not written: {exc}")
+    files = write_catalog(table, args.out, tour)
+    _say(f"wrote {len(files)} files to {args.out} (transitions.json, transitions.md, transitions.png, ...)")
+    return 0 if c["stabilised"] == c["total"] else 1
+
+
+# ---------------------------------------------------------------- identify
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``tripend identify``: identify the link parameters from a CSV record and write them as JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0 (nothing is written when the identification fails).
+    """
+    from ._io import atomic_write_text, json_dumps
+    from .identification import IdentificationSettings, identification, read_record
+
+    robot = _robot(args)
+    rec = read_record(args.record, robot)
+    settings = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses),
+                                      anchor_link=args.anchor_link, anchor_com=args.anchor_com, window=args.window)
+    result = identification(robot, rec.t, rec.y, rec.u, settings)
+    _say(result.table())
+    out = Path(args.out)
+    atomic_write_text(out, json_dumps(result.parameters.to_dict(), indent=2) + "\n")
+    _say(f"saved {out}")
+    return 0
 
 
 # ---------------------------------------------------------------- parser
@@ -382,7 +481,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycles", type=int, default=5, help="periodic cycles (default 5)")
     p.add_argument("--no-html", action="store_true", help="do not write the standalone replay HTML")
     p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    p.add_argument("--tour", action="store_true",
+                   help="instead: the tour through every equilibrium (transitions and holds), stabilised")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("transitions", help="design and stabilise all transitions between the equilibria")
+    _add_robot_options(p)
+    p.add_argument("--out", type=Path, default=Path("transitions"), help="output folder (default: transitions)")
+    p.add_argument("--workers", type=int, help="process-pool workers (default: one per core)")
+    p.add_argument("--no-tour", action="store_true", help="do not simulate and write the tour")
+    p.set_defaults(func=cmd_transitions)
 
     p = sub.add_parser("design", help="design a manoeuvre by BVP and save it")
     _add_robot_options(p)
@@ -411,6 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulate another parameter set (mismatch)")
     p.add_argument("--mass-scale", type=float, default=1.0, help="scale the plant's link masses (mismatch)")
     p.add_argument("--length-scale", type=float, default=1.0, help="scale the plant's link lengths (mismatch)")
+    p.add_argument("--plant-params", dest="plant_params", type=Path,
+                   help="simulate the plant of this parameter JSON file (mismatch)")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
     p.add_argument("--input", choices=["force", "acceleration"], default="force")
     p.add_argument("--periods", type=int, default=5, help="periodic design: periods to simulate")
@@ -442,6 +552,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="process-pool workers (default: one per core)")
     p.add_argument("-o", "--out", type=Path, help="folder for robustness_<controller>.json/.md/.png")
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("identify", help="identify the link parameters from a CSV record (t,u,x_c,phi_1..phi_n)")
+    _add_robot_options(p)
+    p.add_argument("record", type=Path, help="CSV record: header t,u,x_c,phi_1,...,phi_n (docs/rig.md)")
+    p.add_argument("-o", "--out", type=Path, default=Path("params.json"), help="parameter JSON (default params.json)")
+    p.add_argument("--masses", type=_floats, help="weighed link masses m_1,...,m_n [kg] (default: the robot's)")
+    p.add_argument("--anchor-link", dest="anchor_link", type=int, default=-1,
+                   help="link (0-based, -1 = top) whose CoM distance fixes the scale (default -1)")
+    p.add_argument("--anchor-com", dest="anchor_com", type=float,
+                   help="that link's CoM distance a [m] (default: the robot's)")
+    p.add_argument("--window", type=float, default=0.2, help="Savitzky-Golay window [s] (default 0.2)")
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("replay", help="replay a trajectory file in meshcat (live server or standalone HTML)")
     p.add_argument("file", type=Path)

@@ -1,9 +1,12 @@
 """The complete manoeuvre sequence under feedback (report section 2.3).
 
-:func:`stabilize` builds one TV-LQR per phase of a
-:class:`~tripend_pin.design.catalog.ManeuverSequence` (consecutive cycles of the same
-periodic orbit share one periodic controller) and switches between them at the
-junctions; :func:`run_sequence` simulates the result and summarises each phase.
+:func:`stabilize` builds one controller per phase of a
+:class:`~tripend_pin.design.catalog.ManeuverSequence` and switches between them at the
+junctions: a TV-LQR per manoeuvre (consecutive cycles of the same periodic orbit share
+one periodic controller; a manoeuvre that ends at rest at an equilibrium gets that
+equilibrium's algebraic Riccati solution as terminal condition), and the balancing LQR
+of its equilibrium for a hold phase (:func:`~tripend_pin.design.transition_table.hold`);
+:func:`run_sequence` simulates the result and summarises each phase.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from ._validate import as_vector
-from .control.tvlqr import TVLQR, tvlqr
+from .control.balance import BalancingLQR
+from .control.tvlqr import equilibrium_of, tvlqr
 from .design.sequence import ManeuverSequence
 from .errors import ArgumentError
 from .model import CartPendulum, check_robot
@@ -136,8 +140,11 @@ def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R:
     """One TV-LQR per phase of ``sequence`` (designed on ``robot``), switched at the junctions.
 
     Transition phases use the finite-horizon Riccati solution with the algebraic
-    Riccati solution at their end point as terminal condition; runs of
-    consecutive cycles of one periodic orbit share its periodic Riccati solution.
+    Riccati solution at their end point as terminal condition (at the equilibrium
+    itself when the phase ends at rest at one: ``terminal="equilibrium"``); runs of
+    consecutive cycles of one periodic orbit share its periodic Riccati solution; a
+    hold phase (``settings["method"] == "hold"``, at rest at an equilibrium) gets the
+    :class:`~tripend_pin.control.balance.BalancingLQR` of its equilibrium.
 
     Parameters
     ----------
@@ -169,7 +176,7 @@ def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R:
     """
     check_robot(robot)
     _check_sequence(sequence)
-    controllers: list[TVLQR] = []
+    controllers: list[Any] = []
     bounds, names = [], []
     phases = sequence.phases
     i = 0
@@ -180,7 +187,13 @@ def stabilize(robot: CartPendulum, sequence: ManeuverSequence, Q: Any = None, R:
             while (j < len(phases) and phases[j].maneuver.periodic
                    and np.array_equal(phases[j].maneuver.p, ph.maneuver.p)):
                 j += 1
-        controllers.append(tvlqr(robot, ph.maneuver, Q, R, t_start=ph.start))
+        end = ph.maneuver.state(ph.maneuver.duration)
+        at_rest = bool(np.max(np.abs(end - equilibrium_of(robot, end))) < 1e-6)
+        if ph.maneuver.settings.get("method") == "hold" and at_rest:
+            controllers.append(BalancingLQR(robot, Q, R, equilibrium=equilibrium_of(robot, end)))
+        else:
+            terminal = "equilibrium" if at_rest and not ph.maneuver.periodic else None
+            controllers.append(tvlqr(robot, ph.maneuver, Q, R, terminal=terminal, t_start=ph.start))
         bounds.append(ph.start)
         names.append(ph.name if j == i + 1 else f"{ph.name}..{phases[j - 1].name}")
         i = j

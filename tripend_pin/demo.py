@@ -8,6 +8,9 @@ at 1 kHz with the cart force as input, and writes
 * ``summary.json`` (per-phase table, Floquet multipliers, Riccati convergence, timings),
 * PNG figures (closed-loop overview, design, gains and their periodicity error),
 * ``replay.html`` (standalone meshcat animation of the closed loop).
+
+``tripend demo --tour`` runs :func:`run_tour_demo` instead: the tour through every
+equilibrium (issue 14).
 """
 
 from __future__ import annotations
@@ -22,9 +25,9 @@ from . import trajio
 from ._io import atomic_write_text, json_dumps, to_jsonable
 from .closed_loop import run_sequence, stabilize
 from .design.sequence import full_sequence
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 
-__all__ = ["run_demo"]
+__all__ = ["run_demo", "run_tour_demo"]
 
 
 def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = True, figures: bool = True,
@@ -131,3 +134,74 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
     for p in written:
         say(f"wrote {p}")
     return 0 if res.success else 1
+
+
+def run_tour_demo(robot: CartPendulum, out: Path, *, hold_time: float = 0.5, html: bool = True,
+                  figures: bool = True, say: Callable[[str], None] = print) -> int:
+    """``tripend demo --tour``: the tour through every equilibrium, designed, stabilised and simulated.
+
+    Designs the ``2^n`` transitions of :func:`~tripend_pin.design.transition_table.tour` (one
+    link changing per step, hanging first and last), holds each equilibrium for
+    ``hold_time`` with its balancing LQR, simulates at 1 kHz with the cart force as input
+    and writes ``tour_design.npz``, ``tour_closed_loop.npz``, ``tour_summary.json`` and
+    (when asked for) ``tour_overview.png`` and ``tour.html``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        Robot used for design, control and as the simulated plant.
+    out : Path
+        Output folder (created).
+    hold_time : float
+        Hold at each equilibrium [s].
+    html, figures : bool
+        Write the replay HTML / the overview figure.
+    say : callable
+        Where progress lines go.
+
+    Returns
+    -------
+    int
+        0 when the closed loop ends within 1e-3 of hanging at rest, 1 otherwise.
+    """
+    from .design.transition_table import tour
+
+    check_robot(robot)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    say(f"robot: {robot!r}")
+    t0 = time.perf_counter()
+    say(f"designing the tour through all {2 ** robot.n_links} equilibria ...")
+    seq = tour(robot, hold_time=hold_time)
+    t1 = time.perf_counter()
+    say(f"  designed in {t1 - t0:.1f} s: {seq!r}")
+    trajio.save(seq, out / "tour_design.npz", settings={"command": "tripend demo --tour"})
+    say(f"simulating {seq.duration:.2f} s at 1 kHz (cart force input), TV-LQR and balancing LQR ...")
+    run = run_sequence(robot, seq)
+    t2 = time.perf_counter()
+    res = run.result
+    say(run.summary_table())
+    ok = bool(res.success and run.final_error <= 1e-3)
+    say(f"{'success' if ok else 'FAILED'}: {res.message}; final state error {run.final_error:.2e}")
+    trajio.save(trajio.SimulationRecord(robot, res.t, res.x, res.u, res.force,
+                                        {"controller": "switched TV-LQR / balancing LQR", "success": ok}),
+                out / "tour_closed_loop.npz")
+    summary = {"robot": robot.parameters.to_dict(), "success": ok, "message": res.message,
+               "duration": seq.duration, "final_state_error": run.final_error,
+               "phases": [p.as_dict() for p in run.phases], "junction_errors": seq.junction_errors(),
+               "timings": {"design": t1 - t0, "simulation": t2 - t1}}
+    atomic_write_text(out / "tour_summary.json", json_dumps(summary, indent=2) + "\n")
+    written = [out / "tour_design.npz", out / "tour_closed_loop.npz", out / "tour_summary.json"]
+    if figures:
+        from .figures import trajectory as ft
+
+        phases = [(p.name, p.start, p.end) for p in seq.phases if not p.name.startswith("hold")]
+        written.append(ft.plot_overview(res.t, res.x, out / "tour_overview.png", u=res.u, force=res.force,
+                                        phases=phases, title="tour through every equilibrium, closed loop (1 kHz)"))
+    if html:
+        from . import viz
+
+        written.append(viz.write_html(robot, res.t, res.x, out / "tour.html", force=res.force))
+    for p in written:
+        say(f"wrote {p}")
+    return 0 if ok else 1

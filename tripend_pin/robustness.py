@@ -27,6 +27,16 @@ the impulse sign.  Plant ``k`` has the same draws at every sigma (common random
 numbers: the success-rate curve is not blurred by resampling), and results do
 not depend on the executor or on the order in which tasks finish.
 
+Sensing
+-------
+``sensing="state"`` (default) gives the controller the plant's true state (plus
+``measurement_noise``).  ``sensing="ekf"`` closes the loop through the rig's
+sensors, :data:`~tripend_pin.sensors.RIG_SENSORS` (4096-count joint encoders,
+10 um cart encoder, one-sample delay), and an
+:class:`~tripend_pin.estimation.EKF` on the *nominal* robot (default tuning,
+``dt = 1 / rate``, the study's ``input``); an estimator failure is recorded
+as a ``controller_error``.
+
 Success
 -------
 ``tvlqr``: the run reaches ``periods * T`` with no terminal event (track end,
@@ -72,9 +82,10 @@ from .parameters import Parameters
 from .robustness_results import FORMAT, FORMAT_VERSION, ImpulseLimit, PlantOutcome, RobustnessStudy, SigmaSummary, load
 
 __all__ = ["run", "rerun", "load", "StudySettings", "RobustnessStudy", "PlantOutcome", "ImpulseLimit", "SigmaSummary",
-           "CONTROLLERS", "PERTURBED", "FORMAT", "FORMAT_VERSION", "perturbed_parameters"]
+           "CONTROLLERS", "SENSING", "PERTURBED", "FORMAT", "FORMAT_VERSION", "perturbed_parameters"]
 
 CONTROLLERS = ("tvlqr", "ceic")
+SENSING = ("state", "ekf")
 PERTURBED = ("l", "a", "m", "J", "d", "m0", "d0")
 _Z_CLIP = 3.0
 _SIGMA_MAX = 0.3  # 1 - 3 sigma must stay > 0
@@ -169,6 +180,9 @@ class StudySettings:
         First magnitude of the doubling [N m s or N s].
     bisection_steps : int
         Bisection steps after the first failure (>= 0).
+    sensing : {"state", "ekf"}
+        The controller gets the true state, or the EKF's estimate from the rig's
+        quantised, delayed sensors (module docstring).
 
     Raises
     ------
@@ -176,8 +190,8 @@ class StudySettings:
         A setting out of range (the message names it).  ``impulse_axis`` and the
         range of ``impulse_window`` depend on the robot: :meth:`resolved` checks them.
     ArgumentError
-        An unknown ``controller`` or ``input``, ``sigmas`` not a sequence or
-        ``impulse_window`` not a pair of times.
+        An unknown ``controller``, ``input`` or ``sensing``, ``sigmas`` not a sequence,
+        ``impulse_window`` not a pair of times, ``measurement_noise`` with ``sensing="ekf"``.
     """
 
     controller: str = "tvlqr"
@@ -198,6 +212,7 @@ class StudySettings:
     impulse_limit: bool = True
     impulse_start: float = 0.001
     bisection_steps: int = 8
+    sensing: str = "state"
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -219,6 +234,10 @@ class StudySettings:
             "impulse_start": positive("impulse_start", self.impulse_start), "impulse_limit": bool(self.impulse_limit)}
         if self.input not in ("force", "acceleration"):
             raise ArgumentError(f"input must be 'force' or 'acceleration', got {self.input!r}")
+        if self.sensing not in SENSING:
+            raise ArgumentError(f"sensing must be one of {SENSING}, got {self.sensing!r:.40}")
+        if self.sensing == "ekf" and checked["measurement_noise"] > 0:
+            raise ArgumentError("measurement_noise must be 0 with sensing='ekf' (the sensors quantise instead)")
         if self.impulse_window is not None:
             try:
                 w0, w1 = (as_scalar("impulse_window", w) for w in self.impulse_window)
@@ -370,6 +389,30 @@ class _Guarded:
         return self.ctl.reference_state(t)
 
 
+class _GuardedEstimator:
+    """Estimator wrapper: a package error inside the estimator ends the run (NaN estimate, recorded)."""
+
+    def __init__(self, est: Any) -> None:
+        self.est = est
+        self.input, self.dt = est.input, est.dt
+        self.error = ""
+        self.error_time = math.nan
+        self.k = 0
+
+    def reset(self, x0: np.ndarray) -> np.ndarray:
+        self.k = 0
+        return self.est.reset(x0)
+
+    def update(self, y: np.ndarray, u: float) -> np.ndarray:
+        self.k += 1
+        if not self.error:
+            try:
+                return self.est.update(y, u)
+            except TripendError as exc:
+                self.error, self.error_time = "estimator: " + str(exc).splitlines()[0][:180], self.k * self.dt
+        return np.full(self.est.nx, math.nan)
+
+
 def _evaluate(task: _Task) -> PlantOutcome:
     """Simulate one plant (runs in a worker)."""
     from .simulate import simulate
@@ -392,13 +435,22 @@ def _evaluate(task: _Task) -> PlantOutcome:
         ctl = CEIC(robot, gains=extra)
         x0, duration = robot.upright_state(), s.horizon
     guarded = _Guarded(ctl)
+    sensors, estimator = None, None
+    if s.sensing == "ekf":
+        from .estimation import EKF
+        from .sensors import RIG_SENSORS
+
+        sensors, estimator = RIG_SENSORS, _GuardedEstimator(EKF(robot, 1.0 / s.rate, input=s.input,
+                                                                sensors=RIG_SENSORS))
     res = simulate(plant, guarded, x0, duration, rate=s.rate, input=s.input,
                    process_noise=s.process_noise, measurement_noise=s.measurement_noise,
-                   seed=task.sim_seed, impulses=impulses)
+                   seed=task.sim_seed, impulses=impulses, sensors=sensors, estimator=estimator)
     n = robot.n_links
     stop = next((e for e in res.events if e.terminal), None)
     reason, detail = "ok", ""
-    if guarded.error:
+    if estimator is not None and estimator.error:
+        reason, detail = "controller_error", f"t = {estimator.error_time:.4g} s: {estimator.error}"
+    elif guarded.error:
         reason, detail = "controller_error", f"t = {guarded.error_time:.4g} s: {guarded.error}"
     elif stop is not None:
         reason, detail = stop.kind, res.message

@@ -34,6 +34,23 @@ Disturbances
 
 Both noises come from one ``np.random.default_rng(seed)``.
 
+Sensors and estimator
+---------------------
+With ``sensors`` (a :class:`~tripend_pin.sensors.Sensors`) and ``estimator``
+(the protocol of :mod:`tripend_pin.estimation`: ``reset(x0)``, ``update(y, u)``)
+the controller gets no state: at every sample the sensors read the true state
+(quantised, with their own noise generator and delay line,
+:meth:`~tripend_pin.sensors.Sensors.channel`) and the estimator turns the reading
+``y = [x_c, phi_1..phi_n]`` and the command held over the previous sample (a cart
+acceleration with ``input="acceleration"``, a force with ``input="force"``; an
+estimator with an ``input`` attribute must agree) into the state given to the
+controller.  The estimator starts from the true initial state
+(``estimator.reset(x0)`` at ``t0``; its first update is at the second sample).
+The estimates are recorded (``SimulationResult.x_hat``).  Both or neither must
+be given; they need a sampled controller (``rate`` not None), an estimator with
+a ``dt`` attribute must have ``dt = 1 / rate``, and ``measurement_noise`` must
+be 0 (the sensors have their own noise).
+
 Guards
 ------
 A non-finite state (``"nonfinite"``), a velocity component above
@@ -58,9 +75,11 @@ from ._validate import as_array, as_scalar, as_vector, positive
 from .errors import ArgumentError, ParameterError
 from .kernels import Kernels
 from .model import CartPendulum, check_robot
+from .sensors import SensorChannel, Sensors
 from .state import wrap_angle_error
 
-__all__ = ["simulate", "SimulationResult", "SimulationEvent", "TERMINAL_EVENTS", "MAX_SAMPLES"]
+__all__ = ["simulate", "SimulationResult", "SimulationEvent", "IntegrationSettings", "TERMINAL_EVENTS",
+           "MAX_SAMPLES"]
 
 TERMINAL_EVENTS = ("nonfinite", "runaway", "track_end")
 #: Largest number of hold intervals a run may have (memory guard: the result keeps every sample).
@@ -90,6 +109,40 @@ class SimulationEvent:
     def terminal(self) -> bool:
         """True when the event stopped the simulation."""
         return self.kind in TERMINAL_EVENTS
+
+
+@dataclasses.dataclass(frozen=True)
+class IntegrationSettings:
+    """Rarely changed settings of :func:`simulate`: start time, RK4 step, runaway guard.
+
+    Parameters
+    ----------
+    t0 : float
+        Initial simulation time [s].
+    max_step : float
+        Largest RK4 step [s] (> 0).
+    runaway_speed : float
+        Any velocity component above this [m/s, rad/s] stops the run (> 0).
+
+    Raises
+    ------
+    ParameterError
+        ``max_step`` or ``runaway_speed`` not > 0.
+    ShapeError, NonFiniteError
+        A value that is not a finite real number.
+    """
+
+    t0: float = 0.0
+    max_step: float = 1e-3
+    runaway_speed: float = 100.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t0", as_scalar("t0", self.t0))
+        object.__setattr__(self, "max_step", positive("max_step", self.max_step))
+        object.__setattr__(self, "runaway_speed", positive("runaway_speed", self.runaway_speed))
+
+
+_DEFAULT_INTEGRATION = IntegrationSettings()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +179,9 @@ class SimulationResult:
         ``"force"`` or ``"acceleration"``.
     n_links : int
         Number of links of the plant (the angle components are ``x[:, 1:1 + n_links]``).
+    x_hat : ndarray, shape (N, nx)
+        The estimator's state given to the controller at ``t`` (all NaN without an
+        estimator, see ``has_estimate``).
     """
 
     t: np.ndarray
@@ -140,6 +196,26 @@ class SimulationResult:
     message: str
     input: str
     n_links: int
+    x_hat: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.x_hat is None:
+            object.__setattr__(self, "x_hat", np.full_like(self.x, np.nan))
+
+    @property
+    def has_estimate(self) -> bool:
+        """True when the run was closed through sensors and an estimator."""
+        return bool(np.all(np.isfinite(self.estimate)))
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """The estimates ``x_hat`` as an array, shape (N, nx) (all NaN without an estimator)."""
+        return np.asarray(self.x_hat)
+
+    @property
+    def estimation_error(self) -> np.ndarray:
+        """``x_hat - x`` with angle errors wrapped to (-pi, pi], shape (N, nx) (NaN without an estimator)."""
+        return wrap_angle_error(self.estimate - self.x, self.n_links)
 
     @property
     def has_reference(self) -> bool:
@@ -258,6 +334,8 @@ class _Run:
     x_max: float
     v_max: float
     runaway_speed: float
+    channel: SensorChannel | None = None
+    estimator: Any = None
 
 
 @dataclasses.dataclass
@@ -269,6 +347,7 @@ class _Samples:
     u: list[float] = dataclasses.field(default_factory=list)
     force: list[float] = dataclasses.field(default_factory=list)
     saturated: list[bool] = dataclasses.field(default_factory=list)
+    x_hat: list[np.ndarray] = dataclasses.field(default_factory=list)
     events: list[SimulationEvent] = dataclasses.field(default_factory=list)
     stop: SimulationEvent | None = None
 
@@ -277,7 +356,8 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
              rate: float | None = 1000.0, input: str = "force", limits: bool = True,
              process_noise: float | Sequence[float] = 0.0, measurement_noise: float | Sequence[float] = 0.0,
              seed: int | None = None, impulses: Sequence[tuple[float, Sequence[float] | np.ndarray]] = (),
-             t0: float = 0.0, max_step: float = 1e-3, runaway_speed: float = 100.0) -> SimulationResult:
+             integration: IntegrationSettings | None = None, sensors: Sensors | None = None,
+             estimator: Any = None) -> SimulationResult:
     """Simulate ``controller`` on ``plant`` from ``x0`` for ``duration`` seconds.
 
     Parameters
@@ -308,12 +388,14 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
         Seed of ``np.random.default_rng`` for both noises (a non-negative integer).
     impulses : sequence of (float, array_like (nq,))
         Impulse disturbances (time [s], generalised impulse [N s, N m s]).
-    t0 : float
-        Initial simulation time [s].
-    max_step : float
-        Largest RK4 step [s].
-    runaway_speed : float
-        Any velocity component above this [m/s, rad/s] stops the run.
+    integration : IntegrationSettings or None
+        Start time ``t0``, RK4 step ``max_step``, ``runaway_speed``; default
+        ``IntegrationSettings()`` (0 s, 1 ms, 100).
+    sensors : Sensors or None
+        Close the loop through these sensors (with ``estimator``; module docstring).
+    estimator : object or None
+        ``reset(x0)`` and ``update(y, u)`` (:mod:`tripend_pin.estimation`), e.g.
+        :class:`~tripend_pin.estimation.EKF` on the controller's model.
 
     Returns
     -------
@@ -324,9 +406,14 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     ------
     ArgumentError
         ``plant`` is not a robot, an unknown ``input``, a controller without the
-        needed method, an invalid seed, more than :data:`MAX_SAMPLES` hold intervals.
+        needed method, an invalid seed, more than :data:`MAX_SAMPLES` hold intervals;
+        ``sensors`` without ``estimator`` or the reverse, an estimator without
+        ``reset``/``update``, of another ``input`` or ``dt``, sensing with ``rate=None``
+        or with ``measurement_noise``; ``integration`` not an IntegrationSettings.
     ParameterError
-        ``duration``, ``rate``, ``max_step`` or ``runaway_speed`` not > 0, a negative noise level.
+        ``duration`` or ``rate`` not > 0, a negative noise level.
+    ShapeError
+        ``sensors`` with counts or noise of another length than the plant's.
     ShapeError, NonFiniteError
         ``x0`` or an impulse of the wrong shape or not finite.
     ArgumentError
@@ -340,9 +427,15 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     so this is the same as integrating the absolute state) and :func:`_assemble` builds
     the result.
     """
+    if integration is None:
+        integration = _DEFAULT_INTEGRATION
+    elif not isinstance(integration, IntegrationSettings):
+        raise ArgumentError(f"integration must be an IntegrationSettings or None, got {type(integration).__name__}")
     run = _prepare(plant, controller, x0, duration, rate=rate, input=input, limits=limits,
                    process_noise=process_noise, measurement_noise=measurement_noise, seed=seed, impulses=impulses,
-                   t0=t0, max_step=max_step, runaway_speed=runaway_speed)
+                   t0=integration.t0, max_step=integration.max_step, runaway_speed=integration.runaway_speed)
+    if sensors is not None or estimator is not None:
+        run = _sensing(plant, run, sensors, estimator, rate)
     samples = _step_loop(plant.kernels(), run)
     return _assemble(samples, controller, run, plant.n_links)
 
@@ -389,6 +482,33 @@ def _prepare(plant: CartPendulum, controller: Any, x0: Any, duration: Any, *, ra
                 runaway_speed=runaway_speed)
 
 
+def _sensing(plant: CartPendulum, run: _Run, sensors: Any, estimator: Any, rate: Any) -> _Run:
+    """Validate ``sensors`` and ``estimator`` and add them to the run."""
+    if sensors is None or estimator is None:
+        missing = "estimator" if estimator is None else "sensors"
+        raise ArgumentError(f"sensors and estimator go together: {missing} is missing (the controller needs a "
+                            "state estimate built from the sensor readings)")
+    if not isinstance(sensors, Sensors):
+        raise ArgumentError(f"sensors must be a Sensors, got {type(sensors).__name__}")
+    for name in ("reset", "update"):
+        if not callable(getattr(estimator, name, None)):
+            raise ArgumentError(f"estimator {type(estimator).__name__} has no {name}() method "
+                                "(the protocol is reset(x0) and update(y, u))")
+    if rate is None:
+        raise ArgumentError("sensors and an estimator need a sampled controller (rate not None)")
+    if np.any(run.v_std > 0):
+        raise ArgumentError("measurement_noise must be 0 with sensors (give Sensors(noise=...))")
+    est_input = getattr(estimator, "input", None)
+    if est_input is not None and est_input != run.input:
+        raise ArgumentError(f"estimator.input = {est_input!r} but the simulation's input is {run.input!r}: "
+                            "the estimator is given the held command of that input")
+    dt = getattr(estimator, "dt", None)
+    if dt is not None and abs(float(dt) - run.h_hold) > 1e-9 * run.h_hold:
+        raise ArgumentError(f"estimator.dt = {float(dt):.6g} s differs from the control period 1 / rate = "
+                            f"{run.h_hold:.6g} s")
+    return dataclasses.replace(run, channel=sensors.channel(plant), estimator=estimator)
+
+
 def _step_loop(ker: Kernels, run: _Run) -> _Samples:
     """Sample, hold and integrate until ``run.t_end`` or a terminal event (no validation)."""
     nq, nx = ker.nq, ker.nx
@@ -402,6 +522,7 @@ def _step_loop(ker: Kernels, run: _Run) -> _Samples:
     acc_force, acc_acc, to_abs, TT = ker.acceleration_force, ker.acceleration_cart, ker.state_abs, ker.maps.TT
     out = _Samples()
     events = out.events
+    channel, estimator = run.channel, run.estimator
     was_saturated = speed_flagged = False
     c_hold, ext = 0.0, None  # command and process noise held over the current interval
     h_step = h_hold / sub
@@ -468,7 +589,16 @@ def _step_loop(ker: Kernels, run: _Run) -> _Samples:
     t = t0
     k = 0
     while stop is None:
-        c, sat = command(t, measure(x))
+        if estimator is None:
+            c, sat = command(t, measure(x))
+        else:
+            if k == 0:
+                channel.read(x)  # type: ignore[union-attr]
+                x_hat = np.asarray(estimator.reset(x.copy()), dtype=float)
+            else:
+                x_hat = np.asarray(estimator.update(channel.read(x), c_hold), dtype=float)  # type: ignore[union-attr]
+            out.x_hat.append(x_hat)
+            c, sat = command(t, x_hat)
         if not math.isfinite(c):
             stop = SimulationEvent(t, "nonfinite", f"controller returned {c}")
             break
@@ -514,6 +644,7 @@ def _step_loop(ker: Kernels, run: _Run) -> _Samples:
         events.append(stop)
     if not out.t:  # the initial state itself failed a guard
         out.t, out.x, out.u, out.force, out.saturated = [t0], [x], [math.nan], [math.nan], [False]
+        out.x_hat = []
     out.stop = stop
     return out
 
@@ -532,6 +663,11 @@ def _assemble(samples: _Samples, controller: Any, run: _Run, n_links: int) -> Si
     elif callable(ref_fn):
         R = np.array([as_vector("controller.reference_state(t)", ref_fn(ti), X.shape[1]) for ti in T_arr])
         E = wrap_angle_error(X - R, n_links)
+    X_hat = None
+    if run.estimator is not None and len(samples.x_hat) == len(samples.t):
+        X_hat = np.asarray(samples.x_hat, float)
+        if X_hat.shape != X.shape:
+            raise ArgumentError(f"estimator returned states of shape {X_hat.shape[1:]}, expected ({X.shape[1]},)")
     stop = samples.stop
     if stop is None:
         message = f"reached t = {T_arr[-1]:.6g} s"
@@ -540,4 +676,4 @@ def _assemble(samples: _Samples, controller: Any, run: _Run, n_links: int) -> Si
     return SimulationResult(t=T_arr, x=X, u=np.asarray(samples.u, float), force=np.asarray(samples.force, float),
                             saturated=np.asarray(samples.saturated, bool), reference=R, error=E,
                             events=samples.events, success=stop is None, message=message, input=run.input,
-                            n_links=n_links)
+                            n_links=n_links, x_hat=X_hat)

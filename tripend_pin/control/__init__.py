@@ -6,8 +6,10 @@ the law is designed in cart acceleration, ``acceleration(t, x)`` returns the
 commanded cart acceleration [m/s^2].
 """
 
+from .balance import BalancingLQR, LQRSolution, equilibrium_state, lqr
 from .ceic import CEIC, DEFAULT_GAINS, CEICGains, default_reference, tune_gains
-from .tvlqr import TVLQR, BalancingLQR, LQRSolution, default_weights, lqr, reference_weights, tvlqr
+from .tvlqr import TVLQR, default_weights, equilibrium_of, reference_weights, tvlqr
 
 __all__ = ["TVLQR", "BalancingLQR", "LQRSolution", "default_weights", "lqr", "reference_weights", "tvlqr",
+           "equilibrium_state", "equilibrium_of",
            "CEIC", "CEICGains", "DEFAULT_GAINS", "default_reference", "tune_gains"]

@@ -1,4 +1,4 @@
-"""Linear quadratic regulators: balancing LQR and time-varying LQR along a manoeuvre.
+"""Time-varying LQR along a manoeuvre (the balancing LQR is in :mod:`tripend_pin.control.balance`).
 
 Both are designed on the cart-acceleration input ``u`` (eq. 2.12) and follow the
 controller protocol of :mod:`tripend_pin.control`: ``acceleration(t, x)`` is the
@@ -15,21 +15,19 @@ docs/control.md); :func:`reference_weights` are those of the reference notebooks
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .._validate import as_array, as_count, as_scalar, as_vector, fast_vector as _vec, positive
+from .._validate import as_array, as_count, as_scalar, fast_vector as _vec, positive
 from ..errors import ArgumentError, NonFiniteError
 from ..model import CartPendulum, check_robot
-from ..state import wrap_angle, wrap_angle_error
+from ..state import wrap_angle
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 
-__all__ = ["default_weights", "reference_weights", "lqr", "LQRSolution", "BalancingLQR", "TVLQR", "tvlqr"]
+__all__ = ["default_weights", "reference_weights", "TVLQR", "tvlqr", "equilibrium_of"]
 
 
 def default_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,63 +99,6 @@ def reference_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.1 * np.diag(d), np.eye(1)
 
 
-@dataclasses.dataclass(frozen=True)
-class LQRSolution:
-    """Infinite-horizon LQR.
-
-    Attributes
-    ----------
-    K : ndarray, shape (m, nx)
-        Gain of ``u = -K x``, ``K = R^-1 B^T X``.
-    X : ndarray, shape (nx, nx)
-        Stabilising CARE solution.
-    eigenvalues : ndarray, shape (nx,), complex
-        Eigenvalues of ``A - B K``.
-    """
-
-    K: np.ndarray
-    X: np.ndarray
-    eigenvalues: np.ndarray
-
-
-def lqr(A: Any, B: Any, Q: Any, R: Any) -> LQRSolution:
-    """Continuous-time LQR through scipy's CARE, validated (see :func:`~.riccati.care`).
-
-    Parameters
-    ----------
-    A : array_like, shape (nx, nx)
-        State matrix.
-    B : array_like, shape (nx, m) or (nx,)
-        Input matrix (a vector is taken as a single column).
-    Q : array_like, shape (nx, nx) or (nx,)
-        State weight, symmetric positive semidefinite (a vector is the diagonal).
-    R : float or array_like, shape (m, m)
-        Input weight, symmetric positive definite.
-
-    Returns
-    -------
-    LQRSolution
-        Gain ``K = R^-1 B^T X``, CARE solution ``X`` and closed-loop eigenvalues.
-
-    Raises
-    ------
-    ArgumentError, ShapeError, NonFiniteError
-        ``A``, ``B``, ``Q`` or ``R`` not numeric, of the wrong shape, or holding NaN or inf.
-    ParameterError
-        ``Q`` not symmetric PSD or ``R`` not symmetric PD.
-    ControlError
-        No stabilising solution.
-    """
-    X = care(A, B, Q, R)  # validates A, B and the weights first
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    if B.ndim == 1:
-        B = B.reshape(-1, 1)
-    _, Ra = check_weights(Q, R, A.shape[0], B.shape[1])
-    K = np.linalg.solve(Ra, B.T @ X)
-    return LQRSolution(K=K, X=X, eigenvalues=np.linalg.eigvals(A - B @ K))
-
-
 class _Cubic:
     """Not-a-knot cubic spline on a uniform grid with O(1) scalar evaluation (clamped outside)."""
 
@@ -182,6 +123,34 @@ class _Cubic:
         return ((c[:, 0] * s + c[:, 1]) * s + c[:, 2]) * s + c[:, 3]
 
 
+def equilibrium_of(robot: CartPendulum, x: Any) -> np.ndarray:
+    """The equilibrium nearest to the state ``x``: link angles rounded to multiples of pi, at rest.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model (its number of links).
+    x : array_like, shape (nx,)
+        A state ``[q; v]`` (report order, absolute angles).
+
+    Returns
+    -------
+    ndarray, shape (nx,)
+        ``[x_c, pi round(theta / pi), 0, ..., 0]`` (the cart position kept).
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    ShapeError, NonFiniteError
+        Bad ``x``.
+    """
+    check_robot(robot)
+    x = robot.check_state(x)
+    out = np.zeros(robot.nx)
+    out[0] = x[0]
+    out[1:robot.nq] = np.pi * np.round(x[1:robot.nq] / np.pi)
+    return out
 
 
 def _time(t: Any) -> float:
@@ -205,169 +174,6 @@ def _weights(robot: CartPendulum, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarra
     return check_weights(Q0 if Q is None else Q, R0 if R is None else R, robot.nx, 1)
 
 
-class BalancingLQR:
-    """Time-invariant LQR at the upright equilibrium, with an optional cart reference.
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        Controller model (linearised at the upright state; the cart position
-        does not enter the dynamics).
-    Q : array_like, shape (nx, nx) or (nx,), optional
-        State weight, symmetric PSD.  Default :func:`default_weights`.
-    R : float or array_like, shape (1, 1), optional
-        Input weight on the cart acceleration, PD.  Default :func:`default_weights`.
-    reference : callable, optional
-        ``t -> (x_d, xdot_d, xddot_d)`` cart position, speed and acceleration;
-        ``x*(t) = [x_d, 0, .., xdot_d, 0, ..]``, ``u*(t) = xddot_d``.
-        Default: the cart at rest at ``x_c = 0``.
-
-    Raises
-    ------
-    ArgumentError
-        ``robot`` is not a CartPendulum, ``reference`` is not callable (or, when
-        called by the evaluation methods, does not return three numbers), or
-        non-numeric weights.
-    ParameterError, ShapeError, NonFiniteError
-        Bad weights (see :func:`~.riccati.check_weights`).
-    ControlError
-        No stabilising LQR solution.
-
-    Attributes
-    ----------
-    K : ndarray, shape (1, nx)
-        Gain ``K = R^-1 B^T X``.
-    X : ndarray, shape (nx, nx)
-        Stabilising CARE solution.
-    eigenvalues : ndarray, shape (nx,)
-        Closed-loop eigenvalues of the linearisation.
-    A, B : ndarray, shapes (nx, nx), (nx, 1)
-        Linearisation at the upright state (input: cart acceleration).
-    Q, R : ndarray, shapes (nx, nx), (1, 1)
-        The validated weights.
-    """
-
-    periodic = False
-
-    def __init__(self, robot: CartPendulum, Q: Any = None, R: Any = None,
-                 reference: Callable[[float], tuple[float, float, float]] | None = None) -> None:
-        check_robot(robot)
-        if reference is not None and not callable(reference):
-            raise ArgumentError("reference must be a callable t -> (x_d, xdot_d, xddot_d), "
-                                f"got {type(reference).__name__}")
-        self.robot = robot
-        self.Q, self.R = _weights(robot, Q, R)
-        A, B = robot.linearize(robot.upright_state(), 0.0)
-        sol = lqr(A, B, self.Q, self.R)
-        self.A, self.B = A, B
-        self.K, self.X, self.eigenvalues = sol.K, sol.X, sol.eigenvalues
-        self._k = sol.K[0].copy()
-        self._reference = reference
-        self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
-
-    def _ref(self, t: float) -> tuple[np.ndarray, float]:
-        xs = np.zeros(self.robot.nx)
-        if self._reference is None:
-            return xs, 0.0
-        ref = self._reference(t)
-        try:
-            xd, vd, ad = (float(r) for r in ref)
-        except (TypeError, ValueError) as exc:
-            raise ArgumentError(f"reference(t) must return three numbers (x_d, xdot_d, xddot_d), "
-                                f"got {ref!r:.80}") from exc
-        if not math.isfinite(xd + vd + ad):
-            raise NonFiniteError(f"reference(t) must return finite numbers, got {(xd, vd, ad)}")
-        xs[0] = xd
-        xs[self.robot.nq] = vd
-        return xs, ad
-
-    def reference_state(self, t: float) -> np.ndarray:
-        """Reference state ``x*(t)``, shape (nx,).
-
-        Parameters
-        ----------
-        t : float
-            Controller time [s].
-
-        Returns
-        -------
-        ndarray, shape (nx,)
-            ``[x_d(t), 0, .., xdot_d(t), 0, ..]`` (zero without a reference).
-
-        Raises
-        ------
-        ShapeError, NonFiniteError
-            ``t`` is not a finite number.
-        ArgumentError
-            ``reference(t)`` does not return three values.
-        """
-        return self._ref(_time(t))[0]
-
-    def gain(self, t: float) -> np.ndarray:
-        """Constant gain ``K``, shape (1, nx).
-
-        Parameters
-        ----------
-        t : float
-            Controller time [s] (unused: the gain is time-invariant).
-
-        Returns
-        -------
-        ndarray, shape (1, nx)
-            A copy of :attr:`K`.
-        """
-        return self.K.copy()
-
-    def acceleration(self, t: float, x: Any) -> float:
-        """Cart acceleration ``u*(t) - K (x - x*(t))`` [m/s^2], angle errors wrapped.
-
-        Parameters
-        ----------
-        t : float
-            Controller time [s].
-        x : array_like, shape (nx,)
-            State ``[q; v]`` (report order, absolute angles).
-
-        Returns
-        -------
-        float
-            Commanded cart acceleration ``u`` [m/s^2].
-
-        Raises
-        ------
-        ShapeError, NonFiniteError
-            ``x`` of the wrong shape or ``t``/``x`` not finite numbers.
-        ArgumentError
-            ``reference(t)`` does not return three numbers.
-        """
-        x = as_vector("x", x, self.robot.nx)
-        xs, us = self._ref(_time(t))
-        return float(us - self._k @ wrap_angle_error(x - xs, self.robot.n_links))
-
-    def force(self, t: float, x: Any) -> float:
-        """Cart force [N] realising :meth:`acceleration` on the controller's model.
-
-        Parameters
-        ----------
-        t : float
-            Controller time [s].
-        x : array_like, shape (nx,)
-            State ``[q; v]`` (report order, absolute angles).
-
-        Returns
-        -------
-        float
-            Cart force [N] (partial feedback linearisation, eq. 2.4).
-
-        Raises
-        ------
-        ShapeError, NonFiniteError, ArgumentError
-            As :meth:`acceleration`.
-        """
-        x = as_vector("x", x, self.robot.nx)
-        return self._workspace().cart_force(x, self.acceleration(t, x))
-
-
 class TVLQR:
     """Time-varying LQR along a manoeuvre (report section 2.2); build it with :func:`tvlqr`.
 
@@ -388,7 +194,7 @@ class TVLQR:
         Validated input weight.
     periodic : bool
         Periodic Riccati solution and periodic repetition of the reference.
-    terminal : {"care", "zero"}, ndarray, shape (nx, nx), or None
+    terminal : {"care", "equilibrium", "zero"}, ndarray, shape (nx, nx), or None
         Terminal condition ``X(T)`` (see :func:`tvlqr`).
     dt : float
         Riccati step [s], > 0.
@@ -425,7 +231,7 @@ class TVLQR:
     periodic : bool
         Whether the manoeuvre (and the gains) repeat with period ``T``.
     terminal : str
-        ``"zero"``, ``"care"``, ``"given"`` or (periodic) ``"periodic"``.
+        ``"zero"``, ``"care"``, ``"equilibrium"``, ``"given"`` or (periodic) ``"periodic"``.
     """
 
     def __init__(self, robot: CartPendulum, maneuver: Any, Q: np.ndarray, R: np.ndarray, periodic: bool,
@@ -445,6 +251,7 @@ class TVLQR:
         tj = np.linspace(0.0, T, 2 * N + 1)
         Xs = as_array("maneuver.states(ts)", maneuver.states(tj), (2 * N + 1, nx))
         us = as_array("maneuver.controls(ts)", maneuver.controls(tj), (2 * N + 1,))
+        self._end_state = Xs[-1].copy()
         A, B = robot.kernels().linearize_batch(Xs, us)
         self._A, self._B = A, B
         self.riccati_changes = np.empty(0)
@@ -487,7 +294,12 @@ class TVLQR:
             if terminal == "care":
                 self.terminal = "care"
                 return care(A[-1], B[-1], self.Q, self.R)
-            raise ArgumentError(f"terminal must be 'zero', 'care' or an (nx, nx) matrix, got {terminal!r}")
+            if terminal == "equilibrium":
+                self.terminal = "equilibrium"
+                Ae, Be = self.robot.linearize(equilibrium_of(self.robot, self._end_state), 0.0)
+                return care(Ae, Be, self.Q, self.R)
+            raise ArgumentError(f"terminal must be 'zero', 'care', 'equilibrium' or an (nx, nx) matrix, "
+                                f"got {terminal!r}")
         self.terminal = "given"
         Xt, _ = check_weights(terminal, self.R, nx, 1)
         return Xt
@@ -734,11 +546,13 @@ def tvlqr(robot: CartPendulum, maneuver: Any, Q: Any = None, R: Any = None, peri
     periodic : bool, optional
         Default ``maneuver.periodic``.  Periodic: the T-periodic Riccati
         solution by repeated backward passes (:func:`~.riccati.periodic_riccati`).
-    terminal : {"care", "zero"} or array_like (nx, nx), optional
+    terminal : {"care", "equilibrium", "zero"} or array_like (nx, nx), optional
         Terminal condition ``X(T)``.  Non-periodic default ``"care"`` (algebraic
         Riccati solution of the linearisation at the final point, so that the
-        gain does not fade to zero at the junction); periodic default: zero
-        start of the backward iteration.
+        gain does not fade to zero at the junction); ``"equilibrium"``: the
+        algebraic Riccati solution at the equilibrium nearest to the end state
+        (:func:`equilibrium_of`; the balancing LQR's there, for a transition that
+        ends at rest); periodic default: zero start of the backward iteration.
     dt : float, optional
         Riccati step [s] (the grid is adjusted to divide the duration; at least
         2 steps).  Default 1e-3.

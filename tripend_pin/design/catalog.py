@@ -13,18 +13,20 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_vector, positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
-from .bvp import continuation_step, design
+from .auto import AutoOptions, is_auto
+from .bvp import BVPOptions, continuation_step, design
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
+           "sweep_from_orbit",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
 
 TWO_PI = 2.0 * np.pi
@@ -82,34 +84,36 @@ def default_turns(n_links: int) -> np.ndarray:
     return out
 
 
-def _rates(robot: CartPendulum, theta_dot0: Sequence[float] | np.ndarray | None) -> np.ndarray:
+def _rates(robot: CartPendulum, theta_dot0: Any) -> np.ndarray:
     return default_rates(robot.n_links) if theta_dot0 is None else as_vector("theta_dot0", theta_dot0, robot.n_links)
 
 
-def _directions(robot: CartPendulum, directions: Sequence[float] | None) -> np.ndarray:
+def _directions(robot: CartPendulum, directions: Any) -> np.ndarray:
     d = -np.ones(robot.n_links) if directions is None else as_vector("directions", directions, robot.n_links)
     if not np.all(np.isin(d, (-1.0, 1.0))):
         raise ArgumentError(f"directions must be +1 or -1 per link, got {d.tolist()}")
     return d
 
 
-def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["periodic"],
-                   theta_dot0: Sequence[float] | np.ndarray | None = None, turns: Sequence[float] | None = None,
-                   guess: float | Sequence[float] = 0.01, *, objective: Objective | None = None,
-                   optimal: OptimalOptions | None = None) -> Maneuver:
+def periodic_orbit(robot: CartPendulum, period: float | str = DEFAULT_DURATIONS["periodic"],
+                   theta_dot0: Sequence[float] | np.ndarray | str | None = None, turns: Sequence[float] | None = None,
+                   guess: float | Sequence[float] | str = 0.01, *, objective: Objective | None = None,
+                   optimal: OptimalOptions | None = None, bvp: BVPOptions | None = None,
+                   auto: AutoOptions | None = None) -> Maneuver:
     """The report's periodic orbit: links start upright with rates ``theta_dot0`` and come back after ``period``.
 
     Parameters
     ----------
     robot : CartPendulum
         Model the orbit is designed on.
-    period : float, optional
-        T [s] (report and default: 1.096).
-    theta_dot0 : array_like, shape (n_links,), optional
-        Link rates at the start (and end) of a period; default ``(0, ..., 0, 1.89)``.
+    period : float or "auto", optional
+        T [s] (report and default: 1.096); ``"auto"``: searched.
+    theta_dot0 : array_like, shape (n_links,), or "auto", optional
+        Link rates at the start (and end) of a period; default ``(0, ..., 0, 1.89)``;
+        ``"auto"``: the top link's rate is searched.
     turns : array_like, shape (n_links,), optional
         Full turns per period of each link; default ``(0, ..., 0, 1)``.
-    guess : float or array_like, shape (2 n_links,), optional
+    guess : float, array_like, shape (2 n_links,), or "auto", optional
         Initial guess of the series parameters (report and default: 0.01 for all six).
 
     objective : {"effort", "peak"} or callable, optional
@@ -117,6 +121,11 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
         re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
     optimal : OptimalOptions, optional
         Settings of the optimisation (spare terms, basis, grid).
+    bvp : BVPOptions, optional
+        Solver settings (default :class:`~tripend_pin.design.bvp.BVPOptions`).
+    auto : AutoOptions, optional
+        Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
+        when an argument is ``"auto"``.
 
     Returns
     -------
@@ -132,21 +141,29 @@ def periodic_orbit(robot: CartPendulum, period: float = DEFAULT_DURATIONS["perio
     ShapeError, NonFiniteError
         Bad ``theta_dot0``, ``turns`` or ``guess``.
     DesignError
-        The BVP did not converge.
+        The BVP did not converge; with ``"auto"`` arguments: no grid point converged or
+        none is feasible (the message names the binding limit).
     """
     check_robot(robot)
     n = robot.n_links
+    if any(is_auto(v) for v in (period, theta_dot0, guess)):
+        if turns is not None and not np.array_equal(as_vector("turns", turns, n), default_turns(n)):
+            raise ArgumentError("the automatic design searches the default turns (the top link once per period)")
+        return _optimised(_auto(robot, "periodic", {"duration": period, "theta_dot0": theta_dot0, "guess": guess},
+                                auto), objective, optimal)
     rates = _rates(robot, theta_dot0)
     k = default_turns(n) if turns is None else as_vector("turns", turns, n)
     zero = np.zeros(n)
-    m = design(robot, period, zero, rates, TWO_PI * k, rates, basis="sine", guess=guess, periodic=True,
-               name="periodic")
+    m = design(robot, cast(float, period), zero, rates, TWO_PI * k, rates, basis="sine", guess=cast(Any, guess),
+               periodic=True,
+               name="periodic", options=bvp)
     return _optimised(m, objective, optimal)
 
 
-def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"],
-             directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01, *,
-             objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
+def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_up"],
+             directions: Sequence[float] | str | None = None, guess: float | Sequence[float] | str = 0.01, *,
+             objective: Objective | None = None, optimal: OptimalOptions | None = None,
+             bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
     """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
 
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
@@ -156,18 +173,23 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
     ----------
     robot : CartPendulum
         Model the manoeuvre is designed on.
-    duration : float, optional
-        T [s] (default ``DEFAULT_DURATIONS["swing_up"]``, 2.1).
-    directions : array_like, shape (n_links,), optional
-        +1 or -1 per link (default all -1).
-    guess : float or array_like, shape (2 n_links,), optional
-        Initial guess of the series parameters (default 0.01).
+    duration : float or "auto", optional
+        T [s] (default ``DEFAULT_DURATIONS["swing_up"]``, 2.1); ``"auto"``: searched.
+    directions : array_like, shape (n_links,), or "auto", optional
+        +1 or -1 per link (default all -1); ``"auto"``: searched.
+    guess : float, array_like, shape (2 n_links,), or "auto", optional
+        Initial guess of the series parameters (default 0.01); ``"auto"``: searched.
 
     objective : {"effort", "peak"} or callable, optional
         None (default): the square design of the report.  Otherwise the design is
         re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
     optimal : OptimalOptions, optional
         Settings of the optimisation (spare terms, basis, grid).
+    bvp : BVPOptions, optional
+        Solver settings (default :class:`~tripend_pin.design.bvp.BVPOptions`).
+    auto : AutoOptions, optional
+        Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
+        when an argument is ``"auto"``.
 
     Returns
     -------
@@ -183,18 +205,25 @@ def swing_up(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_up"
     ShapeError, NonFiniteError
         Bad ``directions`` or ``guess``.
     DesignError
-        The BVP did not converge.
+        The BVP did not converge; with ``"auto"`` arguments: no grid point converged or
+        none is feasible (the message names the binding limit).
     """
     check_robot(robot)
+    if any(is_auto(v) for v in (duration, directions, guess)):
+        return _optimised(_auto(robot, "swing_up", {"duration": duration, "directions": directions, "guess": guess},
+                                auto), objective, optimal)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
-    m = design(robot, duration, -np.pi * d, zero, zero, zero, basis="cosine", guess=guess, name="swing_up")
+    m = design(robot, cast(float, duration), -np.pi * d, zero, zero, zero, basis="cosine", guess=cast(Any, guess),
+               name="swing_up",
+               options=bvp)
     return _optimised(m, objective, optimal)
 
 
-def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_down"],
-               directions: Sequence[float] | None = None, guess: float | Sequence[float] = 0.01, *,
-               objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
+def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_down"],
+               directions: Sequence[float] | str | None = None, guess: float | Sequence[float] | str = 0.01, *,
+               objective: Objective | None = None, optimal: OptimalOptions | None = None,
+               bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
     """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
 
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
@@ -204,18 +233,23 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
     ----------
     robot : CartPendulum
         Model the manoeuvre is designed on.
-    duration : float, optional
-        T [s] (default ``DEFAULT_DURATIONS["swing_down"]``, 2.1).
-    directions : array_like, shape (n_links,), optional
-        +1 or -1 per link (default all -1).
-    guess : float or array_like, shape (2 n_links,), optional
-        Initial guess of the series parameters (default 0.01).
+    duration : float or "auto", optional
+        T [s] (default ``DEFAULT_DURATIONS["swing_down"]``, 2.1); ``"auto"``: searched.
+    directions : array_like, shape (n_links,), or "auto", optional
+        +1 or -1 per link (default all -1); ``"auto"``: searched.
+    guess : float, array_like, shape (2 n_links,), or "auto", optional
+        Initial guess of the series parameters (default 0.01); ``"auto"``: searched.
 
     objective : {"effort", "peak"} or callable, optional
         None (default): the square design of the report.  Otherwise the design is
         re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
     optimal : OptimalOptions, optional
         Settings of the optimisation (spare terms, basis, grid).
+    bvp : BVPOptions, optional
+        Solver settings (default :class:`~tripend_pin.design.bvp.BVPOptions`).
+    auto : AutoOptions, optional
+        Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
+        when an argument is ``"auto"``.
 
     Returns
     -------
@@ -231,25 +265,31 @@ def swing_down(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["swing_d
     ShapeError, NonFiniteError
         Bad ``directions`` or ``guess``.
     DesignError
-        The BVP did not converge.
+        The BVP did not converge; with ``"auto"`` arguments: no grid point converged or
+        none is feasible (the message names the binding limit).
     """
     check_robot(robot)
+    if any(is_auto(v) for v in (duration, directions, guess)):
+        return _optimised(_auto(robot, "swing_down", {"duration": duration, "directions": directions,
+                                                      "guess": guess}, auto), objective, optimal)
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
-    m = design(robot, duration, zero, zero, -np.pi * d, zero, basis="cosine", guess=guess, name="swing_down")
+    m = design(robot, cast(float, duration), zero, zero, -np.pi * d, zero, basis="cosine", guess=cast(Any, guess),
+               name="swing_down",
+               options=bvp)
     return _optimised(m, objective, optimal)
 
 
 def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],
               steps: Sequence[tuple[float, float]], bcs, name: str,
-              min_step: float = 1.0 / 64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              min_step: float = 1.0 / 64, lam0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Natural-parameter continuation from the mesh solution ``start = (t, y, p)`` through ``steps`` of (lambda, T).
 
     ``bcs(lam)`` returns the four boundary arrays of :func:`design`.  Intermediate
     solves use a loose tolerance, no polish and no dense result (only the
     collocation mesh is carried to the next step); a failed step is halved.
     """
-    prev, lam_prev, T_prev = start, 0.0, float(start[0][-1])
+    prev, lam_prev, T_prev = start, lam0, float(start[0][-1])
     queue = list(steps)
     while queue:
         lam, T = queue[0]
@@ -264,6 +304,13 @@ def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarr
                 raise DesignError(f"continuation for {name!r} stalled at lambda={lam:.4g}, T={T:.4g}: {exc}") from exc
             queue.insert(0, ((lam + lam_prev) / 2, (T + T_prev) / 2))
     return prev
+
+
+def _auto(robot: CartPendulum, kind: str, fixed: dict[str, Any], auto: AutoOptions | None) -> Maneuver:
+    """The best design of the automatic search (:func:`tripend_pin.design.auto.find`)."""
+    from .auto import find  # the search designs through this module: imported when used
+
+    return find(robot, kind, fixed, auto).maneuver
 
 
 def _optimised(m: Maneuver, objective: Objective | None, optimal: OptimalOptions | None) -> Maneuver:
@@ -290,8 +337,8 @@ def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray)
     return orbit
 
 
-def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float] | np.ndarray | None, kind: str,
-                orbit: Maneuver | None) -> Maneuver:
+def _from_orbit(robot: CartPendulum, duration: float | str, theta_dot0: Sequence[float] | np.ndarray | str | None,
+                kind: str, orbit: Maneuver | None, bvp: BVPOptions | None, auto: AutoOptions | None) -> Maneuver:
     """Entry or defuse by continuation from the periodic orbit (same rates, same period at first).
 
     The rates at the rest end are lowered from ``theta_dot0`` to zero at
@@ -299,10 +346,64 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     initial guess does not converge for these manoeuvres (docs/design.md).
     """
     check_robot(robot)
-    n = robot.n_links
-    rates = _rates(robot, theta_dot0)
+    if is_auto(duration) or is_auto(theta_dot0):
+        if orbit is not None and is_auto(theta_dot0):
+            raise ArgumentError("theta_dot0='auto' searches the orbit's rate: pass no orbit with it")
+        if orbit is not None:
+            orbit = _check_orbit(robot, orbit, _rates(robot, theta_dot0))
+        return _auto(robot, kind, {"duration": duration, "theta_dot0": theta_dot0, "orbit": orbit}, auto)
     T = positive("duration", duration)
+    found = sweep_from_orbit(robot, kind, _check_orbit(robot, orbit, _rates(robot, theta_dot0)), [T], bvp)[0]
+    if isinstance(found, DesignError):
+        raise found
+    return found
+
+
+def sweep_from_orbit(robot: CartPendulum, kind: str, orbit: Maneuver, durations: Sequence[float],
+                     bvp: BVPOptions | None = None) -> list[Maneuver | DesignError]:
+    """Entry or defuse at several durations from one continuation of the orbit.
+
+    The rates at the rest end are lowered from the orbit's to zero at T = period
+    (eight steps), then the duration is stretched (steps of at most 0.05 s) up
+    through the durations above the period and, from the period again, down
+    through those below; each duration reached is designed in full (polished,
+    dense).  A linear-mesh initial guess does not converge for these manoeuvres
+    (docs/design.md).  With one duration this is exactly what :func:`entry` and
+    :func:`defuse` do.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    kind : {"entry", "defuse"}
+        The manoeuvre.
+    orbit : Maneuver
+        A converged square :func:`periodic_orbit` of ``robot``.
+    durations : sequence of float
+        Durations [s], each > 0.
+    bvp : BVPOptions, optional
+        Settings of the full designs.
+
+    Returns
+    -------
+    list of Maneuver or DesignError
+        Per duration (in the given order), the design or why it failed.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` not a CartPendulum, ``kind`` not entry or defuse, ``orbit`` not a
+        converged square orbit of ``robot``.
+    ParameterError
+        A duration not > 0.
+    """
+    check_robot(robot)
+    if kind not in ("entry", "defuse"):
+        raise ArgumentError(f"kind must be 'entry' or 'defuse', got {kind!r}")
+    n = robot.n_links
+    rates = np.asarray(orbit.state(0.0)[robot.nq + 1:], float) if isinstance(orbit, Maneuver) else np.zeros(n)
     orbit = _check_orbit(robot, orbit, rates)
+    Ts = [positive("durations", d) for d in durations]
     turn = TWO_PI * default_turns(n)
     zero = np.zeros(n)
     shift = 0.0 if kind == "defuse" else -turn  # entry: the links start one turn back, end at the orbit's start
@@ -317,15 +418,33 @@ def _from_orbit(robot: CartPendulum, duration: float, theta_dot0: Sequence[float
     t0 = np.linspace(0.0, P, 51)
     X = orbit.states(t0)
     y0 = np.vstack([(X[:, 1:n + 1] - orbit.offset[1:] + shift).T, X[:, n + 2:].T])
-    steps = [(k / 8, P) for k in range(1, 9)]
-    steps += [(1.0, float(t)) for t in np.linspace(P, T, max(int(np.ceil(abs(T - P) / 0.05)), 1) + 1)[1:]]
-    seed = _continue(robot, (t0, y0, orbit.p), steps, bcs, kind)
-    return design(robot, T, *bcs(1.0), initial=seed, name=kind)
+    found: dict[float, Maneuver | DesignError] = {}
+    try:
+        rest = _continue(robot, (t0, y0, orbit.p), [(k / 8, P) for k in range(1, 9)], bcs, kind)
+    except DesignError as exc:
+        return [exc for _ in Ts]
+    for side in (sorted(T for T in set(Ts) if T >= P), sorted((T for T in set(Ts) if T < P), reverse=True)):
+        seed, T_now = rest, P
+        for T in side:
+            count = max(int(np.ceil(abs(T - T_now) / 0.05)), 1)
+            steps = [(1.0, float(t)) for t in np.linspace(T_now, T, count + 1)[1:]]
+            try:
+                seed = _continue(robot, seed, steps, bcs, kind, lam0=1.0)
+            except DesignError as exc:
+                found.update({later: exc for later in side if later not in found})
+                break
+            T_now = T
+            try:
+                found[T] = design(robot, T, *bcs(1.0), initial=seed, name=kind, options=bvp)
+            except DesignError as exc:
+                found[T] = exc
+    return [found[T] for T in Ts]
 
 
-def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
-           theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None, *,
-           objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
+def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defuse"],
+           theta_dot0: Sequence[float] | np.ndarray | str | None = None, orbit: Maneuver | None = None, *,
+           objective: Objective | None = None, optimal: OptimalOptions | None = None,
+           bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
     Designed by continuation from :func:`periodic_orbit` (docs/design.md); pass
@@ -337,10 +456,11 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
     ----------
     robot : CartPendulum
         Model the manoeuvre is designed on.
-    duration : float, optional
-        T [s] (default ``DEFAULT_DURATIONS["defuse"]``, 1.6).
-    theta_dot0 : array_like, shape (n_links,), optional
-        Link rates of the orbit [rad/s] (default :func:`default_rates`).
+    duration : float or "auto", optional
+        T [s] (default ``DEFAULT_DURATIONS["defuse"]``, 1.6); ``"auto"``: searched.
+    theta_dot0 : array_like, shape (n_links,), or "auto", optional
+        Link rates of the orbit [rad/s] (default :func:`default_rates`); ``"auto"``
+        (without ``orbit``): the orbit's top-link rate is searched.
     orbit : Maneuver, optional
         A converged :func:`periodic_orbit` of this robot with the rates
         ``theta_dot0``; default: designed here.
@@ -350,6 +470,11 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
         re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
     optimal : OptimalOptions, optional
         Settings of the optimisation (spare terms, basis, grid).
+    bvp : BVPOptions, optional
+        Solver settings (default :class:`~tripend_pin.design.bvp.BVPOptions`).
+    auto : AutoOptions, optional
+        Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
+        when an argument is ``"auto"``.
 
     Returns
     -------
@@ -368,12 +493,13 @@ def defuse(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["defuse"],
     DesignError
         The continuation stalled or the final BVP did not converge.
     """
-    return _optimised(_from_orbit(robot, duration, theta_dot0, "defuse", orbit), objective, optimal)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "defuse", orbit, bvp, auto), objective, optimal)
 
 
-def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
-          theta_dot0: Sequence[float] | np.ndarray | None = None, orbit: Maneuver | None = None, *,
-          objective: Objective | None = None, optimal: OptimalOptions | None = None) -> Maneuver:
+def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"],
+          theta_dot0: Sequence[float] | np.ndarray | str | None = None, orbit: Maneuver | None = None, *,
+          objective: Objective | None = None, optimal: OptimalOptions | None = None,
+          bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
     The links start at ``-2 pi`` turns (the same upright pose) so that the end
@@ -384,10 +510,11 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
     ----------
     robot : CartPendulum
         Model the manoeuvre is designed on.
-    duration : float, optional
-        T [s] (default ``DEFAULT_DURATIONS["entry"]``, 1.5).
-    theta_dot0 : array_like, shape (n_links,), optional
-        Link rates of the orbit [rad/s] (default :func:`default_rates`).
+    duration : float or "auto", optional
+        T [s] (default ``DEFAULT_DURATIONS["entry"]``, 1.5); ``"auto"``: searched.
+    theta_dot0 : array_like, shape (n_links,), or "auto", optional
+        Link rates of the orbit [rad/s] (default :func:`default_rates`); ``"auto"``
+        (without ``orbit``): the orbit's top-link rate is searched.
     orbit : Maneuver, optional
         A converged :func:`periodic_orbit` of this robot with the rates
         ``theta_dot0``; default: designed here.
@@ -397,6 +524,11 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
         re-optimised with spare series terms (:func:`~tripend_pin.design.optimal.optimize`).
     optimal : OptimalOptions, optional
         Settings of the optimisation (spare terms, basis, grid).
+    bvp : BVPOptions, optional
+        Solver settings (default :class:`~tripend_pin.design.bvp.BVPOptions`).
+    auto : AutoOptions, optional
+        Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
+        when an argument is ``"auto"``.
 
     Returns
     -------
@@ -408,7 +540,7 @@ def entry(robot: CartPendulum, duration: float = DEFAULT_DURATIONS["entry"],
     ArgumentError, ParameterError, ShapeError, NonFiniteError, DesignError
         As :func:`defuse`.
     """
-    return _optimised(_from_orbit(robot, duration, theta_dot0, "entry", orbit), objective, optimal)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "entry", orbit, bvp, auto), objective, optimal)
 
 
 # ---------------------------------------------------------------------------- registry
@@ -469,10 +601,13 @@ class ManeuverSpec:
 #: and the robustness study design.
 MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for spec in (
     ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"],
-                 ("theta_dot0", "turns", "guess", "objective", "optimal")),
-    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"], ("directions", "guess", "objective", "optimal")),
+                 ("theta_dot0", "turns", "guess", "objective", "optimal", "bvp", "auto")),
+    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"],
+                 ("directions", "guess", "objective", "optimal", "bvp", "auto")),
     ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"],
-                 ("directions", "guess", "objective", "optimal")),
-    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"], ("theta_dot0", "orbit", "objective", "optimal")),
-    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"], ("theta_dot0", "orbit", "objective", "optimal")),
+                 ("directions", "guess", "objective", "optimal", "bvp", "auto")),
+    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"],
+                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto")),
+    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"],
+                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto")),
 )})

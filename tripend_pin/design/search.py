@@ -1,10 +1,14 @@
-"""Automated search over durations, initial guesses and turning directions (report's conclusion).
+"""Grid search over durations, guesses, rates and turning directions (report's conclusion).
 
-The BVP is sensitive to the duration and the initial guess: :func:`search`
-runs a grid of designs in parallel through any :class:`concurrent.futures.Executor`
-(a process pool by default; ``dask.distributed.Client.get_executor()`` or a Ray
-executor work the same) and ranks the converged, feasible designs by peak cart
-acceleration.
+The BVP is sensitive to the duration and the initial guess: :func:`search` runs a
+grid of designs in parallel through any :class:`concurrent.futures.Executor` (a
+process pool by default; ``dask.distributed.Client.get_executor()`` works the same),
+keeps every result in the disk cache of :mod:`tripend_pin.design.cache` (a second
+run is a lookup) and ranks the candidates feasibility first
+(:attr:`SearchOutcome.ranked`): feasible before infeasible, then by the
+*utilisation*, the largest of ``|u|/u_max``, ``|F|/f_max``, ``|x_c'|/v_max`` and
+``|x_c|/x_max`` over the manoeuvre, then by duration.  docs/design.md explains
+the choice and gives measured times.
 """
 
 from __future__ import annotations
@@ -12,19 +16,55 @@ from __future__ import annotations
 import functools
 import itertools
 import os
+import time
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
+import numpy as np
 from tqdm.auto import tqdm
 
 from .._validate import as_scalar, positive
 from ..errors import ArgumentError, DesignError, TripendError
 from ..model import CartPendulum, check_robot
+from .bvp import BVPOptions
+from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
+from .maneuver import Feasibility, Maneuver
 
-__all__ = ["search", "Candidate", "SearchOutcome", "KINDS"]
+__all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "utilisation", "orbit_spec",
+           "design_candidate"]
 
-KINDS = ("periodic", "swing_up", "swing_down")
+KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
+
+#: Solver settings of every grid point: a smaller mesh limit than the default, so that
+#: a grid point that does not converge fails in about a second instead of twenty.
+SEARCH_BVP = BVPOptions(max_nodes=5000)
+
+_LIMITS = (("u_max", "peak acceleration"), ("f_max", "peak force"), ("v_max", "peak cart speed"),
+           ("x_max", "cart travel"))
+
+
+def utilisation(feas: Feasibility) -> tuple[float, str]:
+    """The largest ratio of a peak to its limit, and that limit's name.
+
+    Parameters
+    ----------
+    feas : Feasibility
+        From :meth:`Maneuver.feasibility`.
+
+    Returns
+    -------
+    tuple (float, str)
+        ``max(|u|/u_max, |F|/f_max, |x_c'|/v_max, max|x_c|/x_max)`` (feasible when <= 1)
+        and the binding limit's name (``"u_max"``, ``"f_max"``, ``"v_max"`` or ``"x_max"``).
+    """
+    lim = feas.limits
+    travel = max(abs(feas.cart_travel[0]), abs(feas.cart_travel[1]))
+    ratios = {"u_max": feas.peak_acceleration / lim["u_max"], "f_max": feas.peak_force / lim["f_max"],
+              "v_max": feas.peak_cart_speed / lim["v_max"], "x_max": travel / lim["x_max"]}
+    name = max(ratios, key=lambda k: ratios[k])
+    return float(ratios[name]), name
 
 
 @dataclass(frozen=True)
@@ -37,8 +77,8 @@ class Candidate:
         Manoeuvre kind (one of :data:`KINDS`).
     duration : float
         Duration (period) [s].
-    guess : float
-        Initial guess of all free parameters.
+    guess : float or None
+        Initial guess of all free parameters (None: the kind takes none, entry and defuse).
     directions : tuple of float or None
         Turning directions (swing manoeuvres only).
     success : bool
@@ -52,11 +92,23 @@ class Candidate:
         error (NaN unless ``verify``); NaN when the design did not converge.
     message : str
         Limit violations, else the solver message or the error.
+    rate : float or None
+        Top link's rate of the orbit [rad/s] (orbit, entry and defuse), else None.
+    utilisation : float
+        :func:`utilisation` of the design (NaN when it did not converge).
+    binding : str
+        The limit with the largest ratio (``"u_max"``, ``"f_max"``, ``"v_max"``, ``"x_max"``), or "".
+    seconds : float
+        Design time [s] (of the run that made it, when read from the cache).
+    cached : bool
+        Read from the disk cache.
+    orbit : tuple or None
+        Entry and defuse: the orbit continued from, ``(period, rates, turns, p)``.
     """
 
     kind: str
     duration: float
-    guess: float
+    guess: float | None
     directions: tuple[float, ...] | None
     success: bool
     feasible: bool
@@ -65,30 +117,70 @@ class Candidate:
     peak_force: float = float("nan")
     boundary_error: float = float("nan")
     message: str = ""
+    rate: float | None = None
+    utilisation: float = float("nan")
+    binding: str = ""
+    seconds: float = float("nan")
+    cached: bool = False
+    orbit: tuple[Any, ...] | None = None
+
+    @property
+    def rank_key(self) -> tuple[bool, bool, float, float]:
+        """Sort key: feasible first, then converged, then utilisation, then duration."""
+        u = self.utilisation if np.isfinite(self.utilisation) else np.inf
+        return (not self.feasible, not self.success, u, self.duration)
 
 
 @dataclass(frozen=True)
 class SearchOutcome:
-    """All grid points (``results``, in grid order) and the feasible ones ranked (``ranked``).
+    """All grid points (``results``, in grid order) and the candidates ranked (``ranked``).
 
     Attributes
     ----------
     results : list of Candidate
-        Every grid point, in grid order (durations x guesses x directions).
+        Every grid point, in grid order (durations x guesses x directions x rates).
+    seconds : float
+        Wall time of the search [s].
     """
 
     results: list[Candidate] = field(default_factory=list)
+    seconds: float = 0.0
 
     @property
     def ranked(self) -> list[Candidate]:
-        """Converged, feasible candidates by increasing peak acceleration."""
-        return sorted((c for c in self.results if c.feasible), key=lambda c: c.peak_acceleration)
+        """Converged candidates by :attr:`Candidate.rank_key`: feasible first, least utilisation first."""
+        return sorted((c for c in self.results if c.success), key=lambda c: c.rank_key)
 
     @property
     def best(self) -> Candidate | None:
-        """The feasible candidate with the smallest peak acceleration, if any."""
+        """The feasible candidate with the smallest utilisation, if any."""
         ranked = self.ranked
-        return ranked[0] if ranked else None
+        return ranked[0] if ranked and ranked[0].feasible else None
+
+
+def orbit_spec(orbit: Maneuver) -> tuple[float, tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """``(period, rates, turns, p)`` of a periodic orbit: enough to design it again in a worker.
+
+    Parameters
+    ----------
+    orbit : Maneuver
+        A converged :func:`~tripend_pin.design.catalog.periodic_orbit`.
+
+    Returns
+    -------
+    tuple
+        Period [s], start rates [rad/s], turns per period, series parameters.
+
+    Raises
+    ------
+    ArgumentError
+        ``orbit`` is not a periodic manoeuvre.
+    """
+    if not isinstance(orbit, Maneuver) or not orbit.periodic:
+        raise ArgumentError(f"orbit must be a periodic Maneuver, got {type(orbit).__name__}")
+    s = orbit.settings
+    turns = tuple(float(v) / (2.0 * np.pi) for v in np.subtract(s["eta_T"], s["eta0"]))
+    return (float(orbit.duration), tuple(float(v) for v in s["eta_dot0"]), turns, tuple(float(v) for v in orbit.p))
 
 
 @functools.lru_cache(maxsize=8)
@@ -97,88 +189,251 @@ def _robot(urdf: str) -> CartPendulum:
     return CartPendulum.from_urdf_text(urdf, "search worker")
 
 
-def _evaluate(urdf: str, kind: str, duration: float, guess: float, directions: tuple[float, ...] | None,
-              verify: bool) -> Candidate:
-    """Design one grid point (runs in a worker process)."""
+@functools.lru_cache(maxsize=16)
+def _orbit(urdf: str, spec: tuple[Any, ...]) -> Maneuver:
+    """The orbit of ``spec`` designed again in a worker (one Newton step from its own parameters)."""
+    from .catalog import periodic_orbit
+
+    period, rates, turns, p = spec
+    return periodic_orbit(_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
+
+
+def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
+    """Keyword options of the catalogue function for a candidate's grid point."""
+    n = robot.n_links
+    opts: dict[str, Any] = {"bvp": SEARCH_BVP}
+    if c.guess is not None:
+        opts["guess"] = c.guess
+    if c.directions is not None:
+        opts["directions"] = c.directions
+    if c.orbit is not None:
+        opts["orbit"] = _orbit(robot.urdf, c.orbit)
+        opts["theta_dot0"] = list(c.orbit[1])
+    elif c.rate is not None:
+        opts["theta_dot0"] = [0.0] * (n - 1) + [c.rate]
+    return opts
+
+
+def _task(c: Candidate) -> dict[str, Any]:
+    return {"duration": c.duration, "guess": c.guess, "directions": c.directions, "rate": c.rate,
+            "orbit": c.orbit, "bvp": asdict(SEARCH_BVP)}
+
+
+def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Maneuver:
+    """The manoeuvre of a converged candidate: from the disk cache, else designed again (same settings).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot the candidate was designed for.
+    c : Candidate
+        A converged candidate of :func:`search`.
+    cache : path-like, bool or None, optional
+        As in :func:`search`.
+
+    Returns
+    -------
+    Maneuver
+        The design.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum or ``c`` not a Candidate.
+    DesignError
+        The design did not converge again.
+    """
     from .catalog import MANEUVERS
 
+    check_robot(robot)
+    if not isinstance(c, Candidate):
+        raise ArgumentError(f"c must be a Candidate, got {type(c).__name__}")
+    folder = cache_dir(cache)
+    key = cache_key(robot, c.kind, _task(c))
+    m = read_design(folder, key, robot)
+    if m is None:
+        m = MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
+    return m
+
+
+def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
+            seconds: float) -> Candidate:
+    """The candidate of a design (or of its failure), stored in the cache."""
+    if isinstance(found, DesignError):
+        out = Candidate(**{**asdict(c), "success": False, "feasible": False,
+                           "message": str(found).splitlines()[0][:200], "seconds": seconds})
+        m = None
+    else:
+        m = found
+        feas = m.feasibility()
+        err = m.verify().boundary_error if verify else float("nan")
+        ratio, binding = utilisation(feas)
+        ok = feas.ok and (not verify or err <= 1e-6)
+        msg = "; ".join(feas.violations) or (f"boundary error {err:.2g} > 1e-6" if not ok else m.message)
+        out = Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in m.p),
+                           "peak_acceleration": feas.peak_acceleration, "peak_force": feas.peak_force,
+                           "boundary_error": err, "message": msg, "utilisation": ratio, "binding": binding,
+                           "seconds": seconds})
+    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), asdict(out), m)
+    return out
+
+
+def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list[Candidate]:
+    """Design one job (runs in a worker process): one grid point, or a sweep of entry/defuse durations."""
+    from .catalog import MANEUVERS, sweep_from_orbit
+
     robot = _robot(urdf)
-    try:  # directions is None for the periodic orbit (which takes none)
-        m = MANEUVERS[kind].design(robot, duration, directions=directions, guess=guess)
+    t0 = time.perf_counter()
+    if job[0].kind in ("entry", "defuse"):
+        assert job[0].orbit is not None  # search() always sets it for these kinds
+        found = sweep_from_orbit(robot, job[0].kind, _orbit(urdf, job[0].orbit), [c.duration for c in job],
+                                 SEARCH_BVP)
+        each = (time.perf_counter() - t0) / len(job)
+        return [_record(robot, c, f, verify, cache, each) for c, f in zip(job, found, strict=True)]
+    c = job[0]
+    try:
+        m: Maneuver | DesignError = MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
     except DesignError as exc:
-        return Candidate(kind, duration, guess, directions, False, False, message=str(exc).splitlines()[0][:200])
-    feas = m.feasibility()
-    err = m.verify().boundary_error if verify else float("nan")
-    return Candidate(kind, duration, guess, directions, True, feas.ok, tuple(float(v) for v in m.p),
-                     feas.peak_acceleration, feas.peak_force, err, "; ".join(feas.violations) or m.message)
+        m = exc
+    return [_record(robot, c, m, verify, cache, time.perf_counter() - t0)]
+
+
+def _jobs(grid: list[Candidate], todo: list[int]) -> list[list[int]]:
+    """Grid indices per job: entry/defuse durations on one side of the orbit's period share a sweep."""
+    if not grid or grid[0].kind not in ("entry", "defuse"):
+        return [[i] for i in todo]
+    out: list[list[int]] = []
+    for above in (True, False):
+        side = [i for i in todo if (grid[i].duration >= grid[i].orbit[0]) == above]  # type: ignore[index]
+        if side:
+            out.append(side)
+    return out
+
+
+def _from_cache(robot: CartPendulum, c: Candidate, verify: bool, cache: Any) -> Candidate | None:
+    data = read_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)))
+    if data is None or (verify and data.get("success") and data.get("boundary_error") is None):
+        return None  # absent, or made without the verification asked for now
+    try:
+        fields = {k: data[k] for k in Candidate.__dataclass_fields__}
+    except KeyError:
+        return None
+    for k in ("p", "directions"):
+        fields[k] = tuple(fields[k]) if fields[k] is not None else None
+    fields["p"] = fields["p"] or ()
+    fields["orbit"] = c.orbit
+    for k in ("peak_acceleration", "peak_force", "boundary_error", "utilisation", "seconds"):
+        fields[k] = float("nan") if fields[k] is None else float(fields[k])
+    return Candidate(**{**fields, "cached": True})
+
+
+def _grid(robot: CartPendulum, kind: str, durations: list[float], guesses: list[float | None],
+          directions: Sequence[Sequence[float]] | None, rates: Sequence[float] | None,
+          orbit: Maneuver | None) -> list[Candidate]:
+    if kind in ("swing_up", "swing_down"):
+        dirs: list[tuple[float, ...] | None] = (
+            [tuple(d) for d in itertools.product((-1.0, 1.0), repeat=robot.n_links)] if directions is None
+            else [tuple(float(v) for v in d) for d in directions])
+    else:
+        dirs = [None]
+    spec = None
+    rate_list: list[float | None] = [None]
+    if kind in ("entry", "defuse"):
+        from .catalog import periodic_orbit
+
+        guesses = [None]  # continued from the orbit: no guess
+        if orbit is None:  # the default orbit (of the first rate given), designed once here
+            orbit = periodic_orbit(robot, theta_dot0=None if rates is None else
+                                   [0.0] * (robot.n_links - 1) + [as_scalar("rates", list(rates)[0])])
+        spec = orbit_spec(orbit)
+        rate_list = [spec[1][-1]]
+    elif kind == "periodic" and rates is not None:
+        rate_list = [as_scalar("rates", r) for r in rates]
+    return [Candidate(kind, T, g, d, False, False, rate=r, orbit=spec)
+            for T, g, d, r in itertools.product(durations, guesses, dirs, rate_list)]
 
 
 def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: Sequence[float] = (0.01,),
-           directions: Sequence[Sequence[float]] | None = None, *, executor: Executor | None = None,
-           progress: bool = True, verify: bool = False) -> SearchOutcome:
-    """Run a grid of designs and rank the feasible ones by peak cart acceleration.
+           directions: Sequence[Sequence[float]] | None = None, *, rates: Sequence[float] | None = None,
+           orbit: Maneuver | None = None, executor: Executor | None = None, progress: bool = True,
+           verify: bool = False, cache: Any = False) -> SearchOutcome:
+    """Run a grid of designs and rank them feasibility first.
 
     Parameters
     ----------
     robot : CartPendulum
         Model the designs are made on (its URDF is sent to the workers).
-    kind : {"periodic", "swing_up", "swing_down"}
+    kind : {"periodic", "swing_up", "swing_down", "entry", "defuse"}
         Manoeuvre to design.
     durations : sequence of float
         Durations (periods) to try [s].
     guesses : sequence of float, optional
-        Initial guesses (all free parameters equal to the value); default ``(0.01,)``.
+        Initial guesses (all free parameters equal to the value); default ``(0.01,)``
+        (entry and defuse take none: they are continued from the orbit).
     directions : sequence of sequences of +-1, optional
         Turning directions per link (swing manoeuvres); default: all 2**n combinations.
+    rates : sequence of float, optional
+        Periodic orbit: top link's rates to try [rad/s] (default: the function's default).
+    orbit : Maneuver, optional
+        Entry and defuse: the periodic orbit to continue from (default: the
+        default orbit, designed in each worker).
     executor : concurrent.futures.Executor, optional
         Where to run the designs; default a process pool with one worker per core.
     progress : bool, optional
         Show a progress bar (tqdm); default True.
     verify : bool, optional
-        Also run the forward-simulation check of each converged design; default False.
+        Also run the forward-simulation check of each converged design (a design
+        then counts as feasible only with a boundary error <= 1e-6); default False.
+    cache : path-like, bool or None, optional
+        Disk cache (:func:`~tripend_pin.design.cache.cache_dir`): False (default here)
+        off, None or True the default folder, or a folder.
 
     Returns
     -------
     SearchOutcome
-        ``results`` in grid order (durations x guesses x directions) and ``ranked``.
+        ``results`` in grid order (durations x guesses x directions x rates) and ``ranked``.
 
     Raises
     ------
     ArgumentError
-        ``robot`` is not a CartPendulum, an unknown ``kind``, or no durations or guesses.
+        ``robot`` is not a CartPendulum, an unknown ``kind``, no durations or guesses,
+        ``orbit`` not a periodic manoeuvre, or a bad ``cache``.
     ParameterError
         A duration not > 0.
     ShapeError, NonFiniteError
-        A duration or guess that is not a finite number.
+        A duration, guess or rate that is not a finite number.
     """
     check_robot(robot)
     if kind not in KINDS:
         raise ArgumentError(f"kind must be one of {KINDS}, got {kind!r}")
-    durations = [positive("durations", d) for d in durations]
-    guesses = [as_scalar("guesses", g) for g in guesses]
-    if not durations or not guesses:
+    durs = [positive("durations", d) for d in durations]
+    gs: list[float | None] = [as_scalar("guesses", g) for g in guesses]
+    if not durs or not gs:
         raise ArgumentError("durations and guesses must not be empty")
-    if kind == "periodic":
-        dirs: list[tuple[float, ...] | None] = [None]
-    elif directions is None:
-        dirs = [tuple(d) for d in itertools.product((-1.0, 1.0), repeat=robot.n_links)]
-    else:
-        dirs = [tuple(float(v) for v in d) for d in directions]
-    tasks = list(itertools.product(durations, guesses, dirs))
-    own = executor is None
-    pool = ProcessPoolExecutor(max_workers=os.cpu_count() or 1) if executor is None else executor
-    results: list[Candidate | None] = [None] * len(tasks)
-    try:
-        futures = {pool.submit(_evaluate, robot.urdf, kind, T, g, d, verify): i for i, (T, g, d) in enumerate(tasks)}
-        with tqdm(total=len(tasks), desc=f"search {kind}", disable=not progress, leave=False) as bar:
-            for fut in as_completed(futures):
-                try:
-                    results[futures[fut]] = fut.result()
-                except TripendError as exc:  # e.g. invalid directions: report, keep going
-                    T, g, d = tasks[futures[fut]]
-                    results[futures[fut]] = Candidate(kind, T, g, d, False, False, message=str(exc))
-                bar.update()
-    finally:
-        if own:
-            pool.shutdown(cancel_futures=True)
-    return SearchOutcome([r for r in results if r is not None])
+    cache_dir(cache)  # validate before any work
+    t_start = time.perf_counter()
+    grid = _grid(robot, kind, durs, gs, directions, rates, orbit)
+    results: list[Candidate | None] = [_from_cache(robot, c, verify, cache) for c in grid]
+    todo = [i for i, r in enumerate(results) if r is None]
+    if todo:
+        own = executor is None
+        pool = (ProcessPoolExecutor(max_workers=min(os.cpu_count() or 1, len(_jobs(grid, todo))))
+                if executor is None else executor)
+        try:
+            futures = {pool.submit(_evaluate, robot.urdf, [grid[i] for i in job], verify, cache): job
+                       for job in _jobs(grid, todo)}
+            with tqdm(total=len(grid), initial=len(grid) - len(todo), desc=f"search {kind}", disable=not progress,
+                      leave=False) as bar:
+                for fut in as_completed(futures):
+                    job = futures[fut]
+                    try:
+                        for i, c in zip(job, fut.result(), strict=True):
+                            results[i] = c
+                    except TripendError as exc:  # e.g. invalid directions: report, keep going
+                        for i in job:
+                            results[i] = Candidate(**{**asdict(grid[i]), "message": str(exc)[:200]})
+                    bar.update(len(job))
+        finally:
+            if own:
+                pool.shutdown(cancel_futures=True)
+    return SearchOutcome([r for r in results if r is not None], time.perf_counter() - t_start)

@@ -5,15 +5,18 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_times
-from ..errors import ArgumentError
+from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
+from .auto import AUTO, AutoOptions, duration_grid, find, find_error, is_auto, rate_grid
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
+from .search import design_candidate, search
 
 __all__ = ["Phase", "ManeuverSequence", "full_sequence"]
 
@@ -265,9 +268,46 @@ class ManeuverSequence:
         return f"ManeuverSequence({names}, T={self.duration:.4g} s)"
 
 
+def _found(robot: CartPendulum, kind: str, fixed: dict[str, Any], opts: AutoOptions) -> Maneuver:
+    return find(robot, kind, fixed, opts).maneuver
+
+
+def _auto_phases(robot: CartPendulum, opts: AutoOptions, timed: Callable[..., Any],
+                 objective: Objective | None, optimal: OptimalOptions | None) -> dict[str, Maneuver]:
+    """Every phase searched: the ranked orbits in turn until entry and defuse are both feasible."""
+
+    orbits = search(robot, "periodic", duration_grid(robot, "periodic", opts), (0.01,), rates=rate_grid(robot, opts),
+                    executor=opts.executor, progress=opts.progress, verify=opts.verify, cache=opts.cache)
+    feasible = [c for c in orbits.ranked if c.feasible][: opts.orbits_tried]
+    if not feasible:
+        raise find_error(robot, "periodic", orbits)
+    made: dict[str, Maneuver] = {}
+    last: DesignError | None = None
+    for c in feasible:
+        square = timed("periodic", design_candidate, robot, c, opts.cache)
+        try:
+            for kind in ("entry", "defuse"):
+                made[kind] = timed(kind, _found, robot, kind, {"duration": AUTO, "orbit": square}, opts)
+        except DesignError as exc:
+            last = exc
+            continue
+        made["periodic"] = square
+        break
+    else:
+        raise DesignError(f"automatic sequence: no entry and defuse within the limits for the {len(feasible)} best "
+                          f"orbits (periods {[c.duration for c in feasible]} s); last: {last}",
+                          result=last.result if last is not None else None)
+    for kind in ("swing_up", "swing_down"):
+        made[kind] = timed(kind, _found, robot, kind, {"duration": AUTO, "directions": AUTO}, opts)
+    if objective is not None:
+        made = {k: optimize(m, objective, optimal) for k, m in made.items()}
+    return made
+
+
 def full_sequence(robot: CartPendulum, cycles: int = 5,
                   progress: Callable[[str, float], None] | None = None, *, objective: Objective | None = None,
-                  optimal: OptimalOptions | None = None) -> ManeuverSequence:
+                  optimal: OptimalOptions | None = None, durations: str | None = None,
+                  auto: AutoOptions | None = None) -> ManeuverSequence:
     """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
 
     Starts at the hanging rest where :func:`swing_up` starts (theta = +pi with the default
@@ -290,6 +330,14 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         continued from the square orbit first, then optimised.
     optimal : OptimalOptions, optional
         Settings of the optimisation.
+    durations : {None, "auto"}, optional
+        None (default): the catalogue's default durations, period and rate (the
+        report's on the bundled robot).  ``"auto"``: every phase searched
+        (:mod:`tripend_pin.design.auto`): the orbit's period and rate first, then the
+        durations of entry and defuse continued from it (the next best orbit when
+        they are not feasible), the swings' durations and turning directions.
+    auto : AutoOptions, optional
+        Grids, executor, progress and cache of the automatic design.
 
     Returns
     -------
@@ -303,10 +351,26 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     ParameterError
         ``cycles`` not an integer >= 0.
     DesignError
-        A design did not converge.
+        A design did not converge; with ``durations="auto"``: no feasible design of a
+        phase (the message names it and the binding limit).
     """
     check_robot(robot)
     cycles = as_count("cycles", cycles, 0)
+    if durations is not None and not is_auto(durations):
+        raise ArgumentError(f"durations must be None or 'auto', got {durations!r}")
+    opts = AutoOptions() if auto is None else auto
+    if not isinstance(opts, AutoOptions):
+        raise ArgumentError(f"auto must be an AutoOptions, got {type(opts).__name__}")
+
+    def timed(name: str, work: Callable[..., Any], *args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = work(*args)
+        if progress is not None:
+            progress(name, time.perf_counter() - t0)
+        return out
+
+    if durations is not None:
+        return _assemble(_auto_phases(robot, opts, timed, objective, optimal), cycles)
     made: dict[str, Maneuver] = {}
     # the square orbit first: entry and defuse are continued from it instead of designing it twice more
     square: dict[str, Maneuver] = {}
@@ -325,6 +389,10 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         made[name] = maker()
         if progress is not None:
             progress(name, time.perf_counter() - t0)
+    return _assemble(made, cycles)
+
+
+def _assemble(made: dict[str, Maneuver], cycles: int) -> ManeuverSequence:
     parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * cycles + [made["defuse"], made["swing_down"]]
     names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(cycles)] + ["defuse", "swing_down"]
     return ManeuverSequence(parts, names)

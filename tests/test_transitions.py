@@ -1,0 +1,142 @@
+"""Equilibrium transitions (issue 14): design by forward integration, closed loop, balancing at any equilibrium.
+
+Each designed transition is checked against an independent reference: the forward
+integration of its feedforward on the full model (``Maneuver.verify``, an implicit
+integrator the design does not use) must meet the goal equilibrium to 1e-6, and the
+closed loop (TV-LQR into the goal's balancing LQR, 1 kHz, cart-force input) must end
+within 1e-3 of it.  The balancing LQR at a mixed equilibrium is checked against a
+finite-difference linearisation of ``robot.dynamics`` and the CARE residual.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tripend_pin import ArgumentError, CartPendulum, Parameters
+from tripend_pin.control import BalancingLQR, equilibrium_state
+from tripend_pin.design.transition_table import TransitionTable, hold, tour_order, transitions
+from tripend_pin.design.transitions import (
+    TransitionOptions,
+    boundary_angles,
+    direction_candidates,
+    equilibria,
+    transition,
+    transition_names,
+)
+from tripend_pin.transitions_catalog import stabilized_run
+
+
+def _sub_robot(n):
+    p = Parameters.preset("adjusted")
+    return CartPendulum.from_parameters(p.replace(l=p.l[:n], a=p.a[:n], m=p.m[:n], J=p.J[:n], d=p.d[:n]))
+
+
+@pytest.fixture(scope="module")
+def triple():
+    return CartPendulum.default()
+
+
+def _check_transition(robot, m, start, goal):
+    """Boundary states, forward integration of u* and the closed loop against the goal equilibrium."""
+    n = robot.n_links
+    x0, xT = m.state(0.0), m.state(m.duration)
+    goal_state = equilibrium_state(robot, goal)
+    start_state = equilibrium_state(robot, start)
+    wrap = lambda d: (d + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
+    assert np.max(np.abs(wrap(x0[1:n + 1] - start_state[1:n + 1]))) < 1e-12
+    assert np.max(np.abs(wrap(xT[1:n + 1] - goal_state[1:n + 1]))) < 1e-12
+    assert np.max(np.abs(np.r_[x0[0], x0[n + 1:], xT[0], xT[n + 1:]])) < 1e-9  # rest, cart at 0 at both ends
+    v = m.verify()
+    assert v.boundary_error <= 1e-6, (m.name, v)
+    assert m.feasibility().ok, (m.name, m.feasibility().violations)
+    run = stabilized_run(robot, m, hold_time=0.5)
+    assert run.result.success
+    assert run.final_error <= 1e-3, (m.name, run.final_error)
+    assert [p.name for p in run.phases] == [f"{start}-{goal}", f"hold_{goal}"]
+
+
+def test_names_and_counts():
+    assert equilibria(1) == ["d", "u"]
+    assert len(transition_names(2)) == 12
+    assert len(transition_names(3)) == 56 and len(set(transition_names(3))) == 56
+    assert ("ddd", "udu") in transition_names(3)
+    order = tour_order(3)
+    assert order[0] == order[-1] == "ddd" and sorted(order[:-1]) == sorted(equilibria(3))
+    assert all(sum(a != b for a, b in zip(x, y)) == 1 for x, y in zip(order[:-1], order[1:]))  # one link per step
+
+
+def test_boundary_angles_and_directions():
+    ta, tb = boundary_angles("ddd", "udu", (-1, 0, -1))
+    assert np.allclose(ta, np.pi) and np.allclose(tb, [0.0, np.pi, 0.0])
+    ta, tb = boundary_angles("udu", "udu", (0, 1, -1))  # full turns of the links that stay
+    assert np.allclose(tb - ta, [0.0, 2 * np.pi, -2 * np.pi])
+    cands = direction_candidates("du", "dd")  # link 1 stays (0, +-1), link 2 goes down (+-1)
+    assert len(cands) == 6 and cands[0] == (0, 1)
+    with pytest.raises(ArgumentError, match="direction must be"):
+        boundary_angles("dd", "ud", (0, 0))
+    with pytest.raises(ArgumentError, match="string of 3 letters"):
+        transition(CartPendulum.default(), "dd", "uuu")
+    with pytest.raises(ArgumentError, match="must differ"):
+        transition(CartPendulum.default(), "udu", "udu")
+
+
+@pytest.mark.parametrize("pair", [("d", "u"), ("u", "d")])
+def test_single_pendulum_transitions(pair):
+    robot = _sub_robot(1)
+    m = transition(robot, *pair)
+    _check_transition(robot, m, *pair)
+
+
+def test_double_pendulum_catalogue_sample():
+    robot = _sub_robot(2)
+    table = transitions(robot, None, pairs=[("dd", "ud"), ("du", "uu")], verify=True, progress=False)
+    assert isinstance(table, TransitionTable) and table.counts()["designed"] == 2
+    for row in table.rows:
+        assert row.boundary_error <= 1e-6 and row.feasible
+        _check_transition(robot, table.maneuvers[row.name], row.start, row.goal)
+    assert "| dd-ud |" in table.markdown()
+
+
+@pytest.mark.parametrize("pair", [("ddd", "udu"), ("uuu", "dud")])
+def test_triple_pendulum_transitions(triple, pair):
+    m = transition(triple, *pair, duration=2.4, options=TransitionOptions(max_direction_sets=1))
+    assert m.name == "-".join(pair) and m.settings["directions"] == list(direction_candidates(*pair)[0])
+    _check_transition(triple, m, *pair)
+
+
+def test_hold_is_an_equilibrium(triple):
+    m = hold(triple, "udu", 0.3)
+    assert m.verify().boundary_error < 1e-12  # u = 0 keeps the robot exactly at rest there
+    assert np.allclose(m.states(np.linspace(0, 0.3, 7)), equilibrium_state(triple, "udu"))
+
+
+@pytest.mark.parametrize("name", ["udu", "dud", "ddd", "uud"])
+def test_balancing_lqr_at_any_equilibrium(triple, name):
+    bal = BalancingLQR(triple, equilibrium=name)
+    x_eq = equilibrium_state(triple, name)
+    assert np.allclose(bal.equilibrium, x_eq)
+    assert np.allclose(triple.dynamics(x_eq, 0.0), 0.0, atol=1e-12)  # an equilibrium of the model
+    # independent linearisation: central differences of the dynamics
+    h, nx = 1e-6, triple.nx
+    A = np.column_stack([(triple.dynamics(x_eq + h * e, 0.0) - triple.dynamics(x_eq - h * e, 0.0)) / (2 * h)
+                         for e in np.eye(nx)])
+    B = (triple.dynamics(x_eq, h) - triple.dynamics(x_eq, -h)) / (2 * h)
+    assert np.allclose(A, bal.A, atol=1e-6) and np.allclose(B, bal.B[:, 0], atol=1e-6)
+    X, K = bal.X, bal.K
+    care = A.T @ X + X @ A - X @ B[:, None] @ np.linalg.solve(bal.R, B[None, :]) @ X + bal.Q
+    assert np.max(np.abs(care)) < 1e-6 * max(1.0, np.max(np.abs(X)))
+    assert np.max(np.linalg.eigvals(A - B[:, None] @ K).real) < -1e-3
+    # the same pose with angles 2 pi apart gives the same law
+    shifted = x_eq.copy()
+    shifted[1:triple.nq] -= 2 * np.pi
+    assert np.allclose(BalancingLQR(triple, equilibrium=shifted).K, K)
+    x = x_eq + 0.01 * np.sin(np.arange(nx))
+    assert np.isclose(bal.acceleration(0.0, x), -K[0] @ (x - x_eq))
+
+
+def test_balancing_lqr_rejects_a_non_equilibrium(triple):
+    with pytest.raises(ArgumentError, match="at rest with link angles at multiples of pi"):
+        BalancingLQR(triple, equilibrium=np.r_[0.0, 0.3, 0.0, 0.0, np.zeros(4)])
+    with pytest.raises(ArgumentError, match="equilibrium must be a string of 3 letters"):
+        BalancingLQR(triple, equilibrium="ud")
