@@ -24,7 +24,7 @@ LAYER_OF = {
     "design": "design", "control": "control",
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
     "transitions_catalog": "simulation",  # the transition catalogue's closed loop (issue 14)
-    "robustness_results": "simulation",
+    "robustness_results": "simulation", "robustness_settings": "simulation", "simulation_result": "simulation",
     "viz": "viz", "figures": "viz",
     "cli": "app", "demo": "app", "info": "app", "__init__": "app",
 }

@@ -10,6 +10,8 @@ finite-difference linearisation of ``robot.dynamics`` and the CARE residual.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -90,19 +92,34 @@ def test_single_pendulum_transitions(pair):
 
 def test_double_pendulum_catalogue_sample():
     robot = _sub_robot(2)
-    table = transitions(robot, None, pairs=[("dd", "ud"), ("du", "uu")], verify=True, progress=False)
+    with ThreadPoolExecutor(1) as pool:  # the second is designed from the time reversal of the first
+        table = transitions(robot, pool, pairs=[("dd", "du"), ("du", "dd")], progress=False, cache=False)
     assert isinstance(table, TransitionTable) and table.counts()["designed"] == 2
+    assert table.maneuvers["du-dd"].stats["seed"] == "reversed dd-du"
     for row in table.rows:
         assert row.boundary_error <= 1e-6 and row.feasible
         _check_transition(robot, table.maneuvers[row.name], row.start, row.goal)
-    assert "| dd-ud |" in table.markdown()
+    assert "| dd-du |" in table.markdown()
 
 
-@pytest.mark.parametrize("pair", [("ddd", "udu"), ("uuu", "dud")])
-def test_triple_pendulum_transitions(triple, pair):
-    m = transition(triple, *pair, duration=2.4, options=TransitionOptions(max_direction_sets=1))
-    assert m.name == "-".join(pair) and m.settings["directions"] == list(direction_candidates(*pair)[0])
-    _check_transition(triple, m, *pair)
+@pytest.fixture(scope="module")
+def swing(triple):
+    return transition(triple, "ddd", "udu", duration=2.4, options=TransitionOptions(max_direction_sets=1))
+
+
+def test_triple_pendulum_transition(triple, swing):
+    assert swing.name == "ddd-udu" and swing.settings["directions"] == list(direction_candidates("ddd", "udu")[0])
+    _check_transition(triple, swing, "ddd", "udu")
+
+
+def test_time_reversal_seeds_the_opposite_transition(triple, swing):
+    back = transition(triple, "udu", "ddd", reverse=swing, scan=False)
+    assert back.stats["seed"] == "reversed ddd-udu" and back.stats["iterations"] <= 8
+    assert back.settings["directions"] == [-d for d in swing.settings["directions"]]
+    # time reversal of a frictionless motion: the feedforward is nearly the mirrored one (light friction here)
+    t = np.linspace(0.0, 2.4, 50)
+    assert np.max(np.abs(back.controls(t) - swing.controls(2.4 - t))) < 0.05 * np.max(np.abs(swing.controls(t)))
+    _check_transition(triple, back, "udu", "ddd")
 
 
 def test_hold_is_an_equilibrium(triple):

@@ -62,6 +62,45 @@ def _add_robot_options(p: argparse.ArgumentParser) -> None:
                    "regenerated from it (takes precedence over --preset)")
 
 
+def _duration(text: str) -> float | str:
+    """A duration [s] or ``auto`` (searched)."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a duration in seconds or 'auto', got {text!r}") from exc
+
+
+def _directions_arg(text: str) -> list[float] | str:
+    return text if text == "auto" else _floats(text)
+
+
+def _sequence_durations(robot, args: argparse.Namespace) -> str | None:
+    """``--durations``: the catalogue's (report) or ``auto``; default auto for any robot but the bundled one."""
+    from .model import CartPendulum
+
+    choice = getattr(args, "durations", None)
+    if choice is None:
+        choice = "report" if robot.urdf_hash == CartPendulum.default().urdf_hash else "auto"
+    return None if choice == "report" else "auto"
+
+
+def _auto_options(args: argparse.Namespace):
+    from .design.auto import AutoOptions
+
+    cache = getattr(args, "cache", None)
+    return AutoOptions(cache=False if getattr(args, "no_cache", False) else cache)
+
+
+def _add_search_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--durations", choices=["report", "auto"],
+                   help="sequence: the catalogue's durations (report) or every phase searched (auto); "
+                        "default: report on the bundled robot, auto on any other")
+    p.add_argument("--cache", type=Path, help="design cache folder (default: $TRIPEND_CACHE or ~/.cache/tripend-pin)")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the design cache")
+
+
 def _floats(text: str) -> list[float]:
     try:
         return [float(v) for v in text.split(",")]
@@ -92,9 +131,13 @@ def cmd_info(args: argparse.Namespace) -> int:
     int
         The exit code: 0.
     """
-    from .info import describe
+    from .info import describe, feasibility_report
 
-    print(describe(_robot(args)))
+    robot = _robot(args)
+    print(describe(robot))
+    if getattr(args, "feasibility", False):
+        print()
+        print(feasibility_report(robot, _auto_options(args)))
     return 0
 
 
@@ -105,10 +148,17 @@ def _design(robot, name: str, args: argparse.Namespace):
     d = args.duration
     objective = getattr(args, "objective", None)
     if name in MANEUVERS:  # options a manoeuvre does not take (e.g. --guess for entry) are left out
-        return MANEUVERS[name].design(robot, d, guess=args.guess, directions=args.directions, objective=objective)
+        opts: dict[str, object] = {"guess": args.guess, "directions": args.directions, "objective": objective,
+                                   "auto": _auto_options(args)}
+        if d == "auto" and name in ("periodic", "entry", "defuse") and args.rate is None:
+            opts["theta_dot0"] = "auto"
+        elif args.rate is not None:
+            opts["theta_dot0"] = [0.0] * (robot.n_links - 1) + [args.rate]
+        return MANEUVERS[name].design(robot, d, **opts)
     if name == "sequence":
         from .design.sequence import full_sequence
-        return full_sequence(robot, cycles=args.cycles, objective=objective)
+        return full_sequence(robot, cycles=args.cycles, objective=objective,
+                             durations=_sequence_durations(robot, args), auto=_auto_options(args))
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
     if missing or d is None:
         options = ", ".join("--" + m.replace("_", "-") for m in missing)
@@ -381,8 +431,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if getattr(args, "tour", False):
         return run_tour_demo(_robot(args), Path(args.out), html=not args.no_html, figures=not args.no_figures,
                              say=_say)
-    return run_demo(_robot(args), Path(args.out), cycles=args.cycles, html=not args.no_html,
-                    figures=not args.no_figures, say=_say)
+    robot = _robot(args)
+    return run_demo(robot, Path(args.out), cycles=args.cycles, html=not args.no_html,
+                    figures=not args.no_figures, say=_say, durations=_sequence_durations(robot, args),
+                    auto=_auto_options(args))
 
 
 # ---------------------------------------------------------------- transitions
@@ -473,6 +525,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="print a summary of the model (parameters, equilibria, linearisation)")
     _add_robot_options(p)
+    p.add_argument("--feasibility", action="store_true",
+                   help="also run the automatic design of every phase (cached) and report what is feasible")
+    p.add_argument("--cache", type=Path, help="design cache folder (default: $TRIPEND_CACHE or ~/.cache/tripend-pin)")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the design cache")
     p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("demo", help="design and simulate the complete sequence, write figures, replay and summary")
@@ -481,6 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycles", type=int, default=5, help="periodic cycles (default 5)")
     p.add_argument("--no-html", action="store_true", help="do not write the standalone replay HTML")
     p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    _add_search_options(p)
     p.add_argument("--tour", action="store_true",
                    help="instead: the tour through every equilibrium (transitions and holds), stabilised")
     p.set_defaults(func=cmd_demo)
@@ -497,9 +554,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("maneuver", choices=[*MANEUVERS, "sequence", "custom"])
     p.add_argument("-o", "--out", type=Path, help="output file (default: MANEUVER.npz)")
     defaults = ", ".join(f"{name} {spec.duration:g}" for name, spec in MANEUVERS.items())
-    p.add_argument("--duration", type=float, help=f"duration / period [s] (default: {defaults}; needed for custom)")
+    p.add_argument("--duration", type=_duration,
+                   help=f"duration / period [s] or 'auto' (searched) (default: {defaults}; needed for custom)")
+    p.add_argument("--rate", type=float, help="periodic, entry, defuse: the orbit's top-link rate [rad/s]")
+    _add_search_options(p)
     p.add_argument("--guess", type=float, default=0.01, help="initial guess of all series parameters (default 0.01)")
-    p.add_argument("--directions", type=_floats, help="swing manoeuvres: turning direction per link, e.g. -1,-1,-1")
+    p.add_argument("--directions", type=_directions_arg,
+                   help="swing manoeuvres: turning direction per link, e.g. -1,-1,-1, or 'auto' (searched)")
     p.add_argument("--cycles", type=int, default=5, help="sequence: periodic cycles")
     p.add_argument("--eta0", type=_floats, help="custom: link angles at t=0 [rad], comma-separated")
     p.add_argument("--eta-dot0", dest="eta_dot0", type=_floats, help="custom: link rates at t=0 [rad/s]")

@@ -24,6 +24,7 @@ import numpy as np
 from . import trajio
 from ._io import atomic_write_text, json_dumps, to_jsonable
 from .closed_loop import run_sequence, stabilize
+from .design.auto import AutoOptions
 from .design.sequence import full_sequence
 from .model import CartPendulum, check_robot
 
@@ -31,7 +32,8 @@ __all__ = ["run_demo", "run_tour_demo"]
 
 
 def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = True, figures: bool = True,
-             say: Callable[[str], None] = print) -> int:
+             say: Callable[[str], None] = print, durations: str | None = None,
+             auto: AutoOptions | None = None) -> int:
     """Run the demonstration; returns 0 on success, 1 when the closed loop failed.
 
     Parameters
@@ -46,6 +48,11 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         Write the replay HTML / the PNG figures.
     say : callable
         Where progress lines go.
+    durations : {None, "auto"}, optional
+        As in :func:`~tripend_pin.design.sequence.full_sequence`: None the catalogue's
+        defaults (the report's on the bundled robot), ``"auto"`` every phase searched.
+    auto : AutoOptions, optional
+        Grids, executor and cache of the automatic design.
 
     Returns
     -------
@@ -65,8 +72,9 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         say(f"  designed {name:<11} in {seconds:6.2f} s")
 
     say("designing the complete sequence (BVP + multiple-shooting polish) ...")
-    seq = full_sequence(robot, cycles=cycles, progress=progress)
-    trajio.save(seq, out / "full_sequence.npz", settings={"command": "tripend demo", "cycles": cycles})
+    seq = full_sequence(robot, cycles=cycles, progress=progress, durations=durations, auto=auto)
+    trajio.save(seq, out / "full_sequence.npz",
+                settings={"command": "tripend demo", "cycles": cycles, "durations": durations or "report"})
     t1 = time.perf_counter()
     say("stabilising each phase with its TV-LQR ...")
     ctl = stabilize(robot, seq)

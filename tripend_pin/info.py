@@ -6,9 +6,11 @@ import itertools
 
 import numpy as np
 
+from .design.auto import AutoOptions
+from .design.sequence import auto_phases
 from .model import CartPendulum, check_robot
 
-__all__ = ["equilibria", "describe"]
+__all__ = ["equilibria", "describe", "feasibility_report"]
 
 
 def equilibria(robot: CartPendulum) -> list[dict]:
@@ -83,4 +85,47 @@ def describe(robot: CartPendulum) -> str:
         eig = ", ".join(f"{z.real:+.3f}{z.imag:+.3f}j" if abs(z.imag) > 1e-9 else f"{z.real:+.3f}"
                         for z in eq["eigenvalues"])
         lines.append(f"  {eq['name']}: {unstable} unstable  [{eig}]")
+    return "\n".join(lines)
+
+
+def feasibility_report(robot: CartPendulum, options: AutoOptions | None = None) -> str:
+    """Which manoeuvres of the complete sequence the automatic design finds feasible, and with what durations.
+
+    Runs :func:`~tripend_pin.design.sequence.auto_phases` (cached on disk: a second call is a lookup).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model.
+    options : AutoOptions, optional
+        Grids, executor and cache of the automatic design.
+
+    Returns
+    -------
+    str
+        A table: phase, feasible or not, duration, top-link rate (orbit), utilisation (largest
+        peak-to-limit ratio) and the binding limit, peak acceleration and force, and the grid
+        counts (feasible / converged / tried); a line per phase without a design says why.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a :class:`CartPendulum` or bad ``options``.
+    """
+    check_robot(robot)
+    ps = auto_phases(robot, options)
+    lines = ["automatic design (feasible within x_max, v_max, u_max, f_max; ranked by utilisation, then duration)",
+             "phase        feasible  T [s]   rate    util.  binding  |u|max   |F|max   grid f/c/n"]
+    for kind in ("swing_up", "periodic", "entry", "defuse", "swing_down"):
+        if kind in ps.found:
+            r = ps.found[kind]
+            f = r.maneuver.feasibility()
+            grid = r.outcome.results
+            counts = f"{sum(c.feasible for c in grid)}/{sum(c.success for c in grid)}/{len(grid)}"
+            rate = "" if r.candidate.rate is None else f"{r.candidate.rate:.3f}"
+            spare = "" if r.maneuver.p.size == 2 * robot.n_links else " (spare terms)"
+            lines.append(f"{kind:<12} {'yes':<8} {r.maneuver.duration:6.3f} {rate:>7} {r.candidate.utilisation:6.2f}  "
+                         f"{r.candidate.binding:<7} {f.peak_acceleration:7.1f} {f.peak_force:8.1f}   {counts}{spare}")
+        else:
+            lines.append(f"{kind:<12} {'no':<8} {ps.errors[kind]}")
     return "\n".join(lines)

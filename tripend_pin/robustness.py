@@ -67,7 +67,6 @@ import dataclasses
 import functools
 import math
 import os
-from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
@@ -75,247 +74,29 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ._io import to_jsonable
-from ._validate import as_count, as_scalar, positive
-from .errors import ArgumentError, ParameterError, TripendError
+from .errors import ArgumentError, TripendError
 from .model import CartPendulum, check_robot
-from .parameters import Parameters
 from .robustness_results import FORMAT, FORMAT_VERSION, ImpulseLimit, PlantOutcome, RobustnessStudy, SigmaSummary, load
+from .robustness_settings import (
+    CONTROLLERS,
+    DEFAULT_TOLERANCES,
+    PERTURBED,
+    SENSING,
+    SIGMA_MAX,
+    OrbitVerdict,
+    PlantDraw,
+    StudySettings,
+    orbit_verdict,
+    perturbed_parameters,
+    plant_draws,
+)
 
 __all__ = ["run", "rerun", "load", "StudySettings", "RobustnessStudy", "PlantOutcome", "ImpulseLimit", "SigmaSummary",
-           "CONTROLLERS", "SENSING", "PERTURBED", "FORMAT", "FORMAT_VERSION", "perturbed_parameters"]
+           "CONTROLLERS", "SENSING", "PERTURBED", "FORMAT", "FORMAT_VERSION", "perturbed_parameters", "plant_draws",
+           "PlantDraw", "orbit_verdict", "GuardedController", "GuardedEstimator", "OrbitVerdict", "SIGMA_MAX",
+           "DEFAULT_TOLERANCES"]
 
-CONTROLLERS = ("tvlqr", "ceic")
-SENSING = ("state", "ekf")
-PERTURBED = ("l", "a", "m", "J", "d", "m0", "d0")
-_Z_CLIP = 3.0
-_SIGMA_MAX = 0.3  # 1 - 3 sigma must stay > 0
-_DEFAULT_TOL = {"tvlqr": (0.2, 0.25), "ceic": (0.5, 0.15)}
 _IMPULSE_DOUBLINGS = 12
-
-
-# ---------------------------------------------------------------------------- plants
-@dataclasses.dataclass(frozen=True)
-class _Draw:
-    z: dict[str, tuple[float, ...]]
-    sim_seed: int
-    impulse_u: float
-    impulse_sign: float
-
-
-def _draw(child: np.random.SeedSequence, params: Parameters) -> _Draw:
-    rng = np.random.default_rng(child)
-    n = params.n_links
-    z = {}
-    for key in PERTURBED:
-        size = n if key in ("l", "a", "m", "J", "d") else 1
-        z[key] = tuple(float(v) for v in np.clip(rng.standard_normal(size), -_Z_CLIP, _Z_CLIP))
-    sim_seed = int(rng.integers(0, 2**63 - 1))
-    return _Draw(z, sim_seed, float(rng.uniform()), float(rng.choice((-1.0, 1.0))))
-
-
-def perturbed_parameters(params: Parameters, z: Mapping[str, Sequence[float]], sigma: float) -> dict[str, Any]:
-    """The perturbed fields ``v (1 + sigma z)`` of ``params`` (``a`` capped at the new ``l``).
-
-    Parameters
-    ----------
-    params : Parameters
-        Nominal parameters.
-    z : dict
-        Standard-normal draws per field of ``PERTURBED`` (length n_links, or 1 for ``m0, d0``).
-    sigma : float
-        Relative standard deviation (``0 <= sigma <= 0.3``).
-
-    Returns
-    -------
-    dict
-        Keyword arguments for :meth:`CartPendulum.with_parameters` (tuples / floats).
-    """
-    out: dict[str, Any] = {}
-    for key in PERTURBED:
-        nominal = np.atleast_1d(np.asarray(getattr(params, key), float))
-        value = nominal * (1.0 + sigma * np.asarray(z[key], float))
-        out[key] = tuple(float(v) for v in value) if key in ("l", "a", "m", "J", "d") else float(value[0])
-    out["a"] = tuple(min(a, l) for a, l in zip(out["a"], out["l"]))
-    return out
-
-
-# ---------------------------------------------------------------------------- settings
-@dataclasses.dataclass(frozen=True)
-class StudySettings:
-    """What a robustness study does (see the module docstring), checked when created.
-
-    Attributes
-    ----------
-    controller : {"tvlqr", "ceic"}
-        Periodic orbit under its TV-LQR, or CEIC tracking of ``0.5 sin(0.5 t)``.
-    sigmas : tuple of float
-        Relative standard deviations of the parameters, distinct, each in ``[0, 0.3]``.
-    plants : int
-        Plants per sigma (>= 1).
-    seed : int
-        Root seed (>= 0) of ``np.random.SeedSequence``.
-    process_noise : float
-        Std of the generalised-force noise [N, N m] (see :func:`tripend_pin.simulate.simulate`).
-    measurement_noise : float
-        Std of the state measurement noise [m, rad, m/s, rad/s].
-    impulse : float
-        Magnitude of one impulse per plant (random sign, random time in ``impulse_window``); 0 = none.
-    impulse_axis : int or None
-        Coordinate of the impulse, ``0 .. n_links``; None: ``n_links`` (the top link).
-    impulse_window : (float, float) or None
-        Impulse time range [s]; None: ``(T, 4 T)`` (tvlqr, T the orbit period) or
-        ``(2/15, 10/15) horizon`` (ceic; ``(2, 10)`` s for the default 15 s).
-    periods : int
-        tvlqr: simulated periods (>= 2).
-    horizon : float
-        ceic: simulated time [s] (default 15 s, a bit more than one reference period 4 pi s).
-    rate : float
-        Control rate [Hz].
-    input : {"force", "acceleration"}
-    angle_tolerance, cart_tolerance : float or None
-        Success thresholds [rad, m]; None: tvlqr (0.2, 0.25), ceic (0.5, 0.15).
-    impulse_limit : bool
-        Also find the largest impulse the nominal plant survives.
-    impulse_start : float
-        First magnitude of the doubling [N m s or N s].
-    bisection_steps : int
-        Bisection steps after the first failure (>= 0).
-    sensing : {"state", "ekf"}
-        The controller gets the true state, or the EKF's estimate from the rig's
-        quantised, delayed sensors (module docstring).
-
-    Raises
-    ------
-    ParameterError
-        A setting out of range (the message names it).  ``impulse_axis`` and the
-        range of ``impulse_window`` depend on the robot: :meth:`resolved` checks them.
-    ArgumentError
-        An unknown ``controller``, ``input`` or ``sensing``, ``sigmas`` not a sequence,
-        ``impulse_window`` not a pair of times, ``measurement_noise`` with ``sensing="ekf"``.
-    """
-
-    controller: str = "tvlqr"
-    sigmas: tuple[float, ...] = (0.0, 0.01, 0.02, 0.05)
-    plants: int = 50
-    seed: int = 0
-    process_noise: float = 0.0
-    measurement_noise: float = 0.0
-    impulse: float = 0.0
-    impulse_axis: int | None = None
-    impulse_window: tuple[float, float] | None = None
-    periods: int = 5
-    horizon: float = 15.0
-    rate: float = 1000.0
-    input: str = "force"
-    angle_tolerance: float | None = None
-    cart_tolerance: float | None = None
-    impulse_limit: bool = True
-    impulse_start: float = 0.001
-    bisection_steps: int = 8
-    sensing: str = "state"
-
-    def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ArgumentError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
-        try:
-            sig = [as_scalar("sigmas", s) for s in self.sigmas]
-        except TypeError as exc:
-            raise ArgumentError(f"sigmas must be a sequence of numbers, got {self.sigmas!r:.60}") from exc
-        if not sig or any(not 0.0 <= s <= _SIGMA_MAX for s in sig) or len(set(sig)) != len(sig):
-            raise ParameterError(f"sigmas must be distinct values in [0, {_SIGMA_MAX}], got {sig}")
-        checked: dict[str, Any] = {
-            "sigmas": tuple(sig), "plants": as_count("plants", self.plants, 1), "seed": as_count("seed", self.seed, 0),
-            "periods": as_count("periods", self.periods, 2),
-            "bisection_steps": as_count("bisection_steps", self.bisection_steps, 0),
-            "horizon": positive("horizon", self.horizon), "rate": positive("rate", self.rate),
-            "process_noise": positive("process_noise", self.process_noise, strict=False),
-            "measurement_noise": positive("measurement_noise", self.measurement_noise, strict=False),
-            "impulse": positive("impulse", self.impulse, strict=False),
-            "impulse_start": positive("impulse_start", self.impulse_start), "impulse_limit": bool(self.impulse_limit)}
-        if self.input not in ("force", "acceleration"):
-            raise ArgumentError(f"input must be 'force' or 'acceleration', got {self.input!r}")
-        if self.sensing not in SENSING:
-            raise ArgumentError(f"sensing must be one of {SENSING}, got {self.sensing!r:.40}")
-        if self.sensing == "ekf" and checked["measurement_noise"] > 0:
-            raise ArgumentError("measurement_noise must be 0 with sensing='ekf' (the sensors quantise instead)")
-        if self.impulse_window is not None:
-            try:
-                w0, w1 = (as_scalar("impulse_window", w) for w in self.impulse_window)
-            except (TypeError, ValueError) as exc:
-                raise ArgumentError("impulse_window must be two times (start, end), "
-                                    f"got {self.impulse_window!r:.60}") from exc
-            checked["impulse_window"] = (w0, w1)
-        for name in ("angle_tolerance", "cart_tolerance"):
-            if getattr(self, name) is not None:
-                checked[name] = positive(name, getattr(self, name))
-        for name, value in checked.items():
-            object.__setattr__(self, name, value)
-
-    def replace(self, **changes: Any) -> StudySettings:
-        """A copy with ``changes`` (field names) applied, checked again.
-
-        Parameters
-        ----------
-        **changes : object
-            New values of settings, by field name.
-
-        Returns
-        -------
-        StudySettings
-
-        Raises
-        ------
-        ArgumentError
-            A name that is not a setting.
-        """
-        names = [f.name for f in dataclasses.fields(self)]
-        unknown = sorted(set(changes) - set(names))
-        if unknown:
-            raise ArgumentError(f"unknown study setting(s) {unknown}; the settings are {names}")
-        return dataclasses.replace(self, **changes)
-
-    def resolved(self, robot: CartPendulum) -> StudySettings:
-        """These settings for ``robot``: the defaults that depend on it or on the controller filled in, and checked.
-
-        Parameters
-        ----------
-        robot : CartPendulum
-            The nominal robot (its number of links bounds ``impulse_axis``).
-
-        Returns
-        -------
-        StudySettings
-            With ``impulse_axis``, ``impulse_window``, ``angle_tolerance`` and ``cart_tolerance`` set.
-
-        Raises
-        ------
-        ParameterError
-            ``impulse_axis`` not an integer in ``[0, n_links]``, or ``impulse_window``
-            not within the simulated time.
-        """
-        check_robot(robot)
-        from .design.catalog import MANEUVERS
-
-        n = robot.n_links
-        try:
-            axis = as_count("impulse_axis", n if self.impulse_axis is None else self.impulse_axis, 0)
-        except ParameterError:
-            axis = -1
-        if not 0 <= axis <= n:
-            raise ParameterError(f"impulse_axis must be an integer in [0, {n}], got {self.impulse_axis!r}")
-        if self.controller == "tvlqr":
-            T = MANEUVERS["periodic"].duration  # the nominal orbit's period (the design is not run here)
-            simulated, window = self.periods * T, (T, 4.0 * T)
-        else:
-            simulated, window = self.horizon, (self.horizon * 2.0 / 15.0, self.horizon * 10.0 / 15.0)
-        w0, w1 = window if self.impulse_window is None else self.impulse_window
-        if not 0.0 <= w0 <= w1 < simulated:
-            raise ParameterError(f"impulse_window must satisfy 0 <= start <= end < simulated time "
-                                 f"{simulated:.4g} s, got ({w0}, {w1})")
-        a_def, c_def = _DEFAULT_TOL[self.controller]
-        return dataclasses.replace(self, impulse_axis=axis, impulse_window=(w0, w1),
-                                   angle_tolerance=a_def if self.angle_tolerance is None else self.angle_tolerance,
-                                   cart_tolerance=c_def if self.cart_tolerance is None else self.cart_tolerance)
 
 
 # ---------------------------------------------------------------------------- worker side
@@ -360,8 +141,24 @@ def _nominal(controller: str, urdf: str) -> tuple[CartPendulum, Any]:
     return robot, extra
 
 
-class _Guarded:
-    """Controller wrapper: a package error inside the controller ends the run as a NaN command."""
+class GuardedController:
+    """Controller wrapper: a package error inside the controller ends the run as a NaN command.
+
+    The run then stops at the next sample (a non-finite command is a ``"nonfinite"`` event)
+    and the error is kept, so a study records it instead of losing the whole batch.
+
+    Parameters
+    ----------
+    ctl : object
+        A controller (``force(t, x)`` and/or ``acceleration(t, x)``; ``reference_state(t)``).
+
+    Attributes
+    ----------
+    error : str
+        First line of the first error ("" when none).
+    error_time : float
+        Its time [s] (NaN when none).
+    """
 
     def __init__(self, ctl: Any) -> None:
         self.ctl = ctl
@@ -380,17 +177,67 @@ class _Guarded:
             return math.nan
 
     def force(self, t: float, x: np.ndarray) -> float:
+        """The wrapped controller's force (NaN after an error).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nx,)
+            State.
+
+        Returns
+        -------
+        float
+        """
         return self._call("force", t, x)
 
     def acceleration(self, t: float, x: np.ndarray) -> float:
+        """The wrapped controller's cart acceleration (NaN after an error).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nx,)
+            State.
+
+        Returns
+        -------
+        float
+        """
         return self._call("acceleration", t, x)
 
     def reference_state(self, t: float) -> np.ndarray:
+        """The wrapped controller's reference.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+        """
         return self.ctl.reference_state(t)
 
 
-class _GuardedEstimator:
-    """Estimator wrapper: a package error inside the estimator ends the run (NaN estimate, recorded)."""
+class GuardedEstimator:
+    """Estimator wrapper: a package error inside the estimator ends the run (NaN estimate, recorded).
+
+    Parameters
+    ----------
+    est : object
+        An estimator (``reset(x0)``, ``update(y, u)``, ``input``, ``dt``, ``nx``).
+
+    Attributes
+    ----------
+    error : str
+        ``"estimator: "`` and the first line of the first error ("" when none).
+    error_time : float
+        Its time [s] after the reset (NaN when none).
+    """
 
     def __init__(self, est: Any) -> None:
         self.est = est
@@ -400,10 +247,34 @@ class _GuardedEstimator:
         self.k = 0
 
     def reset(self, x0: np.ndarray) -> np.ndarray:
+        """Reset the wrapped estimator.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (nx,)
+            Initial state.
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+        """
         self.k = 0
         return self.est.reset(x0)
 
     def update(self, y: np.ndarray, u: float) -> np.ndarray:
+        """One update of the wrapped estimator (NaN after an error).
+
+        Parameters
+        ----------
+        y : ndarray, shape (nq,)
+            Reading.
+        u : float
+            Command held over the previous sample.
+
+        Returns
+        -------
+        ndarray, shape (nx,)
+        """
         self.k += 1
         if not self.error:
             try:
@@ -434,50 +305,42 @@ def _evaluate(task: _Task) -> PlantOutcome:
 
         ctl = CEIC(robot, gains=extra)
         x0, duration = robot.upright_state(), s.horizon
-    guarded = _Guarded(ctl)
+    guarded = GuardedController(ctl)
     sensors, estimator = None, None
     if s.sensing == "ekf":
         from .estimation import EKF
         from .sensors import RIG_SENSORS
 
-        sensors, estimator = RIG_SENSORS, _GuardedEstimator(EKF(robot, 1.0 / s.rate, input=s.input,
+        sensors, estimator = RIG_SENSORS, GuardedEstimator(EKF(robot, 1.0 / s.rate, input=s.input,
                                                                 sensors=RIG_SENSORS))
     res = simulate(plant, guarded, x0, duration, rate=s.rate, input=s.input,
                    process_noise=s.process_noise, measurement_noise=s.measurement_noise,
                    seed=task.sim_seed, impulses=impulses, sensors=sensors, estimator=estimator)
     n = robot.n_links
     stop = next((e for e in res.events if e.terminal), None)
+    _, _, angle_tol, cart_tol = _filled(s)
     reason, detail = "ok", ""
     if estimator is not None and estimator.error:
         reason, detail = "controller_error", f"t = {estimator.error_time:.4g} s: {estimator.error}"
     elif guarded.error:
         reason, detail = "controller_error", f"t = {guarded.error_time:.4g} s: {guarded.error}"
-    elif stop is not None:
-        reason, detail = stop.kind, res.message
     t_end = float(res.t[-1])
     if s.controller == "tvlqr":
-        T = orbit.duration
-        turns = 0
-        for k in range(1, s.periods + 1):
-            i = int(round(k * T * s.rate))
-            if i >= res.t.size or abs(res.x[i, n] - res.reference[i, n]) >= math.pi:
-                break
-            turns += 1
-        window = res.t >= max(0.0, t_end - T) - 1e-9  # the last (simulated) period
-        angle = float(np.max(np.abs(res.error[window, 1:1 + n])))
-        cart = float(np.max(np.abs(res.error[window, 0])))
-        if reason == "ok" and turns < s.periods:
-            reason, detail = "lost_turn", f"top link slipped a turn after {turns} periods"
+        verdict = orbit_verdict(res, orbit.duration, s.periods, s.rate, angle_tol, cart_tol)
+        turns, angle, cart = verdict.turns, verdict.angle_error, verdict.cart_error
+        if reason == "ok":
+            reason, detail = verdict.reason, verdict.detail
     else:
+        if reason == "ok" and stop is not None:
+            reason, detail = stop.kind, res.message
         turns = 0
         angle = float(np.max(np.abs(res.x[:, 1:1 + n])))
         window = res.t >= 0.5 * s.horizon - 1e-9
         cart = float(np.max(np.abs(res.error[window, 0]))) if window.any() else math.nan
-    _, _, angle_tol, cart_tol = _filled(s)
-    if reason == "ok" and not angle < angle_tol:
-        reason, detail = "angle", f"angle error {angle:.3g} rad >= {angle_tol:g} rad"
-    if reason == "ok" and not cart < cart_tol:
-        reason, detail = "cart", f"cart error {cart:.3g} m >= {cart_tol:g} m"
+        if reason == "ok" and not angle < angle_tol:
+            reason, detail = "angle", f"angle error {angle:.3g} rad >= {angle_tol:g} rad"
+        if reason == "ok" and not cart < cart_tol:
+            reason, detail = "cart", f"cart error {cart:.3g} m >= {cart_tol:g} m"
     peak = float(np.nanmax(np.abs(res.force))) if np.any(np.isfinite(res.force)) else math.nan
     return PlantOutcome(task.sigma, task.index, reason == "ok", reason, t_end, angle, cart, turns, peak,
                         (float(t_imp), float(p_imp)),
@@ -583,7 +446,7 @@ def run(robot: CartPendulum | None = None, settings: StudySettings | None = None
     s = settings.resolved(robot)
 
     nominal = robot.parameters
-    draws = [_draw(c, nominal) for c in np.random.SeedSequence(s.seed).spawn(s.plants)]
+    draws = plant_draws(s.seed, s.plants, nominal)
     _, (w0, w1), _, _ = _filled(s)
     tasks = [_Task(s, robot.urdf, sigma, k, perturbed_parameters(nominal, d.z, sigma), d.sim_seed,
                    (w0 + d.impulse_u * (w1 - w0), d.impulse_sign * s.impulse))

@@ -31,8 +31,8 @@ from .._validate import positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .maneuver import Maneuver
-from .optimal import optimize
-from .search import Candidate, SearchOutcome, design_candidate, search
+from .optimal import OptimalOptions, optimize
+from .search import Candidate, SearchOutcome, design_candidate, search, utilisation
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
@@ -102,8 +102,8 @@ class AutoOptions:
         Sequences: ranked orbits tried in turn until entry and defuse are feasible, >= 1.
     rescue : int
         When no grid point is feasible, the best this many converged ones are
-        re-designed with spare series terms under the limits
-        (:func:`~tripend_pin.design.optimal.optimize`, objective ``"peak"``), >= 0.
+        re-designed with ``n + 1`` spare series terms under the limits
+        (:func:`~tripend_pin.design.optimal.optimize`, least effort, tolerance 1e-6), >= 0.
 
     Raises
     ------
@@ -292,6 +292,32 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
 
 
+def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
+              opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:
+    """The bundled robot's default design of ``kind`` continued to ``robot`` (:mod:`.homotopy`), if it applies."""
+    from .catalog import MANEUVERS
+    from .homotopy import continue_design
+
+    explicit = {k: v for k, v in fixed.items() if v is not None and not is_auto(v) and k != "duration"}
+    if robot.n_links != 3 or kind not in ("periodic", "swing_up", "swing_down") or explicit.keys() - {"guess"}:
+        return None
+    bundled = CartPendulum.default()
+    if bundled.urdf_hash == robot.urdf_hash:
+        return None
+    try:
+        m = continue_design(MANEUVERS[kind].design(bundled), robot)
+    except DesignError:
+        return None
+    feas = m.feasibility()
+    ratio, binding = utilisation(feas)
+    err = m.verify().boundary_error if opts.verify else float("nan")
+    ok = feas.ok and (not opts.verify or err <= 1e-6)
+    c = Candidate(kind, m.duration, None, None, True, ok, tuple(float(v) for v in m.p), feas.peak_acceleration,
+                  feas.peak_force, err, "parameter homotopy from the bundled robot", utilisation=ratio,
+                  binding=binding)
+    return (m, c) if ok else None
+
+
 def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: AutoOptions | None = None) -> AutoResult:
     """Search the :data:`AUTO` arguments of a catalogue function and design the best grid point.
 
@@ -324,10 +350,13 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
 
     Notes
     -----
-    The returned design is the best feasible grid point's square design; when no grid
-    point is feasible, the first of the best :attr:`AutoOptions.rescue` converged ones
+    The returned design is the best feasible grid point's square design.  When no grid
+    point converges at all on a three-link robot, the bundled robot's default design of
+    the same kind is carried over by parameter homotopy
+    (:func:`~tripend_pin.design.homotopy.continue_design`).  When no grid point is
+    feasible, the first of the best :attr:`AutoOptions.rescue` converged ones
     that :func:`~tripend_pin.design.optimal.optimize` brings within the limits (then
-    ``maneuver.n_params > 2 n``; ``candidate`` is the square grid point it started from).
+    ``maneuver.p.size > 2 n``; ``candidate`` is the square grid point it started from).
     """
     check_robot(robot)
     opts = AutoOptions() if options is None else options
@@ -363,9 +392,14 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
     best = outcome.best
     if best is not None:
         return AutoResult(design_candidate(robot, best, opts.cache), best, outcome)
+    if not outcome.ranked:  # nothing converged from scratch: carry the bundled robot's design over
+        found = _homotopy(robot, kind, fixed, opts)
+        if found is not None:
+            return AutoResult(found[0], found[1], SearchOutcome([*outcome.results, found[1]], outcome.seconds))
     for c in outcome.ranked[: opts.rescue]:  # converged but beyond a limit: spare terms under the limits
         try:
-            m = optimize(design_candidate(robot, c, opts.cache), "peak")
+            m = optimize(design_candidate(robot, c, opts.cache), "effort",
+                         OptimalOptions(spare=robot.n_links + 1, tol=1e-6))
         except DesignError:
             continue
         if m.feasibility().ok and (not opts.verify or m.verify().boundary_error <= 1e-6):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -12,13 +13,13 @@ import numpy as np
 from .._validate import as_count, as_scalar, as_times
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
-from .auto import AUTO, AutoOptions, duration_grid, find, find_error, is_auto, rate_grid
+from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
-from .search import design_candidate, search
+from .search import SearchOutcome, design_candidate, search
 
-__all__ = ["Phase", "ManeuverSequence", "full_sequence"]
+__all__ = ["Phase", "ManeuverSequence", "full_sequence", "auto_phases", "PhaseSearch"]
 
 
 @dataclass(frozen=True)
@@ -268,40 +269,117 @@ class ManeuverSequence:
         return f"ManeuverSequence({names}, T={self.duration:.4g} s)"
 
 
-def _found(robot: CartPendulum, kind: str, fixed: dict[str, Any], opts: AutoOptions) -> Maneuver:
-    return find(robot, kind, fixed, opts).maneuver
+@dataclass(frozen=True)
+class PhaseSearch:
+    """What the automatic design of the complete sequence found, phase by phase (:func:`auto_phases`).
+
+    Attributes
+    ----------
+    found : dict of str to AutoResult
+        The best design of each phase that has one (keys ``periodic``, ``entry``, ``defuse``,
+        ``swing_up``, ``swing_down``).
+    errors : dict of str to DesignError
+        Why each other phase has none.
+    orbits : SearchOutcome
+        The grid of orbits (period x top-link rate).
+    """
+
+    found: dict[str, AutoResult]
+    errors: dict[str, DesignError]
+    orbits: SearchOutcome
+
+    def maneuvers(self) -> dict[str, Maneuver]:
+        """The designs by phase; raises the first phase's error when one is missing.
+
+        Returns
+        -------
+        dict of str to Maneuver
+            One design per phase.
+
+        Raises
+        ------
+        DesignError
+            A phase has no feasible design (the message names it and the binding limit).
+        """
+        for kind in ("periodic", "entry", "defuse", "swing_up", "swing_down"):
+            if kind in self.errors:
+                raise self.errors[kind]
+        return {k: r.maneuver for k, r in self.found.items()}
 
 
-def _auto_phases(robot: CartPendulum, opts: AutoOptions, timed: Callable[..., Any],
-                 objective: Objective | None, optimal: OptimalOptions | None) -> dict[str, Maneuver]:
-    """Every phase searched: the ranked orbits in turn until entry and defuse are both feasible."""
+def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
+                progress: Callable[[str, float], None] | None = None) -> PhaseSearch:
+    """Search every phase of the complete sequence; the ranked orbits in turn until entry and defuse are feasible.
 
-    orbits = search(robot, "periodic", duration_grid(robot, "periodic", opts), (0.01,), rates=rate_grid(robot, opts),
-                    executor=opts.executor, progress=opts.progress, verify=opts.verify, cache=opts.cache)
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    options : AutoOptions, optional
+        Grids, executor, progress bars and cache.
+    progress : callable, optional
+        ``progress(name, seconds)`` after each phase.
+
+    Returns
+    -------
+    PhaseSearch
+        The best design of each phase, or why there is none.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` not a CartPendulum, ``options`` not an AutoOptions.
+    """
+    check_robot(robot)
+    opts = AutoOptions() if options is None else options
+    if not isinstance(opts, AutoOptions):
+        raise ArgumentError(f"options must be an AutoOptions, got {type(opts).__name__}")
+
+    def timed(name: str, work: Callable[..., Any], *args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = work(*args)
+        if progress is not None:
+            progress(name, time.perf_counter() - t0)
+        return out
+
+    found: dict[str, AutoResult] = {}
+    errors: dict[str, DesignError] = {}
+    grid = functools.partial(search, rates=rate_grid(robot, opts), executor=opts.executor, progress=opts.progress,
+                             verify=opts.verify, cache=opts.cache)
+    orbits = timed("search periodic", grid, robot, "periodic", duration_grid(robot, "periodic", opts))
     feasible = [c for c in orbits.ranked if c.feasible][: opts.orbits_tried]
     if not feasible:
-        raise find_error(robot, "periodic", orbits)
-    made: dict[str, Maneuver] = {}
-    last: DesignError | None = None
+        errors["periodic"] = find_error(robot, "periodic", orbits)
+    tried: dict[str, AutoResult | DesignError] = {}
     for c in feasible:
-        square = timed("periodic", design_candidate, robot, c, opts.cache)
-        try:
-            for kind in ("entry", "defuse"):
-                made[kind] = timed(kind, _found, robot, kind, {"duration": AUTO, "orbit": square}, opts)
-        except DesignError as exc:
-            last = exc
-            continue
-        made["periodic"] = square
-        break
-    else:
-        raise DesignError(f"automatic sequence: no entry and defuse within the limits for the {len(feasible)} best "
-                          f"orbits (periods {[c.duration for c in feasible]} s); last: {last}",
-                          result=last.result if last is not None else None)
+        square = design_candidate(robot, c, opts.cache)
+        tried = {}
+        for kind in ("entry", "defuse"):
+            try:
+                tried[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "orbit": square}, opts)
+            except DesignError as exc:
+                tried[kind] = exc
+                break
+        found["periodic"] = AutoResult(square, c, orbits)
+        if all(isinstance(r, AutoResult) for r in tried.values()) and len(tried) == 2:
+            break
+    for kind, r in tried.items():
+        if isinstance(r, AutoResult):
+            found[kind] = r
+        else:
+            errors[kind] = DesignError(f"automatic sequence: no {kind} within the limits for the {len(feasible)} "
+                                       f"best orbits (periods {[c.duration for c in feasible]} s); last: {r}",
+                                       result=r.result)
+    for kind in ("entry", "defuse"):
+        if kind not in found and kind not in errors:
+            errors[kind] = DesignError(f"automatic sequence: {kind} not designed (no feasible orbit, or the "
+                                       "entry failed first)")
     for kind in ("swing_up", "swing_down"):
-        made[kind] = timed(kind, _found, robot, kind, {"duration": AUTO, "directions": AUTO}, opts)
-    if objective is not None:
-        made = {k: optimize(m, objective, optimal) for k, m in made.items()}
-    return made
+        try:
+            found[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "directions": AUTO}, opts)
+        except DesignError as exc:
+            errors[kind] = exc
+    return PhaseSearch(found, errors, orbits)
 
 
 def full_sequence(robot: CartPendulum, cycles: int = 5,
@@ -362,15 +440,11 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     if not isinstance(opts, AutoOptions):
         raise ArgumentError(f"auto must be an AutoOptions, got {type(opts).__name__}")
 
-    def timed(name: str, work: Callable[..., Any], *args: Any) -> Any:
-        t0 = time.perf_counter()
-        out = work(*args)
-        if progress is not None:
-            progress(name, time.perf_counter() - t0)
-        return out
-
     if durations is not None:
-        return _assemble(_auto_phases(robot, opts, timed, objective, optimal), cycles)
+        phases = auto_phases(robot, opts, progress).maneuvers()
+        if objective is not None:
+            phases = {k: optimize(m, objective, optimal) for k, m in phases.items()}
+        return _assemble(phases, cycles)
     made: dict[str, Maneuver] = {}
     # the square orbit first: entry and defuse are continued from it instead of designing it twice more
     square: dict[str, Maneuver] = {}

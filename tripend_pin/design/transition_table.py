@@ -257,13 +257,13 @@ def _cached_row(robot: CartPendulum, start: str, goal: str, opts: TransitionOpti
     return _row_from(entry["row"]), m
 
 
-def _worker(urdf: str, start: str, goal: str, opts: TransitionOptions, verify: bool,
-            folder: Path | None = None) -> tuple[TransitionRow, Maneuver | None]:
+def _worker(urdf: str, start: str, goal: str, opts: TransitionOptions, verify: bool, folder: Path | None = None,
+            reverse: Maneuver | None = None, scan: bool = True) -> tuple[TransitionRow, Maneuver | None]:
     """Design one transition in a worker process (the robot rebuilt once per process), stored in the cache."""
     robot = _robot_of(urdf)
     t0 = time.perf_counter()
     try:
-        m: Maneuver | None = transition(robot, start, goal, options=opts)
+        m: Maneuver | None = transition(robot, start, goal, options=opts, reverse=reverse, scan=scan)
     except DesignError as exc:
         row, m = _row_of(start, goal, None, str(exc)[:300], design_time=time.perf_counter() - t0), None
     else:
@@ -277,6 +277,11 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
                 pairs: Sequence[tuple[str, str]] | None = None, verify: bool = True,
                 progress: bool = True, cache: str | os.PathLike | bool | None = None) -> TransitionTable:
     """Design every transition between the equilibria of ``robot`` in parallel.
+
+    Of each pair of opposite transitions the first (in name order) is designed by the scan of
+    :func:`~tripend_pin.design.transitions.transition`; the second then starts from the time
+    reversal of the first (``reverse=``), which converges in a few steps, before its own scan.
+    A transition whose scan failed is tried again from the reversal of its opposite.
 
     Parameters
     ----------
@@ -327,19 +332,41 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
             rows[i] = hit[0]
             if hit[1] is not None:
                 made[hit[0].name] = hit[1]
+    index = {pair: i for i, pair in enumerate(todo)}
+    waiting = {i for i, (a, b) in enumerate(todo) if i not in rows and (b, a) in index and index[(b, a)] not in rows
+               and (b, a) < (a, b)}  # designed from the time reversal of their opposite, once that is done
+    retried: set[int] = set()
+    futures: dict[Any, int] = {}
+
+    def submit(i: int, reverse: Maneuver | None, scan: bool = True) -> None:
+        a, b = todo[i]
+        futures[pool.submit(_worker, robot.urdf, a, b, opts, verify, folder, reverse, scan)] = i
+
     try:
-        futures = {pool.submit(_worker, robot.urdf, a, b, opts, verify, folder): i for i, (a, b) in enumerate(todo)
-                   if i not in rows}
-        with tqdm(total=len(futures), desc="transitions", disable=not progress, leave=False) as bar:
-            for fut in as_completed(futures):
-                i = futures[fut]
+        for i, (a, b) in enumerate(todo):
+            if i not in rows and i not in waiting:
+                submit(i, made.get(f"{b}-{a}"))
+        with tqdm(total=len(todo) - len(rows), desc="transitions", disable=not progress, leave=False) as bar:
+            while futures:
+                fut = next(as_completed(futures))
+                i = futures.pop(fut)
                 try:
                     row, m = fut.result()
                 except TripendError as exc:
                     row, m = _row_of(*todo[i], None, str(exc)[:300]), None
+                if i in retried and m is None:
+                    row = rows[i]  # the retry from the reversal failed too: keep the scan's row
                 rows[i] = row
                 if m is not None:
                     made[row.name] = m
+                j = index.get(todo[i][::-1])
+                if j in waiting:
+                    waiting.discard(j)
+                    submit(j, m)
+                elif j is not None and m is not None and j in rows and not rows[j].success and j not in retried:
+                    retried.add(j)  # its scan failed: the time reversal of this design may converge
+                    submit(j, m, scan=False)
+                    bar.total += 1
                 bar.update()
     finally:
         if own:

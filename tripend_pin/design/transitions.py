@@ -360,9 +360,33 @@ def _node_path(prob: BVPProblem, nodes: np.ndarray, S: list[np.ndarray], p: np.n
     return out
 
 
+def _reversed_guess(reverse: Maneuver, series: CartSeries, ta: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:
+    """Initial iterate from the time reversal of the opposite transition ``reverse`` (goal to start).
+
+    ``theta(t) = theta_rev(T - t) + shift``, rates negated (exact without friction); the cart
+    position ``x_c(T - t)`` is fitted by ``series`` in least squares.  ``shift`` (multiples of
+    2 pi) maps the reversed end angles onto ``ta``.
+    """
+    T = series.duration
+    n = ta.size
+    X = reverse.states(T - nodes[:-1] * reverse.duration / T)  # reverse may have another duration: stretched
+    scale = reverse.duration / T
+    shift = ta - X[0, 1:n + 1]
+    S = [np.r_[X[i, 1:n + 1] + shift, -X[i, n + 2:] * scale] for i in range(1, nodes.size - 1)]
+    t = np.linspace(0.0, T, 200)
+    target = reverse.states(reverse.duration - t * scale)[:, 0]
+    base = series.evaluate(t, np.zeros(series.n_params))
+    A = np.column_stack([series.evaluate(t, e) - base for e in np.eye(series.n_params)])
+    return S + [np.linalg.lstsq(A, target - base, rcond=None)[0]]
+
+
 def _design(robot: CartPendulum, start: str, goal: str, duration: float, directions: tuple[int, ...],
-            opts: TransitionOptions) -> Maneuver:
-    """One transition of fixed duration and directions (raises DesignError with ``.result`` when unconverged)."""
+            opts: TransitionOptions, reverse: Maneuver | None = None) -> Maneuver:
+    """One transition of fixed duration and directions (raises DesignError with ``.result`` when unconverged).
+
+    The initial iterate is the smooth blend of the boundary angles, or the time reversal of
+    ``reverse`` (a design of the opposite transition).
+    """
     t_start = time.perf_counter()
     n = robot.n_links
     ta, tb = boundary_angles(start, goal, directions)
@@ -375,7 +399,8 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     m, N = nodes.size - 1, 2 * n
     o = (m - 1) * N
     scale = np.r_[np.ones(o), 1.0 / series.omegas[2:] ** 2]  # least-norm in the acceleration amplitudes
-    z0 = np.concatenate(_smooth_guess(ya, yb, nodes) + [np.zeros(k)])
+    z0 = np.concatenate(_smooth_guess(ya, yb, nodes) + [np.zeros(k)] if reverse is None
+                        else _reversed_guess(reverse, series, ta, nodes))
     z, err, iterations = _lm(prob, nodes, z0, scale, opts)
     polish = 0
     if err < 1e-6:
@@ -394,7 +419,8 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
                 "eta_dot_T": zero.tolist(), "cart": [0.0, 0.0, 0.0, 0.0], "basis": "cosine", "n_params": k,
                 "start": start, "goal": goal, "directions": list(directions), "method": "transition",
                 "options": dataclasses.asdict(opts)}
-    stats = {"iterations": iterations, "polish_iterations": polish, "shooting_residual": err, "segments": m,
+    stats = {"iterations": iterations, "seed": "smooth" if reverse is None else f"reversed {reverse.name}",
+             "polish_iterations": polish, "shooting_residual": err, "segments": m,
              "two_sided_gap": gap, "design_time": time.perf_counter() - t_start}
     message = "converged" if success else f"shooting residual {err:.3g} after {iterations} steps"
     man = Maneuver(robot, series, p, t_grid, y_grid.T, settings=settings, stats=stats, success=success,
@@ -407,11 +433,12 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
 
 # ---------------------------------------------------------------------------- the scan (swappable)
 Candidate = tuple[float, tuple[int, ...]]
+Seeded = tuple[float, tuple[int, ...], Any]
 
 
-def _scan(candidates: Iterable[Candidate], designer: Callable[[float, tuple[int, ...]], Maneuver],
+def _scan(candidates: Iterable[Seeded], designer: Callable[[float, tuple[int, ...], Any], Maneuver],
           stop_at_feasible: bool = True) -> tuple[Maneuver | None, list[dict[str, Any]]]:
-    """Design the candidates ``(duration, directions)`` in order; rank by feasible, peak |u|, duration.
+    """Design the candidates ``(duration, directions, seed)`` in order; rank by feasible, peak |u|, duration.
 
     The one place that chooses among candidate designs (to be replaced by the shared
     automatic-design engine).  Returns the best manoeuvre (None when none converged)
@@ -419,9 +446,9 @@ def _scan(candidates: Iterable[Candidate], designer: Callable[[float, tuple[int,
     """
     best: tuple[tuple[bool, float, float], Maneuver] | None = None
     log: list[dict[str, Any]] = []
-    for T, d in candidates:
+    for T, d, seed in candidates:
         try:
-            m = designer(T, d)
+            m = designer(T, d, seed)
         except DesignError as exc:
             log.append({"duration": T, "directions": list(d), "success": False, "message": str(exc)[:200]})
             continue
@@ -445,7 +472,8 @@ def _candidates(robot: CartPendulum, start: str, goal: str, duration: float | No
 
 
 def transition(robot: CartPendulum, start: str, goal: str, duration: float | None = None,
-               directions: Sequence[int] | None = None, *, options: TransitionOptions | None = None) -> Maneuver:
+               directions: Sequence[int] | None = None, *, options: TransitionOptions | None = None,
+               reverse: Maneuver | None = None, scan: bool = True) -> Maneuver:
     """Design the transition from equilibrium ``start`` to equilibrium ``goal`` (rest to rest, cart at 0).
 
     Parameters
@@ -460,6 +488,12 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
         Turn of each link (:func:`boundary_angles`); None: :func:`direction_candidates` are tried.
     options : TransitionOptions, optional
         Scan and solver settings.
+    reverse : Maneuver, optional
+        A converged design of the opposite transition (``goal`` to ``start``): its time
+        reversal (exact for the frictionless model) is tried first, with its duration and the
+        opposite directions (unless ``duration`` / ``directions`` are given), before the scan.
+    scan : bool, optional
+        With ``reverse``: False tries the reversal only (default True: then the scan).
 
     Returns
     -------
@@ -470,7 +504,8 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
     Raises
     ------
     ArgumentError
-        ``robot`` not a CartPendulum, bad names (or ``start == goal``), bad directions or options.
+        ``robot`` not a CartPendulum, bad names (or ``start == goal``), bad directions or options,
+        or ``reverse`` not a design of the opposite transition.
     ParameterError
         ``duration`` not > 0.
     DesignError
@@ -489,8 +524,17 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
     d = None if directions is None else _check_directions(directions, n)
     if d is not None:
         boundary_angles(start, goal, d)  # checks that changing links turn
-    best, log = _scan(_candidates(robot, start, goal, T, d, opts),
-                      lambda T, d: _design(robot, start, goal, T, d, opts), opts.stop_at_feasible)
+    candidates: list[tuple[float, tuple[int, ...], Maneuver | None]] = []
+    if reverse is not None:
+        if not (isinstance(reverse, Maneuver) and reverse.success and reverse.settings.get("start") == goal
+                and reverse.settings.get("goal") == start and reverse.robot.n_links == n):
+            raise ArgumentError(f"reverse must be a converged design of the transition {goal}-{start}")
+        d_rev = tuple(-int(v) for v in reverse.settings["directions"])
+        candidates.append((reverse.duration if T is None else T, d_rev if d is None else d, reverse))
+    if scan or reverse is None:
+        candidates += [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, T, d, opts)]
+    best, log = _scan(candidates, lambda T, d, rev: _design(robot, start, goal, T, d, opts, rev),
+                      opts.stop_at_feasible)
     if best is None:
         raise DesignError(f"no candidate design of transition {start}-{goal} converged ({len(log)} tried): "
                           + "; ".join(f"T={e['duration']:g} {e['directions']}" for e in log))

@@ -1,0 +1,60 @@
+"""Parameter identification of the links from a measured record (excitation, least squares, record files).
+
+A rig with a cart servo measures the cart position and the relative joint angles
+(the URDF joint coordinates ``y = [x_c, phi_1, ..., phi_n]``) while it applies a
+cart acceleration ``u``.  With the cart motion imposed, the link rows of the
+equations of motion (relative coordinates, where the joint torques are the joint
+friction only) read
+
+    Y_links(q, v, a) pi = -d * v_links,
+
+with ``Y`` Pinocchio's joint-torque regressor (``pin.computeJointTorqueRegressor``,
+``rnea(q, v, a) = Y pi``) and ``pi`` the inertial parameters of the links.
+
+What the link rows can see
+--------------------------
+In a planar chain the mass of link ``k`` acts on the joints below it like a point
+mass at the distal joint of link ``k - 1``, and on the lowest link's own joint not
+at all; so the link rows depend on the masses only through the regrouped *base
+parameters*, per link ``j`` (``M_j = m_{j+1} + ... + m_n`` the mass above it):
+
+    h_j = m_j a_j + l_j M_j        first moment about joint j [kg m],
+    I_j = J_j + m_j a_j^2 + l_j^2 M_j   inertia about joint j [kg m^2],
+    d_j                            joint viscous friction [N m s/rad],
+
+and the equations are homogeneous in them (no force or torque is measured).  The
+record determines these ``3 n`` numbers up to one common factor, and the link
+accelerations of a model depend on nothing else.  The individual masses and the
+common factor need ``n + 1`` values from elsewhere; the convention here
+(:class:`IdentificationSettings`): the link **masses** ``m`` are given (weighed;
+by default the robot's) and the **scale** is fixed by the centre-of-mass distance
+``a`` of one link, ``anchor_link`` (balanced on an edge; by default the robot's value
+of the top link).  Everything else (the other ``a``, every ``J`` and ``d``) is
+identified, with confidence intervals.
+
+Method
+------
+Positions are smoothed and differentiated by a Savitzky-Golay filter (degree
+``polyorder`` over ``window`` seconds, :func:`scipy.signal.savgol_filter`); the cart
+acceleration is the second derivative of the measured cart position by the same
+filter (``cart_acceleration="measured"``) or the applied ``u`` smoothed by it
+(``"input"``).  Samples within one window of the record ends are dropped and the
+rest taken every ``stride`` samples (the covariance is inflated by the number of
+correlated rows per half window, as the residuals of smoothed signals are correlated).
+The anchor's base parameter moves to the right-hand side; the others follow from
+least squares with the link rows weighted by the inverse residual spread of a first pass.  Their covariance
+``s^2 (A^T W A)^-1`` is propagated (linearised) to ``a, J, d``.
+
+Record files
+------------
+CSV with a header ``t,u,x_c,phi_1,...,phi_n`` (s, m/s^2, m, rad; relative joint
+angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_record`).
+"""
+
+from .excitation import Excitation, ExcitationSettings, excitation
+from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
+from .solver import Identification, IdentificationSettings, identification, identify
+
+__all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
+           "identify", "identification", "Record", "read_record", "write_record", "record_of", "check_record",
+           "MIN_SAMPLES"]
