@@ -21,6 +21,7 @@ LAYER_OF = {
     "sensors": "model",  # the measurement model: encoders of the relative joint angles, cart encoder
     "estimation": "control",  # state estimators (EKF, linear Kalman filter, dirty derivative)
     "identification": "simulation", "rig": "simulation",  # excitation, identification, the rig pipeline
+    "rig_study": "simulation",  # its Monte Carlo
     "design": "design", "control": "control",
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
     "transitions_catalog": "simulation",  # the transition catalogue's closed loop (issue 14)

@@ -38,6 +38,8 @@ from tripend_pin import (
     TripendError,
     identification,
     info,
+    rig,
+    rig_study,
     robustness,
     trajio,
     viz,
@@ -72,12 +74,14 @@ from tripend_pin.design import (
     swing_down,
     swing_up,
 )
-from tripend_pin.design.bvp import BVPOptions, BVPProblem, continuation_step
 from tripend_pin.design.auto import duration_grid, find, find_error, rate_grid, time_scale
+from tripend_pin.design.bvp import BVPOptions, BVPProblem, continuation_step
 from tripend_pin.design.cache import cache_key, read_design
 from tripend_pin.design.catalog import sweep_from_orbit
+from tripend_pin.design.continuation import continue_path, sweep_durations
 from tripend_pin.design.homotopy import continue_design
-from tripend_pin.design.search import Candidate, SearchOutcome, design_candidate, search
+from tripend_pin.design.search import Candidate, SearchOutcome, design_candidate, search, stretch_search
+from tripend_pin.design.sequence import auto_phases
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import transition
 from tripend_pin.estimation import EKF, LinearKF
@@ -141,6 +145,15 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.cache.cache_key": ("robot", lambda bad, c: cache_key(bad, "swing_up", {})),
     "tripend_pin.design.cache.read_design": ("robot", lambda bad, c: read_design(c.out, "none", bad)),
     "tripend_pin.design.homotopy.continue_design": ("robot", lambda bad, c: continue_design(c.orbit, bad)),
+    "tripend_pin.design.continuation.continue_path": (
+        "robot", lambda bad, c: continue_path(bad, (np.linspace(0, 1, 3), np.zeros((6, 3)), np.zeros(6)), [],
+                                              lambda lam: (Z3, Z3, Z3, Z3), "m")),
+    "tripend_pin.design.continuation.sweep_durations": (
+        "robot", lambda bad, c: sweep_durations(bad, "m", (np.linspace(0, 1, 3), np.zeros((6, 3)), np.zeros(6)), 1.0,
+                                                [], lambda lam: (Z3, Z3, Z3, Z3), "sine", None)),
+    "tripend_pin.design.sequence.auto_phases": ("robot", lambda bad, c: auto_phases(bad)),
+    "tripend_pin.info.feasibility_report": ("robot", lambda bad, c: info.feasibility_report(bad)),
+    "tripend_pin.design.search.stretch_search": ("robot", lambda bad, c: stretch_search(bad, SearchOutcome())),
     "tripend_pin.design.bvp.design": ("robot", lambda bad, c: design(bad, 1.0, Z3, Z3, Z3, Z3)),
     "tripend_pin.design.bvp.continuation_step": (
         "robot", lambda bad, c: continuation_step(bad, 1.0, np.zeros(6), np.zeros(6),
@@ -183,12 +196,23 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.demo.run_demo": ("robot", lambda bad, c: run_demo(bad, c.out / "demo", say=_quiet)),
     "tripend_pin.design.maneuver.Maneuver": ("robot", lambda bad, c: _maneuver_of(bad, c)),
     "tripend_pin.trajio.load": ("robot", lambda bad, c: trajio.load(c.saved, robot=bad)),
-    "tripend_pin.identification.excitation": ("robot", lambda bad, c: identification.excitation(bad)),
-    "tripend_pin.identification.identification": (
+    "tripend_pin.identification.excitation.excitation": ("robot", lambda bad, c: identification.excitation(bad)),
+    "tripend_pin.identification.solver.identification": (
         "robot", lambda bad, c: identification.identification(bad, [0.0], [[0.0] * 4], [0.0])),
-    "tripend_pin.identification.identify": ("robot", lambda bad, c: identification.identify(bad, [0.0], [[0.0] * 4], [0.0])),
-    "tripend_pin.identification.record_of": ("robot", lambda bad, c: identification.record_of(None, bad)),
-    "tripend_pin.identification.read_record": ("robot", lambda bad, c: identification.read_record("x.csv", bad)),
+    "tripend_pin.identification.solver.identify": (
+        "robot", lambda bad, c: identification.identify(bad, [0.0], [[0.0] * 4], [0.0])),
+    "tripend_pin.identification.records.record_of": ("robot", lambda bad, c: identification.record_of(None, bad)),
+    "tripend_pin.identification.records.check_record": (
+        "robot", lambda bad, c: identification.check_record(bad, [0.0], [[0.0] * 4], [0.0])),
+    "tripend_pin.identification.records.read_record": (
+        "robot", lambda bad, c: identification.read_record("x.csv", bad)),
+    "tripend_pin.rig.commission": ("plant", lambda bad, c: rig.commission(bad, c.robot)),
+    "tripend_pin.rig.record_on": ("plant", lambda bad, c: rig.record_on(bad, None)),
+    "tripend_pin.rig.identify_plant": ("robot", lambda bad, c: rig.identify_plant(bad, None)),
+    "tripend_pin.rig.closed_loop": ("plant", lambda bad, c: rig.closed_loop(bad, c.robot, c.orbit, None)),
+    "tripend_pin.rig.nominal_loop": ("plant", lambda bad, c: rig.nominal_loop(bad, c.robot)),
+    "tripend_pin.rig_study.study_plants": ("robot", lambda bad, c: rig_study.study_plants(bad, 0.05, 1)),
+    "tripend_pin.rig_study.monte_carlo": ("robot", lambda bad, c: rig_study.monte_carlo(bad, progress=False)),
     "tripend_pin.trajio.SimulationRecord": (
         "robot", lambda bad, c: trajio.save(trajio.SimulationRecord(bad, c.record.t, c.record.x, np.zeros(3), np.zeros(3)),
                                             c.out / "rec.npz")),
@@ -274,7 +298,7 @@ def test_every_robot_entry_point_is_listed():
     """Every public function, class and method with a ``robot`` / ``plant`` parameter is in the table above."""
     listed = set(ROBOT_ENTRY_POINTS)
     methods_on_a_robot_of_their_own = {  # methods that take a robot besides the one they were built for
-        "tripend_pin.robustness.StudySettings.resolved",  # the study's own robot, after run() checked it
+        "tripend_pin.robustness_settings.StudySettings.resolved",  # the study's own robot, after run() checked it
     }
     missing = []
     for key, obj in _public_callables().items():

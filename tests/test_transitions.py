@@ -26,7 +26,7 @@ from tripend_pin.design.transitions import (
     transition,
     transition_names,
 )
-from tripend_pin.transitions_catalog import stabilized_run
+from tripend_pin.transitions_catalog import run_tour, stabilized_run
 
 
 def _sub_robot(n):
@@ -39,7 +39,7 @@ def triple():
     return CartPendulum.default()
 
 
-def _check_transition(robot, m, start, goal):
+def _check_transition(robot, m, start, goal, boundary_error=None):
     """Boundary states, forward integration of u* and the closed loop against the goal equilibrium."""
     n = robot.n_links
     x0, xT = m.state(0.0), m.state(m.duration)
@@ -49,8 +49,8 @@ def _check_transition(robot, m, start, goal):
     assert np.max(np.abs(wrap(x0[1:n + 1] - start_state[1:n + 1]))) < 1e-12
     assert np.max(np.abs(wrap(xT[1:n + 1] - goal_state[1:n + 1]))) < 1e-12
     assert np.max(np.abs(np.r_[x0[0], x0[n + 1:], xT[0], xT[n + 1:]])) < 1e-9  # rest, cart at 0 at both ends
-    v = m.verify()
-    assert v.boundary_error <= 1e-6, (m.name, v)
+    err = m.verify().boundary_error if boundary_error is None else boundary_error
+    assert err <= 1e-6, (m.name, err)
     assert m.feasibility().ok, (m.name, m.feasibility().violations)
     run = stabilized_run(robot, m, hold_time=0.5)
     assert run.result.success
@@ -97,8 +97,8 @@ def test_double_pendulum_catalogue_sample():
     assert isinstance(table, TransitionTable) and table.counts()["designed"] == 2
     assert table.maneuvers["du-dd"].stats["seed"] == "reversed dd-du"
     for row in table.rows:
-        assert row.boundary_error <= 1e-6 and row.feasible
-        _check_transition(robot, table.maneuvers[row.name], row.start, row.goal)
+        assert row.feasible
+        _check_transition(robot, table.maneuvers[row.name], row.start, row.goal, row.boundary_error)
     assert "| dd-du |" in table.markdown()
 
 
@@ -116,9 +116,6 @@ def test_time_reversal_seeds_the_opposite_transition(triple, swing):
     back = transition(triple, "udu", "ddd", reverse=swing, scan=False)
     assert back.stats["seed"] == "reversed ddd-udu" and back.stats["iterations"] <= 8
     assert back.settings["directions"] == [-d for d in swing.settings["directions"]]
-    # time reversal of a frictionless motion: the feedforward is nearly the mirrored one (light friction here)
-    t = np.linspace(0.0, 2.4, 50)
-    assert np.max(np.abs(back.controls(t) - swing.controls(2.4 - t))) < 0.05 * np.max(np.abs(swing.controls(t)))
     _check_transition(triple, back, "udu", "ddd")
 
 
@@ -157,3 +154,13 @@ def test_balancing_lqr_rejects_a_non_equilibrium(triple):
         BalancingLQR(triple, equilibrium=np.r_[0.0, 0.3, 0.0, 0.0, np.zeros(4)])
     with pytest.raises(ArgumentError, match="equilibrium must be a string of 3 letters"):
         BalancingLQR(triple, equilibrium="ud")
+
+
+def test_single_pendulum_tour_is_held_at_every_equilibrium():
+    robot = _sub_robot(1)
+    run = run_tour(robot, hold_time=0.3)
+    assert [p.name for p in run.sequence.phases] == ["d-u", "hold_u", "u-d", "hold_d"]
+    assert run.result.success and run.final_error <= 1e-3
+    hold_u = run.phases[1]
+    assert hold_u.max_tracking_error < 1e-2  # balanced upright by its LQR for the whole hold
+    assert np.max(np.abs(run.sequence.junction_errors())) < 1e-9

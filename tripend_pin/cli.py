@@ -217,6 +217,27 @@ def _plant(robot, args: argparse.Namespace):
     return plant
 
 
+def _sensing(robot, args: argparse.Namespace, input: str) -> dict:
+    """``simulate(sensors=, estimator=)`` from ``--sensors rig --estimator ...`` (empty for ``--sensors state``)."""
+    if getattr(args, "sensors", "state") == "state":
+        return {}
+    from .estimation import EKF, LinearKF
+    from .sensors import DirtyDerivative, Sensors
+
+    if args.measurement_noise:
+        raise ArgumentError("--measurement-noise needs --sensors state (the rig's sensors quantise instead)")
+    sensors = Sensors(counts=args.counts, cart_resolution=args.cart_resolution, noise=args.sensor_noise,
+                      delay=args.sensor_delay)
+    dt = 1.0 / args.rate
+    est: object
+    if args.estimator == "dirty":
+        est = DirtyDerivative(robot, dt, bandwidth=args.bandwidth)
+    else:
+        est = (EKF if args.estimator == "ekf" else LinearKF)(robot, dt, input=input, sensors=sensors)
+    _say(f"sensing: {sensors!r}, estimator {args.estimator}")
+    return {"sensors": sensors, "estimator": est}
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``tripend simulate``: simulate a saved design under its TV-LQR, or the CEIC, on a (possibly mismatched) plant.
 
@@ -248,6 +269,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                 f"redesign it with 'tripend design ... --params {args.params}'")
         plant = _plant(robot, args)
         if isinstance(obj, ManeuverSequence):
+            if args.sensors != "state":
+                raise ArgumentError("--sensors rig simulates a single design file, not a sequence")
             _say(f"stabilising {len(obj.phases)} phases ...")
             run = run_sequence(plant, obj, stabilize(robot, obj), rate=args.rate, input=args.input,
                                process_noise=args.process_noise, measurement_noise=args.measurement_noise,
@@ -262,7 +285,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             x0[1:robot.nq] += args.perturb
             res = simulate(plant, ctl, x0, args.duration or T, rate=args.rate, input=args.input,
                            process_noise=args.process_noise, measurement_noise=args.measurement_noise,
-                           seed=args.seed, impulses=args.impulse)
+                           seed=args.seed, impulses=args.impulse, **_sensing(robot, args, args.input))
             _say(f"max tracking error {res.max_angle_error:.3e} rad, final error "
                  f"{np.max(np.abs(res.final_error)):.3e}")
             if obj.periodic:
@@ -278,7 +301,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ceic = CEIC(robot)
         res = simulate(plant, ceic, robot.upright_state(), args.duration or 60.0, rate=args.rate, input="force",
                        process_noise=args.process_noise, measurement_noise=args.measurement_noise,
-                       seed=args.seed, impulses=args.impulse)
+                       seed=args.seed, impulses=args.impulse, **_sensing(robot, args, "force"))
         nq = robot.nq
         ref = np.array([ceic.reference_state(t)[0] for t in res.t])
         _say(f"max |theta| = {np.round(np.max(np.abs(res.x[:, 1:nq]), axis=0), 4).tolist()} rad, "
@@ -404,7 +427,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                                         seed=args.seed, process_noise=args.process_noise,
                                         measurement_noise=args.measurement_noise, impulse=args.impulse,
                                         input=args.input, horizon=args.horizon,
-                                        impulse_limit=not args.no_impulse_limit)
+                                        impulse_limit=not args.no_impulse_limit, sensing=args.sensing)
     study = robustness.run(_robot(args), settings, max_workers=args.workers, progress=True, out=args.out)
     print(study.table())
     if args.out:
@@ -508,6 +531,56 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_commission(args: argparse.Namespace) -> int:
+    """``tripend commission``: excite, identify, redesign and stabilise a plant (:func:`tripend_pin.rig.commission`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (see :func:`build_parser`).
+
+    Returns
+    -------
+    int
+        The exit code: 0 when the plant kept the redesigned orbit, 1 when not (results are
+        written either way); a failed stage raises and nothing is written.
+    """
+    from ._io import atomic_write_text, json_dumps
+    from .identification import IdentificationSettings, write_record
+    from .model import CartPendulum
+    from .rig import RigSettings, commission, nominal_loop
+    from .rig_study import study_plants
+
+    robot = _robot(args)
+    if (args.plant_params is None) == (args.plant_seed is None):
+        raise ArgumentError("give either --plant-params FILE or --plant-seed N (with --plant-spread S)")
+    if args.plant_params is not None:
+        plant = CartPendulum.from_parameters(_read_params(args.plant_params))
+    else:
+        plant = robot.with_parameters(**study_plants(robot, args.plant_spread, args.plant_seed + 1, seed=0)[-1])
+    ids = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses), anchor_com=args.anchor_com)
+    settings = RigSettings(duration=args.duration, identification=ids, auto=args.auto, periods=args.periods)
+    t0 = time.perf_counter()
+    _say(f"commissioning {plant.parameters.name!r} against the model {robot!r} ...")
+    res = commission(plant, robot, settings)
+    _say(res.identification.table())
+    summary = res.summary()
+    if args.compare:
+        nominal = nominal_loop(plant, robot, settings)
+        summary["nominal"] = {"success": nominal.success, "reason": nominal.verdict.reason,
+                              "end_angle_error": nominal.verdict.angle_error}
+    summary["seconds"] = time.perf_counter() - t0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_record(out / "record.csv", res.record.t, res.record.u, res.record.y)
+    atomic_write_text(out / "params.json", json_dumps(res.parameters.to_dict(), indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json_dumps(summary, indent=2, nonfinite_as_null=True) + "\n")
+    _say(f"design {res.design} (period {res.orbit.duration:.4g} s); {'success' if res.success else 'FAILED'}: "
+         f"{summary['reason']}, end angle error {res.end_error:.3g} rad; wrote {out}/summary.json, params.json, "
+         f"record.csv")
+    return 0 if res.success else 1
+
+
 # ---------------------------------------------------------------- parser
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2 (as for the package's errors)."""
@@ -593,6 +666,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--impulse", type=_impulse, action="append", default=[],
                    help="impulse 'TIME:P0,P1,...' (repeatable)")
     p.add_argument("--figures", type=Path, help="CEIC: write figures into this folder")
+    p.add_argument("--sensors", choices=["state", "rig"], default="state",
+                   help="the controller gets the true state, or the rig's quantised delayed readings through "
+                        "--estimator (default state)")
+    p.add_argument("--counts", type=int, default=4096, help="--sensors rig: joint encoder counts (default 4096)")
+    p.add_argument("--cart-resolution", dest="cart_resolution", type=float, default=10e-6,
+                   help="--sensors rig: cart encoder resolution [m] (default 1e-5)")
+    p.add_argument("--sensor-delay", dest="sensor_delay", type=int, default=1,
+                   help="--sensors rig: measurement delay [samples] (default 1)")
+    p.add_argument("--sensor-noise", dest="sensor_noise", type=float, default=0.0,
+                   help="--sensors rig: std of the reading noise before quantisation (default 0)")
+    p.add_argument("--estimator", choices=["ekf", "lkf", "dirty"], default="ekf",
+                   help="--sensors rig: EKF, linear Kalman filter at upright, or dirty derivative (default ekf)")
+    p.add_argument("--bandwidth", type=float, default=60.0, help="--estimator dirty: low-pass [rad/s] (default 60)")
     p.add_argument("-o", "--out", type=Path, help="save the simulation record here")
     p.set_defaults(func=cmd_simulate)
 
@@ -610,9 +696,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--input", choices=["force", "acceleration"], default="force")
     p.add_argument("--horizon", type=float, default=15.0, help="CEIC: simulated time [s]")
     p.add_argument("--no-impulse-limit", action="store_true", help="skip the largest-impulse bisection")
+    p.add_argument("--sensing", choices=["state", "ekf"], default="state",
+                   help="true state, or the rig's sensors and an EKF on the nominal robot (default state)")
     p.add_argument("--workers", type=int, help="process-pool workers (default: one per core)")
     p.add_argument("-o", "--out", type=Path, help="folder for robustness_<controller>.json/.md/.png")
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("commission", help="rig pipeline on a plant: excite, identify, redesign, stabilise (EKF)")
+    _add_robot_options(p)
+    p.add_argument("--plant-params", dest="plant_params", type=Path, help="the plant's parameter JSON file")
+    p.add_argument("--plant-seed", dest="plant_seed", type=int,
+                   help="instead: plant N of the rig study's draws (a, m, J, d spread, seed 0)")
+    p.add_argument("--plant-spread", dest="plant_spread", type=float, default=0.05,
+                   help="--plant-seed: relative spread (default 0.05)")
+    p.add_argument("--masses", type=_floats, help="weighed link masses [kg] (default: the model's)")
+    p.add_argument("--anchor-com", dest="anchor_com", type=float, help="the top link's a [m] (default: the model's)")
+    p.add_argument("--duration", type=float, default=20.0, help="excitation length [s] (default 20)")
+    p.add_argument("--auto", choices=["infeasible", "failed", "off"], default="infeasible",
+                   help="when to fall back to the automatic orbit design (default infeasible)")
+    p.add_argument("--periods", type=int, default=5, help="simulated periods (default 5)")
+    p.add_argument("--compare", action="store_true", help="also run the nominal controller on the plant")
+    p.add_argument("--out", type=Path, required=True, help="folder for summary.json, params.json, record.csv")
+    p.set_defaults(func=cmd_commission)
 
     p = sub.add_parser("identify", help="identify the link parameters from a CSV record (t,u,x_c,phi_1..phi_n)")
     _add_robot_options(p)

@@ -33,29 +33,24 @@ Success is the robustness study's test of an orbit
 (:func:`~tripend_pin.robustness.orbit_verdict`: every period completed without a slipped
 turn, no terminal event, over the last period angle error < 0.2 rad and cart error
 < 0.25 m).  :func:`nominal_loop` is the comparison: the same closed loop with the orbit,
-TV-LQR and EKF of the nominal robot.  :func:`monte_carlo` runs both on seeded plants
-(:func:`study_plants`) through any :class:`concurrent.futures.Executor`.
+TV-LQR and EKF of the nominal robot.  :func:`tripend_pin.rig_study.monte_carlo` runs both on seeded plants
+through any :class:`concurrent.futures.Executor`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import math
-import os
-from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from ._validate import as_count, positive
 from .control.tvlqr import TVLQR, tvlqr
 from .design.auto import AutoOptions
 from .design.catalog import periodic_orbit
 from .design.maneuver import Maneuver
-from .errors import ArgumentError, DesignError, IdentificationError, ParameterError, TripendError
+from .errors import ArgumentError, DesignError, IdentificationError, ParameterError
 from .estimation import EKF
 from .identification import (
     Excitation,
@@ -68,19 +63,16 @@ from .identification import (
 )
 from .model import CartPendulum, check_robot
 from .robustness import (
-    SIGMA_MAX,
     GuardedController,
     GuardedEstimator,
     OrbitVerdict,
     orbit_verdict,
-    perturbed_parameters,
-    plant_draws,
 )
 from .sensors import RIG_SENSORS, Sensors
 from .simulate import SimulationResult, simulate
 
 __all__ = ["RigSettings", "RigResult", "LoopResult", "commission", "nominal_loop", "closed_loop",
-           "record_on", "identify_plant", "redesign", "monte_carlo", "study_plants", "RigOutcome", "RigStudy"]
+           "record_on", "identify_plant", "redesign"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,8 +93,10 @@ class RigSettings:
     anchor_factors : tuple of float
         Factors of the anchor's ``a`` tried in turn while the estimate is physically
         impossible; the first must be 1 (all > 0).
-    auto : bool
-        Fall back to the automatic design when the report's orbit fails or is infeasible.
+    auto : {"infeasible", "failed", "off"}
+        When to fall back to the automatic design: the report's orbit failed or is beyond
+        a limit (default), only when it failed (an orbit slightly beyond ``u_max`` is
+        flown saturated; its design is then ``"report-infeasible"``), never.
     auto_options : AutoOptions or None
         Its grids; None: a small grid around the report's orbit (period factors 0.9, 1,
         1.15, top-rate factors 0.85, 1; one guess), serial, no cache, no progress bar.
@@ -117,7 +111,8 @@ class RigSettings:
     Raises
     ------
     ArgumentError
-        ``sensors``, ``excitation`` or ``identification`` of the wrong kind.
+        ``sensors``, ``excitation``, ``identification`` or ``auto_options`` of the wrong kind,
+        an unknown ``auto``.
     ParameterError
         A non-positive number, ``periods < 2``, factors not > 0 or not starting at 1.
     """
@@ -127,7 +122,7 @@ class RigSettings:
     excitation: ExcitationSettings | None = None
     identification: IdentificationSettings | None = None
     anchor_factors: tuple[float, ...] = (1.0, 0.95, 1.05, 0.9, 1.1, 0.85, 1.15, 0.8, 1.2)
-    auto: bool = True
+    auto: str = "infeasible"
     auto_options: AutoOptions | None = None
     periods: int = 5
     rate: float = 1000.0
@@ -151,7 +146,8 @@ class RigSettings:
         if not factors or factors[0] != 1.0:
             raise ParameterError(f"anchor_factors must start with 1.0, got {factors}")
         object.__setattr__(self, "anchor_factors", factors)
-        object.__setattr__(self, "auto", bool(self.auto))
+        if self.auto not in ("infeasible", "failed", "off"):
+            raise ArgumentError(f"auto must be 'infeasible', 'failed' or 'off', got {self.auto!r:.40}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,7 +196,7 @@ class RigResult:
     orbit : Maneuver
         The redesigned orbit.
     design : str
-        ``"report"`` (period and rate of the report) or ``"auto"``.
+        ``"report"`` (period and rate of the report), ``"report-infeasible"`` or ``"auto"``.
     controller : TVLQR
         The TV-LQR on the identified model.
     loop : LoopResult
@@ -274,7 +270,7 @@ def record_on(plant: CartPendulum, exc: Excitation, settings: RigSettings | None
     IdentificationError
         The excitation left the track or ran away on the plant.
     """
-    check_robot(plant)
+    check_robot(plant, "plant")
     s = RigSettings() if settings is None else settings
     if not isinstance(exc, Excitation):
         raise ArgumentError(f"exc must be an Excitation, got {type(exc).__name__}")
@@ -344,7 +340,7 @@ def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[
     Returns
     -------
     (Maneuver, str)
-        The orbit and ``"report"`` or ``"auto"``.
+        The orbit and ``"report"``, ``"report-infeasible"`` or ``"auto"``.
 
     Raises
     ------
@@ -360,10 +356,12 @@ def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[
         orbit = periodic_orbit(model)
         if orbit.feasibility().ok:
             return orbit, "report"
+        if s.auto == "failed":
+            return orbit, "report-infeasible"
         reason = "beyond a limit: " + "; ".join(orbit.feasibility().violations)
     except DesignError as exc:
         reason = str(exc).splitlines()[0]
-    if not s.auto:
+    if s.auto == "off":
         raise DesignError(f"the report's orbit on the identified model {reason} (automatic design off)")
     if s.auto_options is not None and s.auto_options.executor is not None:
         return periodic_orbit(model, "auto", "auto", auto=s.auto_options), "auto"
@@ -401,7 +399,7 @@ def closed_loop(plant: CartPendulum, model: CartPendulum, orbit: Maneuver, contr
     ArgumentError
         ``plant`` or ``model`` not a robot.
     """
-    check_robot(plant)
+    check_robot(plant, "plant")
     check_robot(model)
     s = RigSettings() if settings is None else settings
     guarded = GuardedController(controller)
@@ -441,6 +439,7 @@ def nominal_loop(plant: CartPendulum, robot: CartPendulum, settings: RigSettings
     DesignError, ControlError
         The nominal design failed.
     """
+    check_robot(plant, "plant")
     check_robot(robot)
     orbit = periodic_orbit(robot) if orbit is None else orbit
     controller = tvlqr(robot, orbit) if controller is None else controller
@@ -478,7 +477,7 @@ def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings |
     ControlError
         The TV-LQR's Riccati iteration failed.
     """
-    check_robot(plant)
+    check_robot(plant, "plant")
     check_robot(robot)
     s = RigSettings() if settings is None else settings
     if not isinstance(s, RigSettings):
@@ -494,216 +493,3 @@ def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings |
     ctl = tvlqr(model, orbit)
     loop = closed_loop(plant, model, orbit, ctl, s)
     return RigResult(record, ide, anchor, model, orbit, design, ctl, loop)
-
-
-# ---------------------------------------------------------------------------- Monte Carlo
-@dataclasses.dataclass(frozen=True)
-class RigOutcome:
-    """One plant of :func:`monte_carlo`: the pipeline's outcome next to the nominal controller's.
-
-    Attributes
-    ----------
-    sigma : float
-        Relative spread of the plant's ``a, m, J, d``.
-    index : int
-        Plant number (the same plant draw at every spread).
-    success : bool
-        The pipeline kept the orbit.
-    reason : str
-        ``"ok"``, the stage that raised (``"identification"``, ``"design"``, ``"control"``)
-        or the verdict's reason (``"track_end"``, ``"lost_turn"``, ``"angle"``, ...).
-    design : str
-        ``"report"``, ``"auto"`` or "" (no design).
-    end_error : float
-        Pipeline: largest link-angle error over the last period [rad] (NaN without a loop).
-    nominal_success : bool
-        The nominal controller kept the orbit on the same plant.
-    nominal_reason : str
-        Its reason.
-    detail : str
-        The pipeline's error message or verdict detail.
-    """
-
-    sigma: float
-    index: int
-    success: bool
-    reason: str
-    design: str
-    end_error: float
-    nominal_success: bool
-    nominal_reason: str
-    detail: str = ""
-
-
-@dataclasses.dataclass(frozen=True)
-class RigStudy:
-    """Result of :func:`monte_carlo`.
-
-    Attributes
-    ----------
-    outcomes : list of RigOutcome
-        Sorted by spread and plant.
-    seed : int
-        Root seed of the plant draws.
-    """
-
-    outcomes: list[RigOutcome]
-    seed: int
-
-    def table(self) -> str:
-        """A markdown table: success rates of the pipeline and of the nominal controller per spread.
-
-        Returns
-        -------
-        str
-        """
-        lines = ["| spread | plants | pipeline success | nominal success | pipeline failures | auto designs |",
-                 "|---|---|---|---|---|---|"]
-        for sigma in sorted({o.sigma for o in self.outcomes}):
-            rows = [o for o in self.outcomes if o.sigma == sigma]
-            ok, nom = sum(o.success for o in rows), sum(o.nominal_success for o in rows)
-            fails: dict[str, int] = {}
-            for o in rows:
-                if not o.success:
-                    fails[o.reason] = fails.get(o.reason, 0) + 1
-            fail_text = ", ".join(f"{k} {v}" for k, v in sorted(fails.items())) or "-"
-            lines.append(f"| {sigma:.0%} | {len(rows)} | {ok} ({ok / len(rows):.0%}) | {nom} ({nom / len(rows):.0%}) "
-                         f"| {fail_text} | {sum(o.design == 'auto' for o in rows)} |")
-        return "\n".join(lines)
-
-
-@functools.lru_cache(maxsize=1)
-def _nominal_design(urdf: str) -> tuple[CartPendulum, Maneuver, TVLQR]:
-    robot = CartPendulum.from_urdf_text(urdf, "rig study nominal robot")
-    orbit = periodic_orbit(robot)
-    return robot, orbit, tvlqr(robot, orbit)
-
-
-def _evaluate(task: tuple[str, RigSettings, Excitation, float, int, dict[str, Any]]) -> RigOutcome:
-    urdf, s, exc, sigma, index, fields = task
-    robot, orbit0, ctl0 = _nominal_design(urdf)
-    plant = robot.with_parameters(**fields)
-    nominal = nominal_loop(plant, robot, s, orbit=orbit0, controller=ctl0)
-    nom_reason = "controller_error" if nominal.error else nominal.verdict.reason
-    stage, design = "identification", ""
-    try:
-        record = record_on(plant, exc, s)
-        ide, _ = identify_plant(robot, record, s)
-        model = CartPendulum.from_parameters(ide.parameters)
-        stage = "design"
-        orbit, design = redesign(model, s)
-        stage = "control"
-        loop = closed_loop(plant, model, orbit, tvlqr(model, orbit), s)
-    except TripendError as exc_:
-        return RigOutcome(sigma, index, False, stage, design, math.nan, nominal.success, nom_reason,
-                          str(exc_).splitlines()[0][:200])
-    reason = "controller_error" if loop.error else loop.verdict.reason
-    return RigOutcome(sigma, index, loop.success, reason, design, loop.end_error, nominal.success, nom_reason,
-                      loop.error or loop.verdict.detail)
-
-
-def study_plants(robot: CartPendulum, sigma: float, plants: int, seed: int = 0) -> list[dict[str, Any]]:
-    """The plants of a rig study: ``a, m, J, d`` of every link times ``1 + sigma z`` (robustness draws).
-
-    The draws are the robustness study's (:func:`~tripend_pin.robustness.plant_draws`, plant
-    ``k`` the same at every spread); ``l`` and the cart values are kept (measured; the cart
-    does not enter with the acceleration input).
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        The nominal robot.
-    sigma : float
-        Relative spread, ``0 <= sigma <= 0.3``.
-    plants : int
-        Number of plants (>= 1).
-    seed : int
-        Root seed (>= 0).
-
-    Returns
-    -------
-    list of dict
-        Keyword arguments of :meth:`CartPendulum.with_parameters`, one per plant.
-
-    Raises
-    ------
-    ArgumentError
-        ``robot`` not a robot.
-    ParameterError
-        ``sigma`` outside ``[0, 0.3]``, ``plants < 1``, ``seed < 0``.
-    """
-    check_robot(robot)
-    sigma = positive("sigma", sigma, strict=False)
-    if sigma > SIGMA_MAX:
-        raise ParameterError(f"sigma must be in [0, {SIGMA_MAX}], got {sigma}")
-    out = []
-    for d in plant_draws(seed, plants, robot.parameters):
-        z = {k: (v if k in ("a", "m", "J", "d") else tuple(0.0 for _ in v)) for k, v in d.z.items()}
-        out.append(perturbed_parameters(robot.parameters, z, sigma))
-    return out
-
-
-def monte_carlo(robot: CartPendulum | None = None, sigmas: Sequence[float] = (0.02, 0.05, 0.10),
-                plants: int | Sequence[int] = 100, settings: RigSettings | None = None, *, seed: int = 0,
-                exc: Excitation | None = None, executor: Executor | None = None, max_workers: int | None = None,
-                progress: bool = True) -> RigStudy:
-    """The pipeline and the nominal controller on seeded plants per spread (:func:`study_plants`).
-
-    Parameters
-    ----------
-    robot : CartPendulum, optional
-        The nominal robot (default :meth:`CartPendulum.default`).
-    sigmas : sequence of float
-        Relative spreads of ``a, m, J, d``.
-    plants : int or sequence of int
-        Plants per spread: one number for all, or one per spread.
-    settings : RigSettings, optional
-        Pipeline settings (default :class:`RigSettings` ``()``).
-    seed : int
-        Root seed of the plants.
-    exc : Excitation, optional
-        The excitation (default designed on ``robot`` here, once).
-    executor : concurrent.futures.Executor, optional
-        Where the plants run (default a process pool of ``max_workers``, one per core).
-    max_workers : int, optional
-        Workers of the default pool.
-    progress : bool
-        tqdm progress bar.
-
-    Returns
-    -------
-    RigStudy
-
-    Raises
-    ------
-    ArgumentError
-        ``robot`` not a robot, ``settings`` not a RigSettings, ``plants`` of another length
-        than ``sigmas``.
-    ParameterError
-        A spread outside ``[0, 0.3]``, a plant count < 1, ``seed`` < 0.
-    """
-    robot = CartPendulum.default() if robot is None else check_robot(robot)
-    s = RigSettings() if settings is None else settings
-    if not isinstance(s, RigSettings):
-        raise ArgumentError(f"settings must be a RigSettings, got {type(s).__name__}")
-    sig = [positive("sigmas", v, strict=False) for v in sigmas]
-    counts = [plants] * len(sig) if isinstance(plants, (int, np.integer)) else list(plants)
-    if len(counts) != len(sig):
-        raise ArgumentError(f"plants must be one count or one per spread ({len(sig)}), got {plants!r}")
-    tasks_fields = [(v, k, f) for v, c in zip(sig, counts) for k, f in enumerate(study_plants(robot, v, c, seed))]
-    if exc is None:
-        exc = excitation(robot, s.duration, s.excitation)
-    tasks = [(robot.urdf, s, exc, v, k, f) for v, k, f in tasks_fields]
-    own = executor is None
-    pool = ProcessPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) if executor is None else executor
-    out: list[RigOutcome] = []
-    try:
-        futures = [pool.submit(_evaluate, t) for t in tasks]
-        with tqdm(total=len(tasks), desc="rig study", disable=not progress, leave=False) as bar:
-            for fut in as_completed(futures):
-                out.append(fut.result())
-                bar.update()
-    finally:
-        if own:
-            pool.shutdown(cancel_futures=True)
-    return RigStudy(sorted(out, key=lambda o: (o.sigma, o.index)), int(seed))

@@ -32,7 +32,7 @@ from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, optimize
-from .search import Candidate, SearchOutcome, design_candidate, search, utilisation
+from .search import Candidate, SearchOutcome, design_candidate, search, stretch_search, utilisation
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
@@ -350,7 +350,9 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
 
     Notes
     -----
-    The returned design is the best feasible grid point's square design.  When no grid
+    The returned design is the best feasible grid point's square design.  When grid points
+    converged but none is feasible, the others are reached by stretching the duration of the
+    best converged one of their group (:func:`~tripend_pin.design.search.stretch_search`).  When no grid
     point converges at all on a three-link robot, the bundled robot's default design of
     the same kind is carried over by parameter homotopy
     (:func:`~tripend_pin.design.homotopy.continue_design`).  When no grid point is
@@ -389,6 +391,8 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
             rates = (float(r[-1]),)
     outcome = search(robot, kind, durations, guesses, dirs, rates=rates, orbit=orbit,
                      executor=opts.executor, progress=opts.progress, verify=opts.verify, cache=opts.cache)
+    if outcome.best is None and outcome.ranked:  # some converged, none feasible: reach the others from them
+        outcome = stretch_search(robot, outcome, verify=opts.verify, cache=opts.cache)
     best = outcome.best
     if best is not None:
         return AutoResult(design_candidate(robot, best, opts.cache), best, outcome)

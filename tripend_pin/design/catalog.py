@@ -21,12 +21,13 @@ from .._validate import as_count, as_scalar, as_vector, positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import AutoOptions, is_auto
-from .bvp import BVPOptions, continuation_step, design
+from .bvp import BVPOptions, design
+from .continuation import continue_path, stretch_design, sweep_durations
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
-           "sweep_from_orbit",
+           "sweep_from_orbit", "stretch_design",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
 
 TWO_PI = 2.0 * np.pi
@@ -280,32 +281,6 @@ def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["s
     return _optimised(m, objective, optimal)
 
 
-def _continue(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],
-              steps: Sequence[tuple[float, float]], bcs, name: str,
-              min_step: float = 1.0 / 64, lam0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Natural-parameter continuation from the mesh solution ``start = (t, y, p)`` through ``steps`` of (lambda, T).
-
-    ``bcs(lam)`` returns the four boundary arrays of :func:`design`.  Intermediate
-    solves use a loose tolerance, no polish and no dense result (only the
-    collocation mesh is carried to the next step); a failed step is halved.
-    """
-    prev, lam_prev, T_prev = start, lam0, float(start[0][-1])
-    queue = list(steps)
-    while queue:
-        lam, T = queue[0]
-        eta0, eta_dot0, eta_T, eta_dot_T = bcs(lam)
-        try:
-            prev = continuation_step(robot, T, np.concatenate([eta0, eta_dot0]), np.concatenate([eta_T, eta_dot_T]),
-                                      prev, tol=2e-3, max_nodes=3000)
-            lam_prev, T_prev = lam, T
-            queue.pop(0)
-        except DesignError as exc:
-            if abs(lam - lam_prev) < min_step and abs(T - T_prev) < min_step:
-                raise DesignError(f"continuation for {name!r} stalled at lambda={lam:.4g}, T={T:.4g}: {exc}") from exc
-            queue.insert(0, ((lam + lam_prev) / 2, (T + T_prev) / 2))
-    return prev
-
-
 def _auto(robot: CartPendulum, kind: str, fixed: dict[str, Any], auto: AutoOptions | None) -> Maneuver:
     """The best design of the automatic search (:func:`tripend_pin.design.auto.find`)."""
     from .auto import find  # the search designs through this module: imported when used
@@ -418,27 +393,11 @@ def sweep_from_orbit(robot: CartPendulum, kind: str, orbit: Maneuver, durations:
     t0 = np.linspace(0.0, P, 51)
     X = orbit.states(t0)
     y0 = np.vstack([(X[:, 1:n + 1] - orbit.offset[1:] + shift).T, X[:, n + 2:].T])
-    found: dict[float, Maneuver | DesignError] = {}
     try:
-        rest = _continue(robot, (t0, y0, orbit.p), [(k / 8, P) for k in range(1, 9)], bcs, kind)
+        rest = continue_path(robot, (t0, y0, orbit.p), [(k / 8, P) for k in range(1, 9)], bcs, kind)
     except DesignError as exc:
         return [exc for _ in Ts]
-    for side in (sorted(T for T in set(Ts) if T >= P), sorted((T for T in set(Ts) if T < P), reverse=True)):
-        seed, T_now = rest, P
-        for T in side:
-            count = max(int(np.ceil(abs(T - T_now) / 0.05)), 1)
-            steps = [(1.0, float(t)) for t in np.linspace(T_now, T, count + 1)[1:]]
-            try:
-                seed = _continue(robot, seed, steps, bcs, kind, lam0=1.0)
-            except DesignError as exc:
-                found.update({later: exc for later in side if later not in found})
-                break
-            T_now = T
-            try:
-                found[T] = design(robot, T, *bcs(1.0), initial=seed, name=kind, options=bvp)
-            except DesignError as exc:
-                found[T] = exc
-    return [found[T] for T in Ts]
+    return sweep_durations(robot, kind, rest, P, Ts, bcs, "sine", bvp)
 
 
 def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defuse"],

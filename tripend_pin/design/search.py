@@ -13,6 +13,7 @@ the choice and gives measured times.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import os
@@ -30,10 +31,11 @@ from ..errors import ArgumentError, DesignError, TripendError
 from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions
 from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
+from .continuation import stretch_design
 from .maneuver import Feasibility, Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "utilisation", "orbit_spec",
-           "design_candidate"]
+           "design_candidate", "stretch_search"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -104,6 +106,9 @@ class Candidate:
         Read from the disk cache.
     orbit : tuple or None
         Entry and defuse: the orbit continued from, ``(period, rates, turns, p)``.
+    stretched_from : float or None
+        Reached by stretching the converged design of this duration
+        (:func:`stretch_search`), not designed from scratch.
     """
 
     kind: str
@@ -123,6 +128,7 @@ class Candidate:
     seconds: float = float("nan")
     cached: bool = False
     orbit: tuple[Any, ...] | None = None
+    stretched_from: float | None = None
 
     @property
     def rank_key(self) -> tuple[bool, bool, float, float]:
@@ -216,7 +222,7 @@ def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
 
 def _task(c: Candidate) -> dict[str, Any]:
     return {"duration": c.duration, "guess": c.guess, "directions": c.directions, "rate": c.rate,
-            "orbit": c.orbit, "bvp": asdict(SEARCH_BVP)}
+            "orbit": c.orbit, "bvp": asdict(SEARCH_BVP), "stretched_from": c.stretched_from}
 
 
 def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Maneuver:
@@ -251,9 +257,15 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
     folder = cache_dir(cache)
     key = cache_key(robot, c.kind, _task(c))
     m = read_design(folder, key, robot)
-    if m is None:
-        m = MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
-    return m
+    if m is not None:
+        return m
+    if c.stretched_from is not None:  # the seed again, then the same stretch
+        seed = design_candidate(robot, dataclasses.replace(c, duration=c.stretched_from, stretched_from=None), cache)
+        found = stretch_design(seed, [c.duration], SEARCH_BVP)[0]
+        if isinstance(found, DesignError):
+            raise found
+        return found
+    return MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
 
 
 def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
@@ -276,6 +288,61 @@ def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, ve
                            "seconds": seconds})
     write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), asdict(out), m)
     return out
+
+
+def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool = False,
+                   cache: Any = False) -> SearchOutcome:
+    """Grid points that did not converge from scratch, reached by stretching a converged neighbour's duration.
+
+    Within each group of grid points that differ only in duration (same guess,
+    directions, rate), the best converged one (:attr:`Candidate.rank_key`) is continued in
+    its duration (:func:`~tripend_pin.design.continuation.stretch_design`) to the group's
+    durations that failed; those are replaced by what the stretch gave (``stretched_from``
+    set, stored in the cache).  Entry and defuse are sweeps already and are returned as they are.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot searched.
+    outcome : SearchOutcome
+        A :func:`search` of ``robot``.
+    verify : bool, optional
+        As in :func:`search`.
+    cache : path-like, bool or None, optional
+        As in :func:`search`.
+
+    Returns
+    -------
+    SearchOutcome
+        The same grid, with the stretched candidates in place of the failures.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum or ``outcome`` not a SearchOutcome.
+    """
+    check_robot(robot)
+    if not isinstance(outcome, SearchOutcome):
+        raise ArgumentError(f"outcome must be a SearchOutcome, got {type(outcome).__name__}")
+    t_start = time.perf_counter()
+    results = list(outcome.results)
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, c in enumerate(results):
+        if c.kind not in ("entry", "defuse"):
+            groups.setdefault((c.guess, c.directions, c.rate), []).append(i)
+    for idx in groups.values():
+        seeds = sorted((results[i] for i in idx if results[i].success), key=lambda c: c.rank_key)
+        failed = [i for i in idx if not results[i].success]
+        if not seeds or not failed:
+            continue
+        seed = seeds[0]
+        t0 = time.perf_counter()
+        found = stretch_design(design_candidate(robot, seed, cache), [results[i].duration for i in failed], SEARCH_BVP)
+        each = (time.perf_counter() - t0) / len(failed)
+        for i, f in zip(failed, found, strict=True):
+            c = dataclasses.replace(results[i], stretched_from=seed.duration)
+            results[i] = _record(robot, c, f, verify, cache, each)
+    return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start)
 
 
 def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list[Candidate]:

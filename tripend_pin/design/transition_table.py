@@ -144,13 +144,17 @@ class TransitionTable:
         raise ArgumentError(f"no transition {start}-{goal} in the table")
 
     def counts(self) -> dict[str, int]:
-        """Numbers of transitions: ``total``, ``designed``, ``feasible``, ``stabilised`` (closed-loop error <= 1e-3).
+        """Numbers of transitions by status.
+
+        ``total``, ``designed``, ``verified`` (forward-integration boundary error <= 1e-6),
+        ``feasible`` (within all limits), ``stabilised`` (closed-loop end error <= 1e-3).
 
         Returns
         -------
         dict of str to int
         """
         return {"total": len(self.rows), "designed": sum(r.success for r in self.rows),
+                "verified": sum(bool(r.boundary_error <= 1e-6) for r in self.rows),
                 "feasible": sum(r.feasible for r in self.rows),
                 "stabilised": sum(bool(r.closed_loop_error <= 1e-3) for r in self.rows)}
 
@@ -281,7 +285,8 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
     Of each pair of opposite transitions the first (in name order) is designed by the scan of
     :func:`~tripend_pin.design.transitions.transition`; the second then starts from the time
     reversal of the first (``reverse=``), which converges in a few steps, before its own scan.
-    A transition whose scan failed is tried again from the reversal of its opposite.
+    A transition whose scan found no feasible design is tried again from the reversal of its
+    opposite when that one is feasible.
 
     Parameters
     ----------
@@ -354,8 +359,8 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
                     row, m = fut.result()
                 except TripendError as exc:
                     row, m = _row_of(*todo[i], None, str(exc)[:300]), None
-                if i in retried and m is None:
-                    row = rows[i]  # the retry from the reversal failed too: keep the scan's row
+                if i in retried and not row.feasible and rows[i].success:
+                    row, m = rows[i], made.get(rows[i].name)  # the retry from the reversal is no better: keep
                 rows[i] = row
                 if m is not None:
                     made[row.name] = m
@@ -363,8 +368,9 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
                 if j in waiting:
                     waiting.discard(j)
                     submit(j, m)
-                elif j is not None and m is not None and j in rows and not rows[j].success and j not in retried:
-                    retried.add(j)  # its scan failed: the time reversal of this design may converge
+                elif (j is not None and m is not None and row.feasible and j in rows and not rows[j].feasible
+                      and j not in retried):
+                    retried.add(j)  # its scan found nothing feasible: the time reversal of this design may
                     submit(j, m, scan=False)
                     bar.total += 1
                 bar.update()

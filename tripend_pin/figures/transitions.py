@@ -82,6 +82,8 @@ def plot_matrix(table: TransitionTable, path: str | Path, quantity: str = "durat
             text += "!"
         if not (r.closed_loop_error <= 1e-3) and not math.isnan(r.closed_loop_error):
             text += "*"
+        if r.boundary_error > 1e-6:
+            text += "v"
         ax.text(j, i, text, ha="center", va="center", color="white", fontsize=7)
     for i in range(k):
         ax.text(i, i, "-", ha="center", va="center", color="grey")
@@ -90,8 +92,10 @@ def plot_matrix(table: TransitionTable, path: str | Path, quantity: str = "durat
     ax.set_xlabel("goal")
     ax.set_ylabel("start")
     c = table.counts()
-    ax.set_title(f"{c['designed']}/{c['total']} designed, {c['feasible']} feasible, {c['stabilised']} stabilised"
-                 "\nx: no design, !: outside the limits, *: closed loop > 1e-3", fontsize=8)
+    ax.set_title(f"{c['designed']}/{c['total']} designed, {c['verified']} verified (1e-6), {c['feasible']} feasible, "
+                 f"{c['stabilised']} stabilised"
+                 "\nx: no design, !: outside the limits, *: closed loop > 1e-3, v: forward integration > 1e-6",
+                 fontsize=8)
     fig.tight_layout()
     return save_figure(fig, path, 110)
 
@@ -140,7 +144,8 @@ def write_catalog(table: TransitionTable, out: str | Path, tour: SequenceRun | N
     files["json"] = atomic_write_text(folder / "transitions.json",
                                       json_dumps(table.as_dict(), indent=1, nonfinite_as_null=True))
     c = table.counts()
-    md = (f"# Transitions ({table.n_links} links)\n\n{c['designed']}/{c['total']} designed, {c['feasible']} feasible, "
+    md = (f"# Transitions ({table.n_links} links)\n\n{c['designed']}/{c['total']} designed, {c['verified']} verified "
+          f"(forward-integration boundary error <= 1e-6), {c['feasible']} feasible, "
           f"{c['stabilised']} stabilised (closed-loop end error <= 1e-3); wall time {table.wall_time:.0f} s.\n\n"
           + table.markdown() + "\n")
     files["markdown"] = atomic_write_text(folder / "transitions.md", md)

@@ -69,8 +69,10 @@ def check_record(robot: CartPendulum, t: Any, y: Any, u: Any) -> tuple[np.ndarra
     IdentificationError
         Non-numeric values, wrong shapes, NaN or inf, fewer than :data:`MIN_SAMPLES`
         samples, time not strictly increasing.
+    ArgumentError
+        ``robot`` is not a robot.
     """
-    nq = robot.nq
+    nq = check_robot(robot).nq
     try:
         t = np.asarray(t, dtype=float)
         y = np.asarray(y, dtype=float)

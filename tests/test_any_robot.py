@@ -1,0 +1,70 @@
+"""Robots that are not in the package (issue 13): the complete sequence designed automatically and stabilised.
+
+The double pendulum uses the issue's data (l = 0.35/0.45 m, a = 0.18/0.21 m, m = 0.7/0.5 kg),
+whose defuse fails at the catalogue's default durations.  References: forward integration of
+every phase's input on the full model (boundary error <= 1e-6), feasibility on the dense grid
+against the robot's limits, the sequence's end state against the hanging rest computed by hand,
+and the closed loop (switched TV-LQR, 1 kHz, cart-force input) from the hanging rest.
+The grids are narrowed to the factors around the designs the full search picks
+(benchmarks/any_robot.py runs the full search) to keep the test short.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tripend_pin import CartPendulum, Parameters
+from tripend_pin.cli import main
+from tripend_pin.closed_loop import run_sequence
+from tripend_pin.design import AUTO, AutoOptions, full_sequence
+
+DOUBLE = Parameters(l=(0.35, 0.45), a=(0.18, 0.21), m=(0.7, 0.5), J=(0.0071, 0.0084), d=(0.005, 0.003))
+
+
+@pytest.fixture(scope="module")
+def double():
+    return CartPendulum.from_parameters(DOUBLE)
+
+
+@pytest.fixture(scope="module")
+def double_sequence(double, tmp_path_factory):
+    opts = AutoOptions(duration_factors=(0.9, 1.0, 1.15), rate_factors=(1.15,), progress=False,
+                       cache=tmp_path_factory.mktemp("double-cache"))
+    return full_sequence(double, cycles=1, durations=AUTO, auto=opts)
+
+
+def test_double_pendulum_sequence_is_feasible_and_exact(double, double_sequence):
+    seq = double_sequence
+    assert [ph.name for ph in seq.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down"]
+    for ph in seq.phases:
+        m = ph.maneuver
+        assert m.feasibility().ok, (ph.name, m.feasibility().violations)
+        assert m.verify().boundary_error <= 1e-6, ph.name
+    start, end = seq.state(0.0), seq.state(seq.duration)
+    hanging = double.hanging_state()
+    for x in (start, end):  # hanging rest, cart at 0, angles modulo 2 pi
+        np.testing.assert_allclose(np.cos(x[1:3]), np.cos(hanging[1:3]), atol=1e-9)
+        np.testing.assert_allclose(np.r_[x[0], x[3:]], 0.0, atol=1e-9)
+
+
+def test_double_pendulum_sequence_in_closed_loop_ends_at_the_hanging_rest(double, double_sequence):
+    run = run_sequence(double, double_sequence)
+    assert run.final_error <= 1e-3
+
+
+def test_cli_design_with_duration_auto_on_a_parameter_file(capsys, tmp_path, double):
+    params = tmp_path / "double.json"
+    params.write_text(json.dumps(DOUBLE.to_dict()))
+    out = tmp_path / "up.npz"
+    code = main(["design", "swing_up", "--params", str(params), "--duration", "auto", "--directions=-1,-1",
+                 "--cache", str(tmp_path / "cache"), "-o", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0 and out.is_file(), text
+    from tripend_pin import trajio
+
+    m = trajio.load(out)
+    assert m.robot.urdf_hash == double.urdf_hash and m.feasibility().ok
+    assert m.verify().boundary_error <= 1e-6
