@@ -1,6 +1,6 @@
 """Monte Carlo of the rig pipeline (issue 15, item 4): identify, redesign, stabilise, next to the nominal controller.
 
-``python benchmarks/rig.py [OUT.json] [--plants 5%=100,2%=50,10%=50] [--auto failed]`` draws seeded
+``python benchmarks/rig.py [OUT.json] [--plants 5%=100,2%=50,10%=50] [--auto failed] [--duration 40]`` draws seeded
 plants (:func:`tripend_pin.rig.study_plants`: ``a, m, J, d`` of every link times ``1 + sigma z``,
 the robustness study's draws), runs :func:`tripend_pin.rig.commission`'s stages on each (excite the
 plant, identify with the nominal masses, redesign, TV-LQR + EKF through the rig's sensors) and the
@@ -33,8 +33,9 @@ def main(argv: list[str]) -> None:
         plan = {float(k.rstrip("%")) / 100: int(v)
                 for k, v in (kv.split("=") for kv in argv[argv.index("--plants") + 1].split(","))}
     auto = argv[argv.index("--auto") + 1] if "--auto" in argv else "failed"
+    duration = float(argv[argv.index("--duration") + 1]) if "--duration" in argv else 40.0
     robot = CartPendulum.default()
-    settings = RigSettings(auto=auto)
+    settings = RigSettings(auto=auto, duration=duration)
     t0 = time.perf_counter()
     exc = excitation(robot, settings.duration, settings.excitation)
     print(f"excitation designed in {time.perf_counter() - t0:.1f} s", flush=True)
@@ -47,7 +48,7 @@ def main(argv: list[str]) -> None:
         wall = time.perf_counter() - t1
         print(f"sigma {sigma:.0%}: {n} plants in {wall:.0f} s wall ({wall / n:.1f} s per plant)", flush=True)
         print(total.table(), flush=True)
-        atomic_write_text(out, json.dumps({"auto": auto, "wall": time.perf_counter() - t0,
+        atomic_write_text(out, json.dumps({"auto": auto, "duration": duration, "wall": time.perf_counter() - t0,
                                            "outcomes": [dataclasses.asdict(o) for o in total.outcomes]},
                                           indent=1, allow_nan=True))
     print(f"total {time.perf_counter() - t0:.0f} s wall", flush=True)

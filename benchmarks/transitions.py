@@ -44,6 +44,7 @@ def main() -> None:
     ap.add_argument("--cache", type=Path)
     ap.add_argument("--out", type=Path)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--progress", action="store_true", help="progress bars on stderr")
     args = ap.parse_args()
     robot = robot_of(args.links)
     with tempfile.TemporaryDirectory() as tmp:
@@ -53,7 +54,7 @@ def main() -> None:
         for kind in ("cold", "warm"):
             t0 = time.perf_counter()
             with ProcessPoolExecutor(args.workers) as pool:
-                tables[kind] = catalog(robot, pool, cache=cache, progress=False)
+                tables[kind] = catalog(robot, pool, cache=cache, progress=args.progress)
             times[kind] = time.perf_counter() - t0
     table = tables["cold"]
     counts = table.counts()

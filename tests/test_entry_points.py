@@ -80,7 +80,14 @@ from tripend_pin.design.cache import cache_key, read_design
 from tripend_pin.design.catalog import sweep_from_orbit
 from tripend_pin.design.continuation import continue_path, sweep_durations
 from tripend_pin.design.homotopy import continue_design
-from tripend_pin.design.search import Candidate, SearchOutcome, design_candidate, search, stretch_search
+from tripend_pin.design.search import (
+    Candidate,
+    SearchOutcome,
+    candidate_key,
+    design_candidate,
+    search,
+    stretch_search,
+)
 from tripend_pin.design.sequence import auto_phases
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import transition
@@ -153,6 +160,8 @@ ROBOT_ENTRY_POINTS = {
                                                 [], lambda lam: (Z3, Z3, Z3, Z3), "sine", None)),
     "tripend_pin.design.sequence.auto_phases": ("robot", lambda bad, c: auto_phases(bad)),
     "tripend_pin.info.feasibility_report": ("robot", lambda bad, c: info.feasibility_report(bad)),
+    "tripend_pin.design.search.candidate_key": (
+        "robot", lambda bad, c: candidate_key(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),
     "tripend_pin.design.search.stretch_search": ("robot", lambda bad, c: stretch_search(bad, SearchOutcome())),
     "tripend_pin.design.bvp.design": ("robot", lambda bad, c: design(bad, 1.0, Z3, Z3, Z3, Z3)),
     "tripend_pin.design.bvp.continuation_step": (

@@ -15,11 +15,11 @@ import pytest
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.cli import main
 from tripend_pin.errors import ArgumentError, ParameterError
-from tripend_pin.identification import excitation
+from tripend_pin.identification import IdentificationSettings, excitation
 from tripend_pin.rig import RigSettings, commission, nominal_loop
 from tripend_pin.rig_study import study_plants
 
-SETTINGS = RigSettings(duration=12.0, auto="failed", periods=3)
+SETTINGS = RigSettings(duration=12.0, identification=IdentificationSettings(window=0.2), auto="failed", periods=3)
 
 
 def _plant(seed: int, spread: float) -> Parameters:

@@ -558,7 +558,8 @@ def cmd_commission(args: argparse.Namespace) -> int:
         plant = CartPendulum.from_parameters(_read_params(args.plant_params))
     else:
         plant = robot.with_parameters(**study_plants(robot, args.plant_spread, args.plant_seed + 1, seed=0)[-1])
-    ids = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses), anchor_com=args.anchor_com)
+    ids = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses), anchor_com=args.anchor_com,
+                                 window=0.3)
     settings = RigSettings(duration=args.duration, identification=ids, auto=args.auto, periods=args.periods)
     t0 = time.perf_counter()
     _say(f"commissioning {plant.parameters.name!r} against the model {robot!r} ...")
@@ -711,7 +712,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--plant-seed: relative spread (default 0.05)")
     p.add_argument("--masses", type=_floats, help="weighed link masses [kg] (default: the model's)")
     p.add_argument("--anchor-com", dest="anchor_com", type=float, help="the top link's a [m] (default: the model's)")
-    p.add_argument("--duration", type=float, default=20.0, help="excitation length [s] (default 20)")
+    p.add_argument("--duration", type=float, default=40.0, help="excitation length [s] (default 40)")
     p.add_argument("--auto", choices=["infeasible", "failed", "off"], default="infeasible",
                    help="when to fall back to the automatic orbit design (default infeasible)")
     p.add_argument("--periods", type=int, default=5, help="simulated periods (default 5)")

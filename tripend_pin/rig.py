@@ -84,12 +84,14 @@ class RigSettings:
     sensors : Sensors
         The rig's sensors, in the record and in the loop (default :data:`RIG_SENSORS`).
     duration : float
-        Excitation length [s] (default 20).
+        Excitation length [s] (default 40: with quantised readings a 20 s record leaves
+        0.35-0.8 % link-acceleration error, which the orbit does not survive; docs/rig.md).
     excitation : ExcitationSettings or None
         Settings of the excitation design (default :class:`ExcitationSettings` ``()``).
     identification : IdentificationSettings or None
         Scale convention and differentiator; ``masses=None`` takes the nominal robot's
-        (module docstring).
+        (module docstring).  None: ``IdentificationSettings(window=0.3)`` (a longer filter
+        window than the identification's default 0.2 s, for the quantised readings).
     anchor_factors : tuple of float
         Factors of the anchor's ``a`` tried in turn while the estimate is physically
         impossible; the first must be 1 (all > 0).
@@ -118,7 +120,7 @@ class RigSettings:
     """
 
     sensors: Sensors = RIG_SENSORS
-    duration: float = 20.0
+    duration: float = 40.0
     excitation: ExcitationSettings | None = None
     identification: IdentificationSettings | None = None
     anchor_factors: tuple[float, ...] = (1.0, 0.95, 1.05, 0.9, 1.1, 0.85, 1.15, 0.8, 1.2)
@@ -310,7 +312,7 @@ def identify_plant(robot: CartPendulum, record: Record,
     """
     check_robot(robot)
     s = RigSettings() if settings is None else settings
-    ids = IdentificationSettings() if s.identification is None else s.identification
+    ids = IdentificationSettings(window=0.3) if s.identification is None else s.identification
     k = ids.anchor_link % robot.n_links
     a0 = robot.parameters.a[k] if ids.anchor_com is None else float(ids.anchor_com)
     first: IdentificationError | None = None

@@ -19,6 +19,7 @@ directions are the ``2**(n-1)`` patterns with the base link turning clockwise
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Mapping
 from concurrent.futures import Executor
@@ -30,9 +31,10 @@ import numpy as np
 from .._validate import positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
+from .cache import cache_dir, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, optimize
-from .search import Candidate, SearchOutcome, design_candidate, search, stretch_search, utilisation
+from .search import Candidate, SearchOutcome, candidate_key, design_candidate, search, stretch_search, utilisation
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
@@ -292,6 +294,23 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
 
 
+def _rescued(robot: CartPendulum, c: Candidate, opts: AutoOptions) -> Maneuver | None:
+    """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached)."""
+    settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-6)
+    folder = cache_dir(opts.cache)
+    key = candidate_key(robot, c, {"rescue": "effort", "optimal": dataclasses.asdict(settings)})
+    entry = read_entry(folder, key)
+    if entry is not None:
+        return read_design(folder, key, robot) if entry.get("feasible") else None
+    try:
+        m: Maneuver | None = optimize(design_candidate(robot, c, opts.cache), "effort", settings)
+    except DesignError:
+        m = None
+    ok = m is not None and m.feasibility().ok and (not opts.verify or m.verify().boundary_error <= 1e-6)
+    write_entry(folder, key, {"kind": c.kind, "duration": c.duration, "feasible": ok}, m if ok else None)
+    return m if ok else None
+
+
 def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
               opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:
     """The bundled robot's default design of ``kind`` continued to ``robot`` (:mod:`.homotopy`), if it applies."""
@@ -368,6 +387,9 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
     duration = fixed.get("duration", AUTO)
     durations = duration_grid(robot, kind, opts) if is_auto(duration) else (positive("duration", duration),)
     guess = fixed.get("guess")
+    if guess is not None and not is_auto(guess) and np.ndim(guess) != 0:
+        raise ArgumentError("the automatic design takes one number as the guess of all parameters (or 'auto'), "
+                            f"got an array of shape {np.shape(guess)}")
     guesses: tuple[float, ...] = opts.guesses if is_auto(guess) else ((0.01,) if guess is None else (float(guess),))
     directions = fixed.get("directions")
     dirs = (direction_grid(n) if is_auto(directions)
@@ -401,11 +423,7 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
         if found is not None:
             return AutoResult(found[0], found[1], SearchOutcome([*outcome.results, found[1]], outcome.seconds))
     for c in outcome.ranked[: opts.rescue]:  # converged but beyond a limit: spare terms under the limits
-        try:
-            m = optimize(design_candidate(robot, c, opts.cache), "effort",
-                         OptimalOptions(spare=robot.n_links + 1, tol=1e-6))
-        except DesignError:
-            continue
-        if m.feasibility().ok and (not opts.verify or m.verify().boundary_error <= 1e-6):
+        m = _rescued(robot, c, opts)
+        if m is not None:
             return AutoResult(m, c, outcome)
     raise find_error(robot, kind, outcome)

@@ -28,7 +28,7 @@ from .maneuver import Maneuver
 from .series import BASES, CartSeries
 
 __all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh", "shooting_nodes",
-           "shooting_residual", "shooting_newton", "two_sided_reference"]
+           "shooting_residual", "shooting_newton", "two_sided_reference", "segment_path"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -479,6 +479,39 @@ def two_sided_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray,
     s = t_grid / T
     w = s * s * (3.0 - 2.0 * s)
     return (1.0 - w) * yf + w * yb, float(np.max(np.abs(yf - yb)))
+
+
+def segment_path(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray], p: np.ndarray,
+                 t_grid: np.ndarray) -> np.ndarray:
+    """Link states on ``t_grid`` integrated segment by segment from the shooting node states.
+
+    Parameters
+    ----------
+    prob : BVPProblem
+        The problem (its :meth:`BVPProblem.rhs`).
+    nodes : ndarray, shape (m + 1,)
+        Shooting node times [s].
+    S : sequence of ndarray, shape (2n,)
+        The state at the start of each of the ``m`` segments.
+    p : ndarray, shape (k,)
+        Series parameters.
+    t_grid : ndarray, shape (M,)
+        Output times in ``[nodes[0], nodes[-1]]`` [s].
+
+    Returns
+    -------
+    ndarray, shape (2n, M)
+        The states (DOP853, rtol = atol = 1e-12); NaN on a segment whose integration failed.
+    """
+    rhs = prob.rhs(p)
+    out = np.full((2 * prob.n, t_grid.size), np.nan)
+    for i in range(nodes.size - 1):
+        sel = (t_grid >= nodes[i]) & ((t_grid < nodes[i + 1]) | (i == nodes.size - 2))
+        sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", t_eval=t_grid[sel],
+                        rtol=1e-12, atol=1e-12)
+        if sol.success and sol.y.shape[1] == sel.sum():
+            out[:, sel] = sol.y
+    return out
 
 
 def initial_mesh(ya: np.ndarray, yb: np.ndarray, T: float, nodes: int) -> tuple[np.ndarray, np.ndarray]:

@@ -22,12 +22,12 @@ from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import AutoOptions, is_auto
 from .bvp import BVPOptions, design
-from .continuation import continue_path, stretch_design, sweep_durations
+from .continuation import continue_path, solution_mesh, sweep_durations
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
 
 __all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "default_rates", "default_turns",
-           "sweep_from_orbit", "stretch_design",
+           "sweep_from_orbit",
            "ManeuverSpec", "MANEUVERS", "DEFAULT_DURATIONS"]
 
 TWO_PI = 2.0 * np.pi
@@ -390,11 +390,8 @@ def sweep_from_orbit(robot: CartPendulum, kind: str, orbit: Maneuver, durations:
             return -turn, rates * (1.0 - lam), zero, rates
 
     P = orbit.duration
-    t0 = np.linspace(0.0, P, 51)
-    X = orbit.states(t0)
-    y0 = np.vstack([(X[:, 1:n + 1] - orbit.offset[1:] + shift).T, X[:, n + 2:].T])
     try:
-        rest = continue_path(robot, (t0, y0, orbit.p), [(k / 8, P) for k in range(1, 9)], bcs, kind)
+        rest = continue_path(robot, solution_mesh(orbit, shift=shift), [(k / 8, P) for k in range(1, 9)], bcs, kind)
     except DesignError as exc:
         return [exc for _ in Ts]
     return sweep_durations(robot, kind, rest, P, Ts, bcs, "sine", bvp)

@@ -20,7 +20,36 @@ from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions, continuation_step, design
 from .maneuver import Maneuver
 
-__all__ = ["continue_path", "sweep_durations", "stretch_design"]
+__all__ = ["continue_path", "sweep_durations", "stretch_design", "solution_mesh"]
+
+
+def solution_mesh(maneuver: Maneuver, nodes: int = 51,
+                  shift: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A design as a continuation's starting solution ``(t, y, p)``: link states on equally spaced times.
+
+    Parameters
+    ----------
+    maneuver : Maneuver
+        The design.
+    nodes : int, optional
+        Number of samples (default 51).
+    shift : float or ndarray, shape (n,), optional
+        Added to the link angles (e.g. whole turns) [rad].
+
+    Returns
+    -------
+    t : ndarray, shape (nodes,)
+        Times on ``[0, duration]`` [s].
+    y : ndarray, shape (2n, nodes)
+        ``[eta; eta_dot]`` without the manoeuvre's offset, plus ``shift`` on the angles.
+    p : ndarray, shape (k,)
+        The series parameters.
+    """
+    n = maneuver.robot.n_links
+    t = np.linspace(0.0, maneuver.duration, nodes)
+    X = maneuver.states(t)
+    y = np.vstack([(X[:, 1:n + 1] - maneuver.offset[1:] + shift).T, X[:, n + 2:].T])
+    return t, y, np.asarray(maneuver.p)
 
 
 def continue_path(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -174,14 +203,11 @@ def stretch_design(maneuver: Maneuver, durations: Sequence[float],
     s = maneuver.settings
     if any(float(c) != 0.0 for c in s.get("cart", (1.0,))):
         raise ArgumentError("stretch_design handles manoeuvres with the cart at rest at 0 at both ends")
-    robot, n, T0 = maneuver.robot, maneuver.robot.n_links, float(maneuver.duration)
+    robot, T0 = maneuver.robot, float(maneuver.duration)
     Ts = [positive("durations", d) for d in durations]
     ends = tuple(np.asarray(s[k], float) for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T"))
 
     def bcs(lam: float):
         return ends
 
-    t0 = np.linspace(0.0, T0, 51)
-    X = maneuver.states(t0)
-    start = (t0, np.vstack([(X[:, 1:n + 1] - maneuver.offset[1:]).T, X[:, n + 2:].T]), np.asarray(maneuver.p))
-    return sweep_durations(robot, maneuver.name, start, T0, Ts, bcs, maneuver.series.basis, bvp)
+    return sweep_durations(robot, maneuver.name, solution_mesh(maneuver), T0, Ts, bcs, maneuver.series.basis, bvp)

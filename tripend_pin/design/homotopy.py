@@ -28,6 +28,7 @@ from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from ..parameters import Parameters
 from .bvp import BVPOptions, continuation_step, design
+from .continuation import solution_mesh
 from .maneuver import Maneuver
 
 __all__ = ["HomotopyOptions", "continue_design", "parameter_path"]
@@ -161,9 +162,7 @@ def continue_design(maneuver: Maneuver, robot: CartPendulum, options: HomotopyOp
     n, T, basis = robot.n_links, float(maneuver.duration), maneuver.series.basis
     ya = np.concatenate([s["eta0"], s["eta_dot0"]])
     yb = np.concatenate([s["eta_T"], s["eta_dot_T"]])
-    t0 = np.linspace(0.0, T, 51)
-    X = maneuver.states(t0)
-    prev = (t0, np.vstack([(X[:, 1:n + 1] - maneuver.offset[1:]).T, X[:, n + 2:].T]), np.asarray(maneuver.p))
+    prev = solution_mesh(maneuver)
     lam, step, fold, last, steps = 0.0, opts.first_step, False, "", 0
     rate_prev: float | None = None
     rate = 0.0

@@ -44,7 +44,7 @@ from scipy import optimize as sopt
 
 from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError
-from .bvp import BVPProblem, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
+from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
 from .maneuver import Maneuver
 from .series import CartSeries
 
@@ -400,7 +400,7 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
     }
     success = bool(res.success) and residual < 1e-9 and bool(np.all(np.isfinite(p)))
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
-    fallback = _node_path(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], p, t_grid)
+    fallback = segment_path(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], p, t_grid)
     y_grid, gap = two_sided_reference(prob, p, t_grid, fallback) if success else (fallback, math.nan)
     stats["two_sided_gap"] = gap
     stats["optimize_time"] = time.perf_counter() - started
@@ -427,18 +427,3 @@ def _square_value(obj: _Objective, square: Maneuver) -> float:
     if obj.kind == "peak":
         return float(np.max(np.abs(square.controls(np.linspace(0.0, square.duration, 10 * obj.t.size)))))
     return obj.of_acceleration(square.controls(obj.t))
-
-
-def _node_path(prob: BVPProblem, nodes: np.ndarray, S: list[np.ndarray], p: np.ndarray,
-               t_grid: np.ndarray) -> np.ndarray:
-    """Link states on ``t_grid`` (2n, M) by integrating each shooting segment from its node state."""
-    from scipy.integrate import solve_ivp
-
-    rhs = prob.rhs(p)
-    out = np.empty((2 * prob.n, t_grid.size))
-    for i in range(nodes.size - 1):
-        sel = (t_grid >= nodes[i]) & ((t_grid < nodes[i + 1]) | (i == nodes.size - 2))
-        sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", t_eval=t_grid[sel],
-                        rtol=1e-12, atol=1e-12)
-        out[:, sel] = sol.y if sol.success and sol.y.shape[1] == sel.sum() else np.nan
-    return out

@@ -35,7 +35,7 @@ from .continuation import stretch_design
 from .maneuver import Feasibility, Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "utilisation", "orbit_spec",
-           "design_candidate", "stretch_search"]
+           "design_candidate", "stretch_search", "candidate_key"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -218,6 +218,32 @@ def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
     elif c.rate is not None:
         opts["theta_dot0"] = [0.0] * (n - 1) + [c.rate]
     return opts
+
+
+def candidate_key(robot: CartPendulum, c: Candidate, extra: dict[str, Any] | None = None) -> str:
+    """The cache key of a candidate's design (with ``extra`` settings of a derived design, e.g. a re-design).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    c : Candidate
+        The grid point.
+    extra : dict, optional
+        JSON-compatible settings of a design derived from the grid point's.
+
+    Returns
+    -------
+    str
+        :func:`~tripend_pin.design.cache.cache_key` of the grid point (and ``extra``).
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
+    """
+    check_robot(robot)
+    return cache_key(robot, c.kind, {**_task(c), **(extra or {})})
 
 
 def _task(c: Candidate) -> dict[str, Any]:

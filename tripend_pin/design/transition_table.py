@@ -29,7 +29,14 @@ from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .sequence import ManeuverSequence
 from .series import CartSeries
-from .transitions import TransitionOptions, check_equilibrium, equilibria, transition, transition_names
+from .transitions import (
+    TransitionOptions,
+    boundary_error,
+    check_equilibrium,
+    equilibria,
+    transition,
+    transition_names,
+)
 
 __all__ = ["transitions", "TransitionRow", "TransitionTable", "hold", "tour", "tour_order"]
 
@@ -65,6 +72,10 @@ class TransitionRow:
         Wall time of the design (the whole scan) [s].
     message : str
         Why it failed, or the solver message.
+    binding : tuple of str
+        The limits an infeasible design exceeds, each ``"<limit> <peak>/<bound>"`` with the limit
+        named as in :attr:`Feasibility.limits` (``u_max``, ``f_max``, ``v_max``, ``x_max``),
+        the largest ratio first (empty when feasible).
     """
 
     start: str
@@ -82,6 +93,7 @@ class TransitionRow:
     violations: tuple[str, ...] = ()
     design_time: float = math.nan
     message: str = ""
+    binding: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -98,6 +110,7 @@ class TransitionRow:
         out = dataclasses.asdict(self)
         out["directions"] = list(self.directions)
         out["violations"] = list(self.violations)
+        out["binding"] = list(self.binding)
         return out
 
 
@@ -169,7 +182,9 @@ class TransitionTable:
                 "| boundary error | closed-loop end error | note |\n|---|---|---|---|---|---|---|---|---|---|")
         lines = [head]
         for r in self.rows:
-            note = "; ".join(r.violations) if r.success else r.message[:80]
+            note = ("binds: " + ", ".join(r.binding) if r.binding else "") if r.success else r.message[:80]
+            if r.success and r.boundary_error > 1e-6:
+                note += ("; " if note else "") + f"forward integration misses the goal by {r.boundary_error:.1e}"
             lines.append(f"| {r.name} | {r.duration:.2f} | {' '.join(f'{d:+d}' for d in r.directions)} | "
                          f"{r.peak_acceleration:.1f} | {r.peak_force:.0f} | {r.cart_travel:.2f} | "
                          f"{'yes' if r.feasible else 'no'} | {r.boundary_error:.1e} | {r.closed_loop_error:.1e} | "
@@ -193,11 +208,26 @@ def _row_of(start: str, goal: str, m: Maneuver | None, message: str = "", verify
     if m is None:
         return TransitionRow(start, goal, False, False, message=message, design_time=design_time)
     f = m.feasibility()
-    err = m.verify().boundary_error if verify else math.nan
+    err = boundary_error(m) if verify else math.nan
+    travel = max(abs(f.cart_travel[0]), abs(f.cart_travel[1]))
+    peaks = {"u_max": f.peak_acceleration, "f_max": f.peak_force, "v_max": f.peak_cart_speed, "x_max": travel}
+    ratios = sorted(((peaks[k] / f.limits[k], k) for k in peaks if peaks[k] > f.limits[k]), reverse=True)
+    binding = tuple(f"{k} {peaks[k]:.3g}/{f.limits[k]:g}" for _, k in ratios)
     return TransitionRow(start, goal, True, f.ok, m.duration, tuple(m.settings.get("directions", ())),
-                         f.peak_acceleration, f.peak_force, f.peak_cart_speed,
-                         max(abs(f.cart_travel[0]), abs(f.cart_travel[1])), err, math.nan, tuple(f.violations),
-                         design_time, m.message)
+                         f.peak_acceleration, f.peak_force, f.peak_cart_speed, travel, err, math.nan,
+                         tuple(f.violations), design_time, m.message, binding)
+
+
+def _good(row: TransitionRow, opts: TransitionOptions) -> bool:
+    """Feasible, and verified when verified at all (NaN boundary error: not checked)."""
+    return row.feasible and not row.boundary_error > opts.max_boundary_error
+
+
+def _better(new: TransitionRow, old: TransitionRow) -> bool:
+    """``new`` ranks above ``old``: feasible first, then the smaller boundary error."""
+    if new.feasible != old.feasible:
+        return new.feasible
+    return bool(new.boundary_error < old.boundary_error)
 
 
 _ROBOTS: dict[str, CartPendulum] = {}
@@ -222,7 +252,7 @@ def _row_from(data: dict[str, Any]) -> TransitionRow:
     for name, value in data.items():
         if name not in fields:
             continue
-        if name in ("directions", "violations"):
+        if name in ("directions", "violations", "binding"):
             value = tuple(value)
         elif value is None:
             value = math.nan
@@ -359,7 +389,7 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
                     row, m = fut.result()
                 except TripendError as exc:
                     row, m = _row_of(*todo[i], None, str(exc)[:300]), None
-                if i in retried and not row.feasible and rows[i].success:
+                if i in retried and not _better(row, rows[i]) and rows[i].success:
                     row, m = rows[i], made.get(rows[i].name)  # the retry from the reversal is no better: keep
                 rows[i] = row
                 if m is not None:
@@ -368,9 +398,9 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
                 if j in waiting:
                     waiting.discard(j)
                     submit(j, m)
-                elif (j is not None and m is not None and row.feasible and j in rows and not rows[j].feasible
+                elif (j is not None and m is not None and _good(row, opts) and j in rows and not _good(rows[j], opts)
                       and j not in retried):
-                    retried.add(j)  # its scan found nothing feasible: the time reversal of this design may
+                    retried.add(j)  # its scan found nothing feasible and exact: the time reversal of this may
                     submit(j, m, scan=False)
                     bar.total += 1
                 bar.update()

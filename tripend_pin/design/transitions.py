@@ -25,7 +25,8 @@ Turning directions: a link that changes between up and down turns by ``+pi``
 (``direction = +1``, counter-clockwise) or ``-pi`` (``-1``); a link that keeps its
 equilibrium turns by ``0`` (``direction = 0``) or a full ``+-2 pi`` (``+-1``).  With
 ``duration=None`` (and ``directions=None``) :func:`transition` scans durations and
-directions (:class:`TransitionOptions`) and keeps the first feasible design.
+directions (:class:`TransitionOptions`) and keeps the first feasible design whose forward
+integration (:meth:`Maneuver.verify`) meets the goal to ``max_boundary_error``.
 """
 
 from __future__ import annotations
@@ -38,19 +39,18 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
 from .auto import time_scale
-from .bvp import BVPProblem, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
+from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
 from .maneuver import Maneuver
 from .optimal import optimize
 from .series import CartSeries
 
 __all__ = ["transition", "equilibria", "transition_names", "boundary_angles", "TransitionOptions",
-           "direction_candidates", "check_equilibrium"]
+           "direction_candidates", "check_equilibrium", "boundary_error"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -84,6 +84,17 @@ class TransitionOptions:
     optimize : bool
         When no candidate is feasible, re-optimise the best one for least effort within the
         limits (:func:`~tripend_pin.design.optimal.optimize`, spare terms; default True).
+    extra_durations : tuple of float
+        Second scan [s] (scaled as ``durations``) with up to ``extra_direction_sets`` direction
+        sets, run only when the first found no feasible design that passes ``max_boundary_error``
+        (and neither ``duration`` nor ``directions`` is given); empty: no second scan.  On the
+        bundled robot it finds udd-uud at 3.0 s with a full turn of the base link.
+    extra_direction_sets : int
+        Direction sets of the second scan, >= 1.
+    max_boundary_error : float
+        A feasible design is accepted by the scan only when the forward integration of its
+        feedforward (:meth:`Maneuver.verify`) meets the goal to this (default 1e-6); otherwise
+        the scan goes on to the next candidate (and keeps the most exact one if none passes).
 
     Raises
     ------
@@ -101,6 +112,9 @@ class TransitionOptions:
     rtol: float = 1e-9
     stop_at_feasible: bool = True
     optimize: bool = True
+    extra_durations: tuple[float, ...] = (3.6, 4.0, 3.0, 2.6)
+    extra_direction_sets: int = 6
+    max_boundary_error: float = 1e-6
 
     def __post_init__(self) -> None:
         durations = tuple(positive("durations", d) for d in self.durations)
@@ -116,6 +130,10 @@ class TransitionOptions:
         object.__setattr__(self, "rtol", positive("rtol", self.rtol))
         object.__setattr__(self, "stop_at_feasible", bool(self.stop_at_feasible))
         object.__setattr__(self, "optimize", bool(self.optimize))
+        object.__setattr__(self, "extra_durations", tuple(positive("extra_durations", d) for d in self.extra_durations))
+        object.__setattr__(self, "extra_direction_sets",
+                           as_count("extra_direction_sets", self.extra_direction_sets, 1))
+        object.__setattr__(self, "max_boundary_error", positive("max_boundary_error", self.max_boundary_error))
 
 
 def equilibria(n_links: int) -> list[str]:
@@ -346,20 +364,6 @@ def _smooth_guess(ya: np.ndarray, yb: np.ndarray, nodes: np.ndarray) -> list[np.
     return out
 
 
-def _node_path(prob: BVPProblem, nodes: np.ndarray, S: list[np.ndarray], p: np.ndarray,
-               t_grid: np.ndarray) -> np.ndarray:
-    """Link states on ``t_grid`` (2n, M) integrated segment by segment from the node states."""
-    rhs = prob.rhs(p)
-    out = np.full((2 * prob.n, t_grid.size), np.nan)
-    for i in range(nodes.size - 1):
-        sel = (t_grid >= nodes[i]) & ((t_grid < nodes[i + 1]) | (i == nodes.size - 2))
-        sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", t_eval=t_grid[sel],
-                        rtol=1e-12, atol=1e-12)
-        if sol.success and sol.y.shape[1] == sel.sum():
-            out[:, sel] = sol.y
-    return out
-
-
 def _reversed_guess(reverse: Maneuver, series: CartSeries, ta: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:
     """Initial iterate from the time reversal of the opposite transition ``reverse`` (goal to start).
 
@@ -410,7 +414,7 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     t_grid = np.linspace(0.0, duration, max(int(np.ceil(duration / 1e-3)) + 1, 3))
     S = [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
     if success:
-        fallback = _node_path(prob, nodes, S, p, t_grid)
+        fallback = segment_path(prob, nodes, S, p, t_grid)
         y_grid, gap = two_sided_reference(prob, p, t_grid, fallback)
     else:
         y_grid, gap = np.zeros((N, t_grid.size)), math.nan
@@ -437,37 +441,74 @@ Seeded = tuple[float, tuple[int, ...], Any]
 
 
 def _scan(candidates: Iterable[Seeded], designer: Callable[[float, tuple[int, ...], Any], Maneuver],
-          stop_at_feasible: bool = True) -> tuple[Maneuver | None, list[dict[str, Any]]]:
-    """Design the candidates ``(duration, directions, seed)`` in order; rank by feasible, peak |u|, duration.
+          stop_at_feasible: bool = True, max_boundary_error: float = 1e-6
+          ) -> tuple[Maneuver | None, list[dict[str, Any]]]:
+    """Design the candidates ``(duration, directions, seed)`` in order; rank by feasible, exact, peak |u|, duration.
 
     The one place that chooses among candidate designs (to be replaced by the shared
-    automatic-design engine).  Returns the best manoeuvre (None when none converged)
-    and one log entry per candidate tried.
+    automatic-design engine).  A feasible candidate is checked by forward integration
+    (:meth:`Maneuver.verify`, stored as ``stats["boundary_error"]``); it is *exact* when that
+    error is at most ``max_boundary_error``, and the scan stops (``stop_at_feasible``) at the
+    first feasible exact one.  Returns the best manoeuvre (None when none converged) and one
+    log entry per candidate tried.
     """
-    best: tuple[tuple[bool, float, float], Maneuver] | None = None
+    best: tuple[tuple[bool, bool, float, float], Maneuver] | None = None
     log: list[dict[str, Any]] = []
     for T, d, seed in candidates:
+        if best is not None and not best[0][0] and not best[0][1] and stop_at_feasible:
+            break
         try:
             m = designer(T, d, seed)
         except DesignError as exc:
             log.append({"duration": T, "directions": list(d), "success": False, "message": str(exc)[:200]})
             continue
         feas = m.feasibility()
+        err = boundary_error(m) if feas.ok else math.nan
+        exact = bool(err <= max_boundary_error)
         log.append({"duration": T, "directions": list(d), "success": True, "feasible": feas.ok,
-                    "peak_acceleration": feas.peak_acceleration, "violations": feas.violations})
-        key = (not feas.ok, feas.peak_acceleration, T)
+                    "boundary_error": err, "peak_acceleration": feas.peak_acceleration,
+                    "violations": feas.violations})
+        key = (not feas.ok, not exact, err if feas.ok and not exact else feas.peak_acceleration, T)
         if best is None or key < best[0]:
             best = (key, m)
-        if feas.ok and stop_at_feasible:
-            break
     return (None if best is None else best[1]), log
 
 
+def boundary_error(m: Maneuver) -> float:
+    """:meth:`Maneuver.verify`'s end-state error of ``m``, computed once and kept in ``m.stats["boundary_error"]``.
+
+    Parameters
+    ----------
+    m : Maneuver
+        A design.
+
+    Returns
+    -------
+    float
+        Largest end-state error of the forward integration (Radau, rtol 1e-12) [mixed SI units].
+
+    Raises
+    ------
+    ArgumentError
+        ``m`` not a Maneuver.
+    """
+    if not isinstance(m, Maneuver):
+        raise ArgumentError(f"m must be a Maneuver, got {type(m).__name__}")
+    err = m.stats.get("boundary_error")
+    if not isinstance(err, float) or not math.isfinite(err):
+        err = float(m.verify().boundary_error)
+        m.stats["boundary_error"] = err
+    return err
+
+
 def _candidates(robot: CartPendulum, start: str, goal: str, duration: float | None,
-                directions: tuple[int, ...] | None, opts: TransitionOptions) -> list[Candidate]:
+                directions: tuple[int, ...] | None, opts: TransitionOptions, extra: bool = False) -> list[Candidate]:
+    """The first scan's candidates, or with ``extra`` the second scan's (:class:`TransitionOptions`)."""
     scale = time_scale(robot)
-    durations = tuple(round(scale * T, 3) for T in opts.durations) if duration is None else (duration,)
-    dirs = [directions] if directions is not None else direction_candidates(start, goal)[:opts.max_direction_sets]
+    base, sets = (opts.extra_durations, opts.extra_direction_sets) if extra else (opts.durations,
+                                                                                  opts.max_direction_sets)
+    durations = tuple(round(scale * T, 3) for T in base) if duration is None else (duration,)
+    dirs = [directions] if directions is not None else direction_candidates(start, goal)[:sets]
     return [(T, d) for d in dirs for T in durations]
 
 
@@ -498,8 +539,11 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
     Returns
     -------
     Maneuver
-        Named ``"<start>-<goal>"``; the first feasible design of the scan, else the converged
-        design with the smallest peak acceleration (``settings["scan"]`` lists the candidates tried).
+        Named ``"<start>-<goal>"``; the first feasible design of the scan that forward integration
+        confirms (``max_boundary_error``; else the second scan's, ``extra_durations``), else the most
+        exact feasible one, else the converged design with the smallest peak acceleration
+        (re-optimised into the limits when ``options.optimize``); ``settings["scan"]`` lists the
+        candidates tried.
 
     Raises
     ------
@@ -533,8 +577,18 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
         candidates.append((reverse.duration if T is None else T, d_rev if d is None else d, reverse))
     if scan or reverse is None:
         candidates += [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, T, d, opts)]
-    best, log = _scan(candidates, lambda T, d, rev: _design(robot, start, goal, T, d, opts, rev),
-                      opts.stop_at_feasible)
+    def designer(T: float, d: tuple[int, ...], rev: Any) -> Maneuver:
+        return _design(robot, start, goal, T, d, opts, rev)
+
+    best, log = _scan(candidates, designer, opts.stop_at_feasible, opts.max_boundary_error)
+    if (scan or reverse is None) and T is None and d is None and opts.extra_durations and not (
+            best is not None and best.feasibility().ok and boundary_error(best) <= opts.max_boundary_error):
+        second = [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, None, None, opts, extra=True)]
+        seeds = ([] if best is None else [(best.duration, tuple(best.settings["directions"]), best)])
+        better, more = _scan(seeds + second, lambda T_, d_, m_: m_ if m_ is not None else designer(T_, d_, None),
+                             opts.stop_at_feasible, opts.max_boundary_error)
+        log += more[len(seeds):]
+        best = better
     if best is None:
         raise DesignError(f"no candidate design of transition {start}-{goal} converged ({len(log)} tried): "
                           + "; ".join(f"T={e['duration']:g} {e['directions']}" for e in log))
@@ -552,8 +606,10 @@ def _into_limits(m: Maneuver, log: list[dict[str, Any]]) -> Maneuver:
         log.append({"duration": m.duration, "directions": m.settings["directions"], "success": False,
                     "optimized": True, "message": str(exc)[:200]})
         return m
+    feas = opt.feasibility()
     log.append({"duration": m.duration, "directions": m.settings["directions"], "success": True, "optimized": True,
-                "feasible": True, "peak_acceleration": opt.feasibility().peak_acceleration, "violations": []})
+                "feasible": feas.ok, "boundary_error": boundary_error(opt) if feas.ok else math.nan,
+                "peak_acceleration": feas.peak_acceleration, "violations": feas.violations})
     opt.name = m.name
     opt.settings.update(start=m.settings["start"], goal=m.settings["goal"], directions=m.settings["directions"],
                         method="transition+effort")
