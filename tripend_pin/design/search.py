@@ -362,11 +362,16 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
         if not seeds or not failed:
             continue
         seed = seeds[0]
+        wanted = [dataclasses.replace(results[i], stretched_from=seed.duration) for i in failed]
+        known = [_from_cache(robot, c, verify, cache) for c in wanted]
+        if all(k is not None for k in known):  # stretched before: a lookup
+            for i, k in zip(failed, known, strict=True):
+                results[i] = k  # type: ignore[assignment]
+            continue
         t0 = time.perf_counter()
-        found = stretch_design(design_candidate(robot, seed, cache), [results[i].duration for i in failed], SEARCH_BVP)
+        found = stretch_design(design_candidate(robot, seed, cache), [c.duration for c in wanted], SEARCH_BVP)
         each = (time.perf_counter() - t0) / len(failed)
-        for i, f in zip(failed, found, strict=True):
-            c = dataclasses.replace(results[i], stretched_from=seed.duration)
+        for i, c, f in zip(failed, wanted, found, strict=True):
             results[i] = _record(robot, c, f, verify, cache, each)
     return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start)
 
