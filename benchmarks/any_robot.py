@@ -40,7 +40,6 @@ from tripend_pin._io import atomic_write_text, to_jsonable  # noqa: E402
 from tripend_pin.closed_loop import run_sequence  # noqa: E402
 from tripend_pin.design import ManeuverSequence, full_sequence, hold, periodic_orbit, swing_up  # noqa: E402
 from tripend_pin.design.auto import AUTO, AutoOptions  # noqa: E402
-from tripend_pin.design.search import utilisation  # noqa: E402
 
 
 def perturbed(seed: int, spread: float = 0.05) -> Parameters:
@@ -63,7 +62,7 @@ ROBOTS: dict[str, Parameters] = {
 
 def phase_row(name: str, m: Any) -> dict[str, Any]:
     f = m.feasibility()
-    ratio, binding = utilisation(f)
+    ratio, binding = f.utilisation, f.binding
     return {"phase": name, "duration": m.duration, "n_params": int(m.p.size), "peak_acceleration":
             f.peak_acceleration, "peak_force": f.peak_force, "utilisation": ratio, "binding": binding,
             "feasible": f.ok, "boundary_error": m.verify().boundary_error}

@@ -17,7 +17,7 @@ import pytest
 from tripend_pin import ArgumentError, CartPendulum, DesignError, Parameters
 from tripend_pin.design import periodic_orbit, swing_up
 from tripend_pin.design.auto import AUTO, AutoOptions, direction_grid, duration_grid, find, time_scale
-from tripend_pin.design.search import search, utilisation
+from tripend_pin.design.search import search
 
 
 def perturbed(seed: int, spread: float = 0.05) -> CartPendulum:
@@ -57,7 +57,10 @@ def test_auto_swing_up_is_the_best_feasible_of_its_grid(pool, tmp_path):
     assert m.verify().boundary_error <= 1e-6
     feas = m.feasibility()
     assert feas.ok
-    ratio, binding = utilisation(feas)
+    ratio = feas.utilisation
+    travel = max(abs(feas.cart_travel[0]), abs(feas.cart_travel[1]))  # by hand, independently
+    assert ratio == pytest.approx(max(feas.peak_acceleration / 80.0, feas.peak_force / 400.0,
+                                      feas.peak_cart_speed / 5.0, travel / 1.0), rel=1e-12)
     assert ratio == pytest.approx(res.candidate.utilisation, rel=1e-9) and ratio <= 1.0
     others = [c for c in res.outcome.results if c.feasible]
     assert all(ratio <= c.utilisation + 1e-12 for c in others)

@@ -54,6 +54,7 @@ model-free baseline.
 
 from __future__ import annotations
 
+import abc
 import collections
 from typing import Any, Protocol, runtime_checkable
 
@@ -143,7 +144,7 @@ def process_covariance(dt: float, accel_std: Any) -> np.ndarray:
     return np.block([[dt**4 / 4 * S, dt**3 / 2 * S], [dt**3 / 2 * S, dt**2 * S]])
 
 
-class _Kalman:
+class _Kalman(abc.ABC):
     """Shared correction, delay line and settings of the Kalman filters (``_step`` in subclasses)."""
 
     def __init__(self, robot: CartPendulum, dt: float, input: str, sensors: Sensors | None, Q: Any, R: Any,
@@ -183,8 +184,9 @@ class _Kalman:
         self._next: tuple[np.ndarray, np.ndarray] | None = None
         self._out = self.x
 
-    def _step(self, x: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _step(self, x: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
+        """One prediction ``(x_next, F)`` over ``dt`` from ``x`` with input ``u``."""
 
     def _advance(self, x: np.ndarray, u: float) -> np.ndarray:
         return self._step(x, u)[0]

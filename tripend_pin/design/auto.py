@@ -34,7 +34,7 @@ from ..model import CartPendulum, check_robot
 from .cache import cache_dir, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, optimize
-from .search import Candidate, SearchOutcome, candidate_key, design_candidate, search, stretch_search, utilisation
+from .search import Candidate, SearchOutcome, assess, candidate_key, design_candidate, search, stretch_search
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
@@ -306,7 +306,7 @@ def _rescued(robot: CartPendulum, c: Candidate, opts: AutoOptions) -> Maneuver |
         m: Maneuver | None = optimize(design_candidate(robot, c, opts.cache), "effort", settings)
     except DesignError:
         m = None
-    ok = m is not None and m.feasibility().ok and (not opts.verify or m.verify().boundary_error <= 1e-6)
+    ok = m is not None and assess(c, m, opts.verify).feasible
     write_entry(folder, key, {"kind": c.kind, "duration": c.duration, "feasible": ok}, m if ok else None)
     return m if ok else None
 
@@ -327,14 +327,10 @@ def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
         m = continue_design(MANEUVERS[kind].design(bundled), robot)
     except DesignError:
         return None
-    feas = m.feasibility()
-    ratio, binding = utilisation(feas)
-    err = m.verify().boundary_error if opts.verify else float("nan")
-    ok = feas.ok and (not opts.verify or err <= 1e-6)
-    c = Candidate(kind, m.duration, None, None, True, ok, tuple(float(v) for v in m.p), feas.peak_acceleration,
-                  feas.peak_force, err, "parameter homotopy from the bundled robot", utilisation=ratio,
-                  binding=binding)
-    return (m, c) if ok else None
+    c = assess(Candidate(kind, m.duration, None, None, False, False), m, opts.verify)
+    if not c.feasible:
+        return None
+    return m, dataclasses.replace(c, message=f"parameter homotopy from the bundled robot; {c.message}")
 
 
 def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: AutoOptions | None = None) -> AutoResult:

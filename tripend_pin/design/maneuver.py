@@ -59,6 +59,29 @@ class Feasibility:
         """True when no limit is exceeded."""
         return not self.violations
 
+    @property
+    def peaks(self) -> dict[str, float]:
+        """The peak against each limit, keyed by the limit's name (``max |x_c|`` for ``x_max``)."""
+        travel = max(abs(self.cart_travel[0]), abs(self.cart_travel[1]))
+        return {"u_max": self.peak_acceleration, "f_max": self.peak_force, "v_max": self.peak_cart_speed,
+                "x_max": travel}
+
+    @property
+    def ratios(self) -> dict[str, float]:
+        """Each peak over its limit (feasible when all are <= 1)."""
+        return {k: v / self.limits[k] for k, v in self.peaks.items()}
+
+    @property
+    def utilisation(self) -> float:
+        """The largest peak-to-limit ratio: ``max(|u|/u_max, |F|/f_max, |x_c'|/v_max, max|x_c|/x_max)``."""
+        return float(max(self.ratios.values()))
+
+    @property
+    def binding(self) -> str:
+        """The name of the limit with the largest ratio (``"u_max"``, ``"f_max"``, ``"v_max"`` or ``"x_max"``)."""
+        r = self.ratios
+        return max(r, key=lambda k: r[k])
+
 
 @dataclass(frozen=True)
 class Verification:

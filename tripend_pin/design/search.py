@@ -32,41 +32,16 @@ from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions
 from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
 from .continuation import stretch_design
-from .maneuver import Feasibility, Maneuver
+from .maneuver import Maneuver
 
-__all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "utilisation", "orbit_spec",
-           "design_candidate", "stretch_search", "candidate_key"]
+__all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
+           "design_candidate", "stretch_search", "candidate_key", "assess"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
 #: Solver settings of every grid point: a smaller mesh limit than the default, so that
 #: a grid point that does not converge fails in about a second instead of twenty.
 SEARCH_BVP = BVPOptions(max_nodes=5000)
-
-_LIMITS = (("u_max", "peak acceleration"), ("f_max", "peak force"), ("v_max", "peak cart speed"),
-           ("x_max", "cart travel"))
-
-
-def utilisation(feas: Feasibility) -> tuple[float, str]:
-    """The largest ratio of a peak to its limit, and that limit's name.
-
-    Parameters
-    ----------
-    feas : Feasibility
-        From :meth:`Maneuver.feasibility`.
-
-    Returns
-    -------
-    tuple (float, str)
-        ``max(|u|/u_max, |F|/f_max, |x_c'|/v_max, max|x_c|/x_max)`` (feasible when <= 1)
-        and the binding limit's name (``"u_max"``, ``"f_max"``, ``"v_max"`` or ``"x_max"``).
-    """
-    lim = feas.limits
-    travel = max(abs(feas.cart_travel[0]), abs(feas.cart_travel[1]))
-    ratios = {"u_max": feas.peak_acceleration / lim["u_max"], "f_max": feas.peak_force / lim["f_max"],
-              "v_max": feas.peak_cart_speed / lim["v_max"], "x_max": travel / lim["x_max"]}
-    name = max(ratios, key=lambda k: ratios[k])
-    return float(ratios[name]), name
 
 
 @dataclass(frozen=True)
@@ -97,7 +72,7 @@ class Candidate:
     rate : float or None
         Top link's rate of the orbit [rad/s] (orbit, entry and defuse), else None.
     utilisation : float
-        :func:`utilisation` of the design (NaN when it did not converge).
+        :attr:`Feasibility.utilisation` of the design (NaN when it did not converge).
     binding : str
         The limit with the largest ratio (``"u_max"``, ``"f_max"``, ``"v_max"``, ``"x_max"``), or "".
     seconds : float
@@ -294,25 +269,44 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
     return MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
 
 
+def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: float = float("nan")) -> Candidate:
+    """The grid point ``c`` with what its design gave: converged, feasible, peaks, utilisation, boundary error.
+
+    Parameters
+    ----------
+    c : Candidate
+        The grid point (its kind, duration, ...).
+    found : Maneuver or DesignError
+        Its design, or why it failed.
+    verify : bool
+        Run :meth:`Maneuver.verify`; the design is then feasible only with a boundary error <= 1e-6.
+    seconds : float, optional
+        Design time [s].
+
+    Returns
+    -------
+    Candidate
+        ``c`` with the results filled in.
+    """
+    if isinstance(found, DesignError):
+        return Candidate(**{**asdict(c), "success": False, "feasible": False,
+                            "message": str(found).splitlines()[0][:200], "seconds": seconds})
+    feas = found.feasibility()
+    err = found.verify().boundary_error if verify else float("nan")
+    ok = feas.ok and (not verify or err <= 1e-6)
+    msg = "; ".join(feas.violations) or (f"boundary error {err:.2g} > 1e-6" if not ok else found.message)
+    return Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in found.p),
+                        "peak_acceleration": feas.peak_acceleration, "peak_force": feas.peak_force,
+                        "boundary_error": err, "message": msg, "utilisation": feas.utilisation,
+                        "binding": feas.binding, "seconds": seconds})
+
+
 def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
             seconds: float) -> Candidate:
-    """The candidate of a design (or of its failure), stored in the cache."""
-    if isinstance(found, DesignError):
-        out = Candidate(**{**asdict(c), "success": False, "feasible": False,
-                           "message": str(found).splitlines()[0][:200], "seconds": seconds})
-        m = None
-    else:
-        m = found
-        feas = m.feasibility()
-        err = m.verify().boundary_error if verify else float("nan")
-        ratio, binding = utilisation(feas)
-        ok = feas.ok and (not verify or err <= 1e-6)
-        msg = "; ".join(feas.violations) or (f"boundary error {err:.2g} > 1e-6" if not ok else m.message)
-        out = Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in m.p),
-                           "peak_acceleration": feas.peak_acceleration, "peak_force": feas.peak_force,
-                           "boundary_error": err, "message": msg, "utilisation": ratio, "binding": binding,
-                           "seconds": seconds})
-    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), asdict(out), m)
+    """:func:`assess`, stored in the cache."""
+    out = assess(c, found, verify, seconds)
+    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), asdict(out),
+                None if isinstance(found, DesignError) else found)
     return out
 
 

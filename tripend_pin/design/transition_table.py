@@ -209,9 +209,9 @@ def _row_of(start: str, goal: str, m: Maneuver | None, message: str = "", verify
         return TransitionRow(start, goal, False, False, message=message, design_time=design_time)
     f = m.feasibility()
     err = boundary_error(m) if verify else math.nan
-    travel = max(abs(f.cart_travel[0]), abs(f.cart_travel[1]))
-    peaks = {"u_max": f.peak_acceleration, "f_max": f.peak_force, "v_max": f.peak_cart_speed, "x_max": travel}
-    ratios = sorted(((peaks[k] / f.limits[k], k) for k in peaks if peaks[k] > f.limits[k]), reverse=True)
+    peaks = f.peaks
+    travel = peaks["x_max"]
+    ratios = sorted(((r, k) for k, r in f.ratios.items() if r > 1.0), reverse=True)
     binding = tuple(f"{k} {peaks[k]:.3g}/{f.limits[k]:g}" for _, k in ratios)
     return TransitionRow(start, goal, True, f.ok, m.duration, tuple(m.settings.get("directions", ())),
                          f.peak_acceleration, f.peak_force, f.peak_cart_speed, travel, err, math.nan,
