@@ -44,7 +44,8 @@ from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
 from .auto import time_scale
-from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
+from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, two_sided_reference
+from .least_norm import least_norm_shooting
 from .maneuver import Maneuver
 from .optimal import optimize
 from .series import CartSeries
@@ -290,68 +291,6 @@ def boundary_angles(start: str, goal: str, directions: Sequence[int] | None = No
     return ta, ta + turn
 
 
-# ---------------------------------------------------------------------------- the solver
-def _lm(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, scale: np.ndarray,
-        opts: TransitionOptions) -> tuple[np.ndarray, float, int]:
-    """Damped Gauss-Newton with weighted least-norm steps on the multiple-shooting equations.
-
-    The step is ``dz = -D J_s^T (J_s J_s^T + mu I)^-1 R`` with ``J_s = J D``, ``D = diag(scale)``:
-    first the Gauss-Newton step (``mu`` tiny) with a backtracking line search, then, when no
-    step length lowers ``|R|``, Levenberg-Marquardt steps of growing ``mu``.  Stops at
-    ``opts.tol``, after ``opts.max_iter`` steps, or when six steps have not halved the
-    residual while it is still above 1e-3, or after ``opts.stall_iter`` steps still above 1e-4 (a
-    start that does not converge: the next candidate is tried; converging starts meet 1e-10 in about
-    10 steps).
-    Returns the last iterate, its max residual and the number of accepted steps.
-    """
-    N, m = 2 * prob.n, nodes.size - 1
-    o = (m - 1) * N
-
-    def residual(z: np.ndarray, jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        S = [prob.ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
-        with np.errstate(all="ignore"):
-            return shooting_residual(prob, nodes, S, z[o:], rtol=opts.rtol, jacobian=jac)
-
-    def norm(R: np.ndarray) -> float:
-        return float(np.linalg.norm(R)) if np.all(np.isfinite(R)) else math.inf
-
-    R, J = residual(z, True)
-    history = [float(np.max(np.abs(R)))]
-    it = 0
-    while history[-1] > opts.tol and it < opts.max_iter:
-        assert J is not None
-        Js = J * scale
-        M = Js @ Js.T
-        level = max(float(np.trace(M)) / M.shape[0], 1e-12)
-        r0 = norm(R)
-        accepted = None
-        for mu, alphas in ((1e-12, (1.0, 0.5, 0.25, 0.125)), (1e-4, (1.0,)), (1e-2, (1.0,)), (1.0, (1.0,)),
-                           (1e2, (1.0,))):
-            try:
-                dz = -scale * (Js.T @ np.linalg.solve(M + mu * level * np.eye(M.shape[0]), R))
-            except np.linalg.LinAlgError:
-                continue
-            for alpha in alphas:
-                z_new = z + alpha * dz
-                R_new, _ = residual(z_new, False)
-                if norm(R_new) < (1.0 - 1e-4 * alpha) * r0:
-                    accepted = z_new
-                    break
-            if accepted is not None:
-                break
-        if accepted is None:
-            break
-        z = accepted
-        R, J = residual(z, True)
-        history.append(float(np.max(np.abs(R))))
-        it += 1
-        if it >= 6 and history[-1] > 1e-3 and history[-1] > 0.5 * history[-7]:
-            break  # stalled far from a solution
-        if it >= opts.stall_iter and history[-1] > 1e-4:
-            break  # still far after the steps a converging start needs
-    return z, history[-1], it
-
-
 def _smooth_guess(ya: np.ndarray, yb: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:
     """Link states at the interior nodes: angles blended by ``3 s^2 - 2 s^3`` (rates its derivative)."""
     T = nodes[-1]
@@ -405,7 +344,8 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     scale = np.r_[np.ones(o), 1.0 / series.omegas[2:] ** 2]  # least-norm in the acceleration amplitudes
     z0 = np.concatenate(_smooth_guess(ya, yb, nodes) + [np.zeros(k)] if reverse is None
                         else _reversed_guess(reverse, series, ta, nodes))
-    z, err, iterations = _lm(prob, nodes, z0, scale, opts)
+    z, err, iterations = least_norm_shooting(prob, nodes, z0, scale, tol=opts.tol, max_iter=opts.max_iter,
+                                             stall_iter=opts.stall_iter, rtol=opts.rtol)
     polish = 0
     if err < 1e-6:
         z, err, polish = shooting_newton(prob, nodes, z, tol=1e-11, max_iter=4)
