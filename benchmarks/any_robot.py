@@ -10,7 +10,7 @@ one process measures, with a cold design cache (a fresh temporary folder):
 * the same call again (warm cache);
 * the closed loop of the sequence (switched TV-LQR, 1 kHz, cart-force input) from the
   hanging rest: the end error against the hanging rest, at the end of the swing-down and
-  after one more second held at the hanging rest (balancing LQR);
+  after one more second held at the hanging rest (``full_sequence(..., settle=1.0)``, balancing LQR);
 * for the quadruple pendulum: swing-up and orbit only (target < 5 min);
 * the bundled robot's report sequence (``durations=None``) for the demo's time budget;
 * beside it, when ``pydrake`` is importable, the design time of the bundled swing-up by
@@ -38,7 +38,7 @@ sys.path.insert(0, str(HERE))
 from tripend_pin import CartPendulum, DesignError, Parameters  # noqa: E402
 from tripend_pin._io import atomic_write_text, to_jsonable  # noqa: E402
 from tripend_pin.closed_loop import run_sequence  # noqa: E402
-from tripend_pin.design import ManeuverSequence, full_sequence, hold, periodic_orbit, swing_up  # noqa: E402
+from tripend_pin.design import full_sequence, periodic_orbit, swing_up  # noqa: E402
 from tripend_pin.design.auto import AUTO, AutoOptions  # noqa: E402
 
 
@@ -91,9 +91,8 @@ def sequence_case(name: str, params: Parameters, cache: Path, closed_loop: bool 
         run = run_sequence(robot, seq)
         out["closed_loop_end_error"] = run.final_error
         out["closed_loop_s"] = time.perf_counter() - t0
-        held = ManeuverSequence([ph.maneuver for ph in seq.phases] + [hold(robot, "d" * robot.n_links, 1.0)],
-                                [ph.name for ph in seq.phases] + ["hold"])
-        out["closed_loop_end_error_after_1s_hold"] = run_sequence(robot, held).final_error
+        settled = full_sequence(robot, cycles=2, durations=AUTO, auto=opts, settle=1.0)  # warm: the same designs
+        out["closed_loop_end_error_after_1s_hold"] = run_sequence(robot, settled).final_error
     return out
 
 

@@ -22,6 +22,7 @@ from tripend_pin.closed_loop import run_sequence
 from tripend_pin.design import AUTO, AutoOptions, full_sequence
 
 DOUBLE = Parameters(l=(0.35, 0.45), a=(0.18, 0.21), m=(0.7, 0.5), J=(0.0071, 0.0084), d=(0.005, 0.003))
+SINGLE = Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,))
 
 
 @pytest.fixture(scope="module")
@@ -36,18 +37,32 @@ def double_sequence(double, tmp_path_factory):
     return full_sequence(double, cycles=1, durations=AUTO, auto=opts)
 
 
-def test_double_pendulum_sequence_is_feasible_and_exact(double, double_sequence):
-    seq = double_sequence
-    assert [ph.name for ph in seq.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down"]
+def check_sequence(robot, seq):
+    """Every phase feasible and exact; the sequence from hanging rest to hanging rest (angles modulo 2 pi)."""
+    n = robot.n_links
     for ph in seq.phases:
         m = ph.maneuver
         assert m.feasibility().ok, (ph.name, m.feasibility().violations)
         assert m.verify().boundary_error <= 1e-6, ph.name
     start, end = seq.state(0.0), seq.state(seq.duration)
-    hanging = double.hanging_state()
-    for x in (start, end):  # hanging rest, cart at 0, angles modulo 2 pi
-        np.testing.assert_allclose(np.cos(x[1:3]), np.cos(hanging[1:3]), atol=1e-9)
-        np.testing.assert_allclose(np.r_[x[0], x[3:]], 0.0, atol=1e-9)
+    hanging = robot.hanging_state()
+    for x in (start, end):  # hanging rest, cart at 0
+        np.testing.assert_allclose(np.cos(x[1:n + 1]), np.cos(hanging[1:n + 1]), atol=1e-9)
+        np.testing.assert_allclose(np.r_[x[0], x[n + 1:]], 0.0, atol=1e-9)
+
+
+def test_double_pendulum_sequence_is_feasible_and_exact(double, double_sequence):
+    assert [ph.name for ph in double_sequence.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down"]
+    check_sequence(double, double_sequence)
+
+
+def test_single_pendulum_whole_default_grid_with_early_stop_and_settle(tmp_path):
+    single = CartPendulum.from_parameters(SINGLE)
+    opts = AutoOptions(progress=False, cache=tmp_path)
+    seq = full_sequence(single, cycles=1, durations=AUTO, auto=opts, settle=0.5)
+    assert [ph.name for ph in seq.phases][-1] == "settle"
+    check_sequence(single, seq)
+    assert run_sequence(single, seq).final_error <= 1e-3
 
 
 def test_double_pendulum_sequence_in_closed_loop_ends_at_the_hanging_rest(double, double_sequence):

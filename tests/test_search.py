@@ -29,3 +29,23 @@ def test_search_rejects_bad_grids(robot):
         search(robot, "cartwheel", [1.0])
     with pytest.raises(ArgumentError, match="must not be empty"):
         search(robot, "periodic", [])
+
+
+def test_early_stop_runs_waves_in_grid_order_and_a_warm_run_repeats_it(robot, tmp_path):
+    # swing-up of the bundled robot: (2.1 s, all links clockwise) is the report's design, feasible
+    grid = dict(directions=[(-1.0, -1.0, -1.0), (-1.0, -1.0, 1.0), (-1.0, 1.0, -1.0)], progress=False,
+                verify=True, cache=tmp_path)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        out = search(robot, "swing_up", [2.1, 1.8], executor=pool, enough=1.0, wave=1, **grid)
+        assert [(c.duration, c.directions) for c in out.results] == [(2.1, (-1.0, -1.0, -1.0))]
+        assert out.skipped == 5 and out.best is out.results[0]
+        assert out.best.feasible and out.best.utilisation <= 1.0 and out.best.boundary_error <= 1e-6
+        # a wave of 2: the second point runs too, and the stop comes after it
+        two = search(robot, "swing_up", [2.1, 1.8], executor=pool, enough=1.0, wave=2, **grid)
+    assert len(two.results) == 2 and two.skipped == 4 and two.results[0].cached
+    np.testing.assert_array_equal(two.results[0].p, out.best.p)
+    # a demand no design meets (utilisation <= 1e-3): every wave runs, as without the early stop
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        full = search(robot, "swing_up", [2.1, 1.8], executor=pool, enough=1e-3, wave=2, **grid)
+    assert full.skipped == 0 and len(full.results) == 6
+    assert [c.duration for c in full.results] == [2.1, 2.1, 2.1, 1.8, 1.8, 1.8]

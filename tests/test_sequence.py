@@ -85,3 +85,20 @@ def test_cycles_must_be_a_count(sequence):
 
     with pytest.raises(ParameterError, match="cycles must be an integer >= 0, got 1.5"):
         full_sequence(sequence.robot, cycles=1.5)
+
+
+def test_settle_appends_a_hold_at_the_hanging_rest(sequence):
+    from tripend_pin import ParameterError
+    from tripend_pin.design.sequence import full_sequence
+
+    seq = full_sequence(sequence.robot, cycles=0, settle=0.5)
+    assert [ph.name for ph in seq.phases][-2:] == ["swing_down", "settle"]
+    settle = seq.phases[-1].maneuver
+    assert settle.duration == 0.5 and settle.settings["method"] == "hold"
+    x = seq.states(np.linspace(seq.phases[-1].start, seq.phases[-1].end, 7))
+    n = sequence.robot.n_links
+    np.testing.assert_allclose(np.cos(x[:, 1:n + 1]), -1.0, atol=1e-12)  # hanging, at rest, cart at 0
+    np.testing.assert_allclose(x[:, [0, n + 1, *range(n + 2, 2 * n + 2)]], 0.0, atol=1e-12)
+    assert np.max(seq.junction_errors()) < 1e-9
+    with pytest.raises(ParameterError, match="settle must be >= 0"):
+        full_sequence(sequence.robot, settle=-1.0)

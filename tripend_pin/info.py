@@ -105,7 +105,8 @@ def feasibility_report(robot: CartPendulum, options: AutoOptions | None = None) 
     str
         A table: phase, feasible or not, duration, top-link rate (orbit), utilisation (largest
         peak-to-limit ratio) and the binding limit, peak acceleration and force, and the grid
-        counts (feasible / converged / tried); a line per phase without a design says why.
+        counts (feasible / converged / tried, and the points the early stop left out); a line
+        per phase without a design says why.
 
     Raises
     ------
@@ -122,10 +123,12 @@ def feasibility_report(robot: CartPendulum, options: AutoOptions | None = None) 
             f = r.maneuver.feasibility()
             grid = r.outcome.results
             counts = f"{sum(c.feasible for c in grid)}/{sum(c.success for c in grid)}/{len(grid)}"
+            if r.outcome.skipped:
+                counts += f" ({r.outcome.skipped} not needed)"
             rate = "" if r.candidate.rate is None else f"{r.candidate.rate:.3f}"
             spare = "" if r.maneuver.p.size == 2 * robot.n_links else " (spare terms)"
-            lines.append(f"{kind:<12} {'yes':<8} {r.maneuver.duration:6.3f} {rate:>7} {r.candidate.utilisation:6.2f}  "
-                         f"{r.candidate.binding:<7} {f.peak_acceleration:7.1f} {f.peak_force:8.1f}   {counts}{spare}")
+            lines.append(f"{kind:<12} {'yes':<8} {r.maneuver.duration:6.3f} {rate:>7} {f.utilisation:6.2f}  "
+                         f"{f.binding:<7} {f.peak_acceleration:7.1f} {f.peak_force:8.1f}   {counts}{spare}")
         else:
             lines.append(f"{kind:<12} {'no':<8} {ps.errors[kind]}")
     return "\n".join(lines)

@@ -6,7 +6,9 @@ an argument is searched over a grid (:class:`AutoOptions`) by
 :func:`~tripend_pin.design.search.search`, feasibility first, and the best design
 is returned: feasible within the robot's track, speed, acceleration and force
 limits, with the least *utilisation* (the largest ratio of a peak to its limit),
-then the shortest.  Explicit arguments are used as given.
+then the shortest.  The grid runs outwards from the scaled defaults in waves and
+stops after the first wave that holds a feasible design (:attr:`AutoOptions.enough`;
+None: the whole grid).  Explicit arguments are used as given.
 
 Default grids scale with the robot: durations are the catalogue's defaults
 (:data:`~tripend_pin.design.catalog.DEFAULT_DURATIONS`) times ``time_scale(robot)``
@@ -21,20 +23,30 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import os
 from collections.abc import Mapping
-from concurrent.futures import Executor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .._validate import positive
+from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .cache import cache_dir, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, optimize
-from .search import Candidate, SearchOutcome, assess, candidate_key, design_candidate, search, stretch_search
+from .search import (
+    Candidate,
+    SearchOutcome,
+    assess,
+    candidate_key,
+    design_candidate,
+    search,
+    search_robot,
+    stretch_search,
+)
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
@@ -85,11 +97,12 @@ class AutoOptions:
     Attributes
     ----------
     duration_factors : tuple of float
-        Multiples of the scaled default duration to try (all > 0).
+        Multiples of the scaled default duration to try (all > 0), in this order: the
+        default first, then outwards (see ``enough``).
     durations : tuple of float or None
         Explicit durations [s] instead of the factors.
     rate_factors : tuple of float
-        Multiples of the scaled report rate to try for the orbit's top link (all > 0).
+        Multiples of the scaled report rate to try for the orbit's top link (all > 0), in this order.
     guesses : tuple of float
         Initial guesses tried when ``guess`` is :data:`AUTO`.
     executor : concurrent.futures.Executor or None
@@ -105,7 +118,17 @@ class AutoOptions:
     rescue : int
         When no grid point is feasible, the best this many converged ones are
         re-designed with ``n + 1`` spare series terms under the limits
-        (:func:`~tripend_pin.design.optimal.optimize`, least effort, tolerance 1e-6), >= 0.
+        (:func:`~tripend_pin.design.optimal.optimize`, least effort to a tolerance of 1e-4: the
+        aim is feasibility, and the Newton polish keeps the boundary conditions exact), >= 0.
+    enough : float or None
+        Early stop (:func:`~tripend_pin.design.search.search`): the grid runs in waves of
+        ``wave`` points in grid order (durations outermost, so the default duration with every
+        direction or rate first) and stops after the first wave holding a feasible design with
+        a utilisation <= ``enough``; the best of the waves run is returned.  Default 1.0 (the
+        first feasible wave); None searches the whole grid for its best design.
+    wave : int
+        Grid points per wave, >= 1 (default 4: one duration's turning directions of a
+        triple pendulum's swing, or an orbit duration's rates and one more).
 
     Raises
     ------
@@ -113,9 +136,9 @@ class AutoOptions:
         Empty grids, factors not > 0, ``orbits_tried`` < 1.
     """
 
-    duration_factors: tuple[float, ...] = (0.7, 0.8, 0.9, 1.0, 1.15, 1.3, 1.5, 1.75)
+    duration_factors: tuple[float, ...] = (1.0, 0.9, 1.15, 0.8, 1.3, 0.7, 1.5, 1.75)
     durations: tuple[float, ...] | None = None
-    rate_factors: tuple[float, ...] = (0.85, 1.0, 1.15)
+    rate_factors: tuple[float, ...] = (1.0, 0.85, 1.15)
     guesses: tuple[float, ...] = (0.01, -0.01, 0.1)
     executor: Executor | None = field(default=None, compare=False)
     progress: bool = True
@@ -123,6 +146,8 @@ class AutoOptions:
     verify: bool = True
     orbits_tried: int = 3
     rescue: int = 2
+    enough: float | None = 1.0
+    wave: int = 4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "duration_factors", _floats("duration_factors", self.duration_factors))
@@ -137,6 +162,9 @@ class AutoOptions:
             raise ArgumentError(f"executor must be a concurrent.futures.Executor, got {type(self.executor).__name__}")
         if int(self.orbits_tried) < 1 or int(self.rescue) < 0:
             raise ArgumentError(f"orbits_tried must be >= 1 and rescue >= 0, got {self.orbits_tried}, {self.rescue}")
+        if self.enough is not None:
+            object.__setattr__(self, "enough", positive("enough", self.enough))
+        object.__setattr__(self, "wave", as_count("wave", self.wave, 1))
 
 
 def time_scale(robot: CartPendulum) -> float:
@@ -294,21 +322,44 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
 
 
-def _rescued(robot: CartPendulum, c: Candidate, opts: AutoOptions) -> Maneuver | None:
-    """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached)."""
-    settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-6)
-    folder = cache_dir(opts.cache)
+def _rescued(urdf: str, c: Candidate, cache: Any, verify: bool) -> Maneuver | None:
+    """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached).
+
+    Runs in a worker process (the robot is rebuilt from its URDF text, once per process).
+    """
+    robot = search_robot(urdf)
+    settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-4)
+    folder = cache_dir(cache)
     key = candidate_key(robot, c, {"rescue": "effort", "optimal": dataclasses.asdict(settings)})
     entry = read_entry(folder, key)
     if entry is not None:
         return read_design(folder, key, robot) if entry.get("feasible") else None
     try:
-        m: Maneuver | None = optimize(design_candidate(robot, c, opts.cache), "effort", settings)
+        m: Maneuver | None = optimize(design_candidate(robot, c, cache), "effort", settings)
     except DesignError:
         m = None
-    ok = m is not None and assess(c, m, opts.verify).feasible
+    ok = m is not None and assess(c, m, verify).feasible
     write_entry(folder, key, {"kind": c.kind, "duration": c.duration, "feasible": ok}, m if ok else None)
     return m if ok else None
+
+
+def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:
+    """The first of ``ranked`` (in rank order) that :func:`_rescued` brings within the limits; all run in parallel."""
+    if not ranked:
+        return None
+    own = opts.executor is None
+    pool = ProcessPoolExecutor(max_workers=min(os.cpu_count() or 1, len(ranked))) if own else opts.executor
+    assert pool is not None
+    try:
+        futures = [pool.submit(_rescued, robot.urdf, c, opts.cache, opts.verify) for c in ranked]
+        for c, fut in zip(ranked, futures, strict=True):
+            m = fut.result()
+            if m is not None:
+                return m, c
+    finally:
+        if own:
+            pool.shutdown(cancel_futures=True)
+    return None
 
 
 def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
@@ -407,8 +458,8 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
                 raise ArgumentError("the automatic design searches orbits where only the top link turns: "
                                     f"theta_dot0 must be (0, ..., 0, rate), got {r.tolist()}")
             rates = (float(r[-1]),)
-    outcome = search(robot, kind, durations, guesses, dirs, rates=rates, orbit=orbit,
-                     executor=opts.executor, progress=opts.progress, verify=opts.verify, cache=opts.cache)
+    outcome = search(robot, kind, durations, guesses, dirs, rates=rates, orbit=orbit, executor=opts.executor,
+                     progress=opts.progress, verify=opts.verify, cache=opts.cache, enough=opts.enough, wave=opts.wave)
     if outcome.best is None and outcome.ranked:  # some converged, none feasible: reach the others from them
         outcome = stretch_search(robot, outcome, verify=opts.verify, cache=opts.cache)
     best = outcome.best
@@ -417,9 +468,9 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
     if not outcome.ranked:  # nothing converged from scratch: carry the bundled robot's design over
         found = _homotopy(robot, kind, fixed, opts)
         if found is not None:
-            return AutoResult(found[0], found[1], SearchOutcome([*outcome.results, found[1]], outcome.seconds))
-    for c in outcome.ranked[: opts.rescue]:  # converged but beyond a limit: spare terms under the limits
-        m = _rescued(robot, c, opts)
-        if m is not None:
-            return AutoResult(m, c, outcome)
+            return AutoResult(found[0], found[1], SearchOutcome([*outcome.results, found[1]], outcome.seconds,
+                                                                   outcome.skipped))
+    rescued = _rescue(robot, outcome.ranked[: opts.rescue], opts)  # converged, beyond a limit: spare terms
+    if rescued is not None:
+        return AutoResult(rescued[0], rescued[1], outcome)
     raise find_error(robot, kind, outcome)

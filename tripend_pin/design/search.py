@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from .._validate import as_scalar, positive
+from .._validate import as_count, as_scalar, positive
 from ..errors import ArgumentError, DesignError, TripendError
 from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions
@@ -35,7 +35,7 @@ from .continuation import stretch_design
 from .maneuver import Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
-           "design_candidate", "stretch_search", "candidate_key", "assess"]
+           "design_candidate", "stretch_search", "candidate_key", "assess", "search_robot"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -122,10 +122,13 @@ class SearchOutcome:
         Every grid point, in grid order (durations x guesses x directions x rates).
     seconds : float
         Wall time of the search [s].
+    skipped : int
+        Grid points not run because an earlier wave was good enough (``search(..., enough=)``).
     """
 
     results: list[Candidate] = field(default_factory=list)
     seconds: float = 0.0
+    skipped: int = 0
 
     @property
     def ranked(self) -> list[Candidate]:
@@ -165,8 +168,19 @@ def orbit_spec(orbit: Maneuver) -> tuple[float, tuple[float, ...], tuple[float, 
 
 
 @functools.lru_cache(maxsize=8)
-def _robot(urdf: str) -> CartPendulum:
-    """The robot of a URDF text, built once per worker process and shared by its threads."""
+def search_robot(urdf: str) -> CartPendulum:
+    """The robot of a URDF text, built once per worker process and shared by its threads.
+
+    Parameters
+    ----------
+    urdf : str
+        URDF text (``CartPendulum.urdf``).
+
+    Returns
+    -------
+    CartPendulum
+        The robot (the same object for the same text within a process).
+    """
     return CartPendulum.from_urdf_text(urdf, "search worker")
 
 
@@ -176,7 +190,7 @@ def _orbit(urdf: str, spec: tuple[Any, ...]) -> Maneuver:
     from .catalog import periodic_orbit
 
     period, rates, turns, p = spec
-    return periodic_orbit(_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
+    return periodic_orbit(search_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
 
 
 def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
@@ -367,14 +381,14 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
         each = (time.perf_counter() - t0) / len(failed)
         for i, c, f in zip(failed, wanted, found, strict=True):
             results[i] = _record(robot, c, f, verify, cache, each)
-    return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start)
+    return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start, outcome.skipped)
 
 
 def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list[Candidate]:
     """Design one job (runs in a worker process): one grid point, or a sweep of entry/defuse durations."""
     from .catalog import MANEUVERS, sweep_from_orbit
 
-    robot = _robot(urdf)
+    robot = search_robot(urdf)
     t0 = time.perf_counter()
     if job[0].kind in ("entry", "defuse"):
         assert job[0].orbit is not None  # search() always sets it for these kinds
@@ -448,7 +462,7 @@ def _grid(robot: CartPendulum, kind: str, durations: list[float], guesses: list[
 def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: Sequence[float] = (0.01,),
            directions: Sequence[Sequence[float]] | None = None, *, rates: Sequence[float] | None = None,
            orbit: Maneuver | None = None, executor: Executor | None = None, progress: bool = True,
-           verify: bool = False, cache: Any = False) -> SearchOutcome:
+           verify: bool = False, cache: Any = False, enough: float | None = None, wave: int = 4) -> SearchOutcome:
     """Run a grid of designs and rank them feasibility first.
 
     Parameters
@@ -479,11 +493,20 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
     cache : path-like, bool or None, optional
         Disk cache (:func:`~tripend_pin.design.cache.cache_dir`): False (default here)
         off, None or True the default folder, or a folder.
+    enough : float, optional
+        Stop early: the grid runs in *waves* of ``wave`` points, in grid order, and stops after
+        the first wave that leaves a feasible candidate with a utilisation <= ``enough``
+        (1.0: the first feasible wave).  None (default): the whole grid.  The waves do not
+        depend on the cache or the executor, so a warm run returns the same outcome.
+    wave : int, optional
+        Grid points per wave (default 4), >= 1; the entry/defuse durations of a wave on one side
+        of the orbit's period share a sweep.
 
     Returns
     -------
     SearchOutcome
-        ``results`` in grid order (durations x guesses x directions x rates) and ``ranked``.
+        ``results`` in grid order (durations x guesses x directions x rates; with ``enough``, the
+        waves that ran, ``skipped`` counting the grid points left) and ``ranked``.
 
     Raises
     ------
@@ -504,28 +527,53 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
         raise ArgumentError("durations and guesses must not be empty")
     cache_dir(cache)  # validate before any work
     t_start = time.perf_counter()
+    if enough is not None:
+        enough = positive("enough", enough)
+    wave = as_count("wave", wave, 1)
     grid = _grid(robot, kind, durs, gs, directions, rates, orbit)
-    results: list[Candidate | None] = [_from_cache(robot, c, verify, cache) for c in grid]
-    todo = [i for i, r in enumerate(results) if r is None]
-    if todo:
-        own = executor is None
-        pool = (ProcessPoolExecutor(max_workers=min(os.cpu_count() or 1, len(_jobs(grid, todo))))
-                if executor is None else executor)
+    points = list(range(len(grid)))
+    waves = [_jobs(grid, points[i:i + (wave if enough is not None else len(grid))])
+             for i in range(0, len(grid), wave if enough is not None else len(grid))]
+    n_jobs = max(len(w) for w in waves)
+    results: list[Candidate | None] = [None] * len(grid)
+    own = executor is None
+    pool: Executor | None = executor
+    with tqdm(total=len(grid), desc=f"search {kind}", disable=not progress, leave=False) as bar:
         try:
-            futures = {pool.submit(_evaluate, robot.urdf, [grid[i] for i in job], verify, cache): job
-                       for job in _jobs(grid, todo)}
-            with tqdm(total=len(grid), initial=len(grid) - len(todo), desc=f"search {kind}", disable=not progress,
-                      leave=False) as bar:
-                for fut in as_completed(futures):
-                    job = futures[fut]
-                    try:
-                        for i, c in zip(job, fut.result(), strict=True):
-                            results[i] = c
-                    except TripendError as exc:  # e.g. invalid directions: report, keep going
-                        for i in job:
-                            results[i] = Candidate(**{**asdict(grid[i]), "message": str(exc)[:200]})
-                    bar.update(len(job))
+            for batch in waves:
+                todo: list[list[int]] = []
+                for job in batch:
+                    known = [_from_cache(robot, grid[i], verify, cache) for i in job]
+                    if all(k is not None for k in known):
+                        for i, k in zip(job, known, strict=True):
+                            results[i] = k
+                        bar.update(len(job))
+                    else:
+                        todo.append(job)
+                if todo:
+                    if pool is None:
+                        pool = ProcessPoolExecutor(max_workers=min(os.cpu_count() or 1, n_jobs))
+                    _run(pool, robot, grid, todo, verify, cache, results, bar)
+                if enough is not None and any(c is not None and c.feasible and c.utilisation <= enough
+                                              for c in (results[i] for job in batch for i in job)):
+                    break
         finally:
-            if own:
+            if own and pool is not None:
                 pool.shutdown(cancel_futures=True)
-    return SearchOutcome([r for r in results if r is not None], time.perf_counter() - t_start)
+    done = [r for r in results if r is not None]
+    return SearchOutcome(done, time.perf_counter() - t_start, skipped=len(grid) - len(done))
+
+
+def _run(pool: Executor, robot: CartPendulum, grid: list[Candidate], jobs: list[list[int]], verify: bool,
+         cache: Any, results: list[Candidate | None], bar: Any) -> None:
+    """Design ``jobs`` (lists of grid indices) on ``pool``, filling ``results`` as they complete."""
+    futures = {pool.submit(_evaluate, robot.urdf, [grid[i] for i in job], verify, cache): job for job in jobs}
+    for fut in as_completed(futures):
+        job = futures[fut]
+        try:
+            for i, c in zip(job, fut.result(), strict=True):
+                results[i] = c
+        except TripendError as exc:  # e.g. invalid directions: report, keep going
+            for i in job:
+                results[i] = Candidate(**{**asdict(grid[i]), "message": str(exc)[:200]})
+        bar.update(len(job))

@@ -11,13 +11,13 @@ from typing import Any
 import numpy as np
 
 from .._validate import as_count, as_scalar, as_times
-from ..errors import ArgumentError, DesignError
+from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
 from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
-from .search import SearchOutcome, design_candidate, search
+from .search import Candidate, SearchOutcome, design_candidate, search
 
 __all__ = ["Phase", "ManeuverSequence", "full_sequence", "auto_phases", "PhaseSearch"]
 
@@ -345,24 +345,34 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
     found: dict[str, AutoResult] = {}
     errors: dict[str, DesignError] = {}
     grid = functools.partial(search, rates=rate_grid(robot, opts), executor=opts.executor, progress=opts.progress,
-                             verify=opts.verify, cache=opts.cache)
-    orbits = timed("search periodic", grid, robot, "periodic", duration_grid(robot, "periodic", opts))
-    feasible = [c for c in orbits.ranked if c.feasible][: opts.orbits_tried]
+                             verify=opts.verify, cache=opts.cache, wave=opts.wave)
+    durations = duration_grid(robot, "periodic", opts)
+    orbits = timed("search periodic", functools.partial(grid, enough=opts.enough), robot, "periodic", durations)
+    feasible: list[Candidate] = []
+    tried: dict[str, AutoResult | DesignError] = {}
+    while True:  # the ranked orbits in turn; the rest of the orbit grid when the first waves' are used up
+        seen = {(c.duration, c.rate, c.guess) for c in feasible}
+        fresh = [c for c in orbits.ranked if c.feasible and (c.duration, c.rate, c.guess) not in seen]
+        fresh = fresh[: opts.orbits_tried - len(feasible)]
+        for c in fresh:
+            feasible.append(c)
+            square = design_candidate(robot, c, opts.cache)
+            tried = {}
+            for kind in ("entry", "defuse"):
+                try:
+                    tried[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "orbit": square}, opts)
+                except DesignError as exc:
+                    tried[kind] = exc
+                    break
+            found["periodic"] = AutoResult(square, c, orbits)
+            if all(isinstance(r, AutoResult) for r in tried.values()) and len(tried) == 2:
+                break
+        done = len(tried) == 2 and all(isinstance(r, AutoResult) for r in tried.values())
+        if done or not orbits.skipped or len(feasible) >= opts.orbits_tried:
+            break
+        orbits = timed("search periodic", functools.partial(grid, enough=None), robot, "periodic", durations)
     if not feasible:
         errors["periodic"] = find_error(robot, "periodic", orbits)
-    tried: dict[str, AutoResult | DesignError] = {}
-    for c in feasible:
-        square = design_candidate(robot, c, opts.cache)
-        tried = {}
-        for kind in ("entry", "defuse"):
-            try:
-                tried[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "orbit": square}, opts)
-            except DesignError as exc:
-                tried[kind] = exc
-                break
-        found["periodic"] = AutoResult(square, c, orbits)
-        if all(isinstance(r, AutoResult) for r in tried.values()) and len(tried) == 2:
-            break
     for kind, r in tried.items():
         if isinstance(r, AutoResult):
             found[kind] = r
@@ -385,7 +395,7 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
 def full_sequence(robot: CartPendulum, cycles: int = 5,
                   progress: Callable[[str, float], None] | None = None, *, objective: Objective | None = None,
                   optimal: OptimalOptions | None = None, durations: str | None = None,
-                  auto: AutoOptions | None = None) -> ManeuverSequence:
+                  auto: AutoOptions | None = None, settle: float = 0.0) -> ManeuverSequence:
     """Swing-up -> entry -> ``cycles`` x periodic orbit -> defuse -> swing-down (report section 2.3).
 
     Starts at the hanging rest where :func:`swing_up` starts (theta = +pi with the default
@@ -416,24 +426,33 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         they are not feasible), the swings' durations and turning directions.
     auto : AutoOptions, optional
         Grids, executor, progress and cache of the automatic design.
+    settle : float, optional
+        Seconds held at the hanging rest after the swing-down, >= 0 (default 0: none): a last
+        phase ``settle`` (:func:`~tripend_pin.design.transition_table.hold`) that the closed loop
+        holds with the hanging equilibrium's balancing LQR, so that the tracking error left at the
+        end of the swing-down decays before the run ends.
 
     Returns
     -------
     ManeuverSequence
-        The phases ``swing_up, entry, periodic_1 .. periodic_<cycles>, defuse, swing_down``.
+        The phases ``swing_up, entry, periodic_1 .. periodic_<cycles>, defuse, swing_down``
+        (and ``settle`` when ``settle > 0``).
 
     Raises
     ------
     ArgumentError
         ``robot`` is not a CartPendulum.
     ParameterError
-        ``cycles`` not an integer >= 0.
+        ``cycles`` not an integer >= 0, ``settle`` < 0.
     DesignError
         A design did not converge; with ``durations="auto"``: no feasible design of a
         phase (the message names it and the binding limit).
     """
     check_robot(robot)
     cycles = as_count("cycles", cycles, 0)
+    settle = as_scalar("settle", settle)
+    if not settle >= 0.0:
+        raise ParameterError(f"settle must be >= 0 s, got {settle!r}")
     if durations is not None and not is_auto(durations):
         raise ArgumentError(f"durations must be None or 'auto', got {durations!r}")
     opts = AutoOptions() if auto is None else auto
@@ -444,7 +463,7 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         phases = auto_phases(robot, opts, progress).maneuvers()
         if objective is not None:
             phases = {k: optimize(m, objective, optimal) for k, m in phases.items()}
-        return _assemble(phases, cycles)
+        return _assemble(robot, phases, cycles, settle)
     made: dict[str, Maneuver] = {}
     # the square orbit first: entry and defuse are continued from it instead of designing it twice more
     square: dict[str, Maneuver] = {}
@@ -463,10 +482,15 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         made[name] = maker()
         if progress is not None:
             progress(name, time.perf_counter() - t0)
-    return _assemble(made, cycles)
+    return _assemble(robot, made, cycles, settle)
 
 
-def _assemble(made: dict[str, Maneuver], cycles: int) -> ManeuverSequence:
+def _assemble(robot: CartPendulum, made: dict[str, Maneuver], cycles: int, settle: float) -> ManeuverSequence:
     parts = [made["swing_up"], made["entry"]] + [made["periodic"]] * cycles + [made["defuse"], made["swing_down"]]
     names = ["swing_up", "entry"] + [f"periodic_{i + 1}" for i in range(cycles)] + ["defuse", "swing_down"]
+    if settle > 0.0:
+        from .transition_table import hold  # transition_table builds on this module
+
+        parts.append(hold(robot, "d" * robot.n_links, settle))
+        names.append("settle")
     return ManeuverSequence(parts, names)
