@@ -135,3 +135,30 @@ def test_bad_auto_arguments(robot):
         AutoOptions(executor="pool")  # type: ignore[arg-type]
     with pytest.raises(ArgumentError, match="only the top link turns"):
         periodic_orbit(robot, AUTO, theta_dot0=[1.0, 0.0, 1.89])
+
+
+def test_swing_down_from_the_time_reversed_swing_up(tmp_path):
+    from tripend_pin.design.auto import reversed_swing
+    from tripend_pin.design.catalog import swing_down
+    from tripend_pin.design.continuation import reversed_mesh
+
+    # without friction the time reversal of a swing-up IS a swing-down: the design started there stays there
+    p0 = Parameters.preset("adjusted")
+    frictionless = CartPendulum.from_parameters(p0.replace(d=(0.0,) * 3))
+    up = swing_up(frictionless, 2.1)
+    t, y, p = reversed_mesh(up)
+    np.testing.assert_allclose(y[:, 0], np.r_[up.state(up.duration)[1:4], -up.state(up.duration)[5:]], atol=1e-12)
+    down = swing_down(frictionless, 2.1, initial=(t, y, p))
+    np.testing.assert_allclose(down.p, p, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(down.states(np.array([0.7]))[0, 1:4], up.states(np.array([1.4]))[0, 1:4], atol=1e-8)
+    # with the bundled robot's damping: the automatic swing-down lands on the report's design
+    robot = CartPendulum.default()
+    opts = AutoOptions(progress=False, cache=tmp_path)
+    res = find(robot, "swing_up", {"duration": 2.1, "directions": None}, opts)
+    rev = reversed_swing(robot, res, opts)
+    assert rev is not None and rev.candidate.kind == "swing_down" and rev.candidate.feasible
+    np.testing.assert_allclose(rev.maneuver.p, swing_down(robot).p, rtol=0, atol=1e-9)
+    assert rev.maneuver.verify().boundary_error <= 1e-6
+    assert reversed_swing(robot, res, AutoOptions(progress=False, cache=tmp_path, executor=Refuse())) is not None
+    with pytest.raises(ArgumentError, match="AutoResult of a swing"):
+        reversed_swing(robot, up, opts)

@@ -49,7 +49,7 @@ from .search import (
 )
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
-           "find", "AutoResult", "find_error"]
+           "find", "AutoResult", "find_error", "reversed_swing"]
 
 #: The "find it" value of a catalogue argument.
 AUTO = "auto"
@@ -360,6 +360,69 @@ def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> 
         if own:
             pool.shutdown(cancel_futures=True)
     return None
+
+
+def reversed_swing(robot: CartPendulum, source: AutoResult, options: AutoOptions | None = None) -> AutoResult | None:
+    """The opposite swing of a found one, started from its time reversal (same duration and directions).
+
+    A swing-down is, without friction, the time reversal of the swing-up with the same
+    directions (:func:`~tripend_pin.design.continuation.reversed_mesh`), so one design
+    started from the reversed swing-up usually lands on a swing-down with the same peaks; the
+    automatic sequence tries it before the swing-down's grid (cached like a grid point).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    source : AutoResult
+        A found ``"swing_up"`` or ``"swing_down"`` (a square design; one with spare terms gives None).
+    options : AutoOptions, optional
+        Cache and verification (``verify``).
+
+    Returns
+    -------
+    AutoResult or None
+        The opposite swing when it converged and is feasible (its ``outcome`` holds just its
+        candidate), else None.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` not a CartPendulum, ``source`` not the AutoResult of a swing.
+    """
+    from .catalog import MANEUVERS
+    from .continuation import reversed_mesh
+    from .search import SEARCH_BVP
+
+    check_robot(robot)
+    opts = AutoOptions() if options is None else options
+    if not isinstance(source, AutoResult) or source.candidate.kind not in ("swing_up", "swing_down"):
+        raise ArgumentError("source must be the AutoResult of a swing_up or swing_down")
+    kind = "swing_down" if source.candidate.kind == "swing_up" else "swing_up"
+    up = source.maneuver
+    if up.p.size != 2 * robot.n_links:  # a re-design with spare terms: no square counterpart to start
+        return None
+    c = Candidate(kind, source.candidate.duration, None, source.candidate.directions, False, False)
+    folder = cache_dir(opts.cache)
+    key = candidate_key(robot, c, {"reversed_from": [float(v) for v in up.p]})
+    entry = read_entry(folder, key)
+    if entry is not None:
+        m = read_design(folder, key, robot) if entry.get("feasible") else None
+    else:
+        try:
+            m = MANEUVERS[kind].design(robot, up.duration, directions=c.directions, initial=reversed_mesh(up),
+                                       bvp=SEARCH_BVP)
+        except DesignError:
+            m = None
+        found = assess(c, m, opts.verify) if m is not None else None
+        if found is None or not found.feasible:
+            m = None
+        write_entry(folder, key, {"kind": kind, "duration": c.duration, "feasible": m is not None}, m)
+    if m is None:
+        return None
+    done = assess(c, m, opts.verify)
+    done = dataclasses.replace(done, message=f"time reversal of the {source.candidate.kind}; {done.message}")
+    return AutoResult(m, done, SearchOutcome([done]))
 
 
 def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],

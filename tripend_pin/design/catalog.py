@@ -164,7 +164,8 @@ def periodic_orbit(robot: CartPendulum, period: float | str = DEFAULT_DURATIONS[
 def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_up"],
              directions: Sequence[float] | str | None = None, guess: float | Sequence[float] | str = 0.01, *,
              objective: Objective | None = None, optimal: OptimalOptions | None = None,
-             bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
+             bvp: BVPOptions | None = None, auto: AutoOptions | None = None,
+             initial: Maneuver | tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Maneuver:
     """From hanging at rest to upright at rest (cosine series, cart rest-to-rest at x_c = 0).
 
     ``directions`` (+-1 per link, default all -1) is the sense in which each link
@@ -191,6 +192,9 @@ def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swi
     auto : AutoOptions, optional
         Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
         when an argument is ``"auto"``.
+    initial : Maneuver or tuple (t, y, p), optional
+        A starting solution instead of ``guess`` (as in :func:`~tripend_pin.design.bvp.design`),
+        e.g. :func:`~tripend_pin.design.continuation.reversed_mesh` of a swing-down.
 
     Returns
     -------
@@ -216,15 +220,15 @@ def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swi
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
     m = design(robot, cast(float, duration), -np.pi * d, zero, zero, zero, basis="cosine", guess=cast(Any, guess),
-               name="swing_up",
-               options=bvp)
+               initial=initial, name="swing_up", options=bvp)
     return _optimised(m, objective, optimal)
 
 
 def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_down"],
                directions: Sequence[float] | str | None = None, guess: float | Sequence[float] | str = 0.01, *,
                objective: Objective | None = None, optimal: OptimalOptions | None = None,
-               bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
+               bvp: BVPOptions | None = None, auto: AutoOptions | None = None,
+               initial: Maneuver | tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Maneuver:
     """From upright at rest to hanging at rest (cosine series); ends at ``theta = -pi * directions``.
 
     ``directions`` (default all -1) is the sense opposite to the links' turning on the way down,
@@ -251,6 +255,9 @@ def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["s
     auto : AutoOptions, optional
         Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
         when an argument is ``"auto"``.
+    initial : Maneuver or tuple (t, y, p), optional
+        A starting solution instead of ``guess`` (as in :func:`~tripend_pin.design.bvp.design`),
+        e.g. :func:`~tripend_pin.design.continuation.reversed_mesh` of a swing-up.
 
     Returns
     -------
@@ -276,8 +283,7 @@ def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["s
     d = _directions(robot, directions)
     zero = np.zeros(robot.n_links)
     m = design(robot, cast(float, duration), zero, zero, -np.pi * d, zero, basis="cosine", guess=cast(Any, guess),
-               name="swing_down",
-               options=bvp)
+               initial=initial, name="swing_down", options=bvp)
     return _optimised(m, objective, optimal)
 
 
@@ -559,9 +565,9 @@ MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for sp
     ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"],
                  ("theta_dot0", "turns", "guess", "objective", "optimal", "bvp", "auto")),
     ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"],
-                 ("directions", "guess", "objective", "optimal", "bvp", "auto")),
+                 ("directions", "guess", "objective", "optimal", "bvp", "auto", "initial")),
     ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"],
-                 ("directions", "guess", "objective", "optimal", "bvp", "auto")),
+                 ("directions", "guess", "objective", "optimal", "bvp", "auto", "initial")),
     ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"],
                  ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto")),
     ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"],

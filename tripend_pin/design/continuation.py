@@ -20,7 +20,7 @@ from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions, continuation_step, design
 from .maneuver import Maneuver
 
-__all__ = ["continue_path", "sweep_durations", "stretch_design", "solution_mesh"]
+__all__ = ["continue_path", "sweep_durations", "stretch_design", "solution_mesh", "reversed_mesh"]
 
 
 def solution_mesh(maneuver: Maneuver, nodes: int = 51,
@@ -50,6 +50,46 @@ def solution_mesh(maneuver: Maneuver, nodes: int = 51,
     X = maneuver.states(t)
     y = np.vstack([(X[:, 1:n + 1] - maneuver.offset[1:] + shift).T, X[:, n + 2:].T])
     return t, y, np.asarray(maneuver.p)
+
+
+def reversed_mesh(maneuver: Maneuver, nodes: int = 51) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The time reversal of a rest-to-rest design as a starting solution ``(t, y, p)`` of the opposite one.
+
+    ``eta(t) = eta_m(T - t)``, ``eta_dot(t) = -eta_dot_m(T - t)`` and the cart ``x_c(t) =
+    x_m(T - t)``: for the cosine series ``x_c = sum c_k cos(k pi t / T)`` that is ``c_k ->
+    (-1)^k c_k``, exactly.  Without friction the reversal is itself a solution of the
+    opposite boundary value problem (the swing-down of a swing-up, same directions); with
+    the robots' small joint damping it is a close initial guess.
+
+    Parameters
+    ----------
+    maneuver : Maneuver
+        A design with the cosine basis (cart at rest at both ends).
+    nodes : int, optional
+        Number of samples (default 51).
+
+    Returns
+    -------
+    t : ndarray, shape (nodes,)
+        Times on ``[0, duration]`` [s].
+    y : ndarray, shape (2n, nodes)
+        Reversed ``[eta; eta_dot]`` (without the manoeuvre's offset).
+    p : ndarray, shape (k,)
+        Reversed series parameters.
+
+    Raises
+    ------
+    ArgumentError
+        ``maneuver`` is not a Maneuver with the cosine basis.
+    """
+    if not isinstance(maneuver, Maneuver) or maneuver.series.basis != "cosine":
+        raise ArgumentError("reversed_mesh needs a rest-to-rest Maneuver with the cosine basis")
+    t, y, p = solution_mesh(maneuver, nodes)
+    n = maneuver.robot.n_links
+    y = y[:, ::-1].copy()
+    y[n:] *= -1.0
+    k = np.arange(2, 2 + p.size)  # the free parameters are the coefficients k = 2 .. K - 1
+    return t, y, p * (-1.0) ** k
 
 
 def continue_path(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],

@@ -13,7 +13,7 @@ import numpy as np
 from .._validate import as_count, as_scalar, as_times
 from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
-from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid
+from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid, reversed_swing
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
@@ -385,6 +385,11 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
             errors[kind] = DesignError(f"automatic sequence: {kind} not designed (no feasible orbit, or the "
                                        "entry failed first)")
     for kind in ("swing_up", "swing_down"):
+        if kind == "swing_down" and "swing_up" in found:  # the swing-up reversed in time first: one design
+            rev = timed("swing_down (reversed swing_up)", reversed_swing, robot, found["swing_up"], opts)
+            if rev is not None:
+                found[kind] = rev
+                continue
         try:
             found[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "directions": AUTO}, opts)
         except DesignError as exc:
@@ -423,7 +428,9 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         report's on the bundled robot).  ``"auto"``: every phase searched
         (:mod:`tripend_pin.design.auto`): the orbit's period and rate first, then the
         durations of entry and defuse continued from it (the next best orbit when
-        they are not feasible), the swings' durations and turning directions.
+        they are not feasible), the swing-up's duration and turning directions, and the
+        swing-down as the swing-up's time reversal
+        (:func:`~tripend_pin.design.auto.reversed_swing`), searched only when that is not feasible.
     auto : AutoOptions, optional
         Grids, executor, progress and cache of the automatic design.
     settle : float, optional
