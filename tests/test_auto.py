@@ -137,9 +137,9 @@ def test_bad_auto_arguments(robot):
         periodic_orbit(robot, AUTO, theta_dot0=[1.0, 0.0, 1.89])
 
 
-def test_swing_down_from_the_time_reversed_swing_up(tmp_path):
-    from tripend_pin.design.auto import reversed_swing
-    from tripend_pin.design.catalog import swing_down
+def test_swing_down_and_defuse_from_the_time_reversal(tmp_path):
+    from tripend_pin.design.auto import reversed_design
+    from tripend_pin.design.catalog import defuse, entry, swing_down
     from tripend_pin.design.continuation import reversed_mesh
 
     # without friction the time reversal of a swing-up IS a swing-down: the design started there stays there
@@ -151,14 +151,24 @@ def test_swing_down_from_the_time_reversed_swing_up(tmp_path):
     down = swing_down(frictionless, 2.1, initial=(t, y, p))
     np.testing.assert_allclose(down.p, p, rtol=0, atol=1e-8)
     np.testing.assert_allclose(down.states(np.array([0.7]))[0, 1:4], up.states(np.array([1.4]))[0, 1:4], atol=1e-8)
+    # ... and the mirrored time reversal of an entry IS the defuse of the same orbit
+    orbit = periodic_orbit(frictionless)
+    ent = entry(frictionless, 1.5, orbit=orbit)
+    t, y, p = reversed_mesh(ent, mirror=True)
+    dfu = defuse(frictionless, 1.5, orbit=orbit, initial=(t, y, p))
+    np.testing.assert_allclose(dfu.p, p, rtol=0, atol=1e-8)
+    a, b = dfu.states(np.array([0.4]))[0], ent.states(np.array([1.1]))[0]
+    np.testing.assert_allclose(a[[0, 1, 2, 3]], -(b[[0, 1, 2, 3]] - ent.offset), atol=1e-7)  # x_c and eta mirrored
+    np.testing.assert_allclose(a[4:], b[4:], atol=1e-7)  # rates: reversed and mirrored, the same
+    assert dfu.verify().boundary_error <= 1e-6
     # with the bundled robot's damping: the automatic swing-down lands on the report's design
     robot = CartPendulum.default()
     opts = AutoOptions(progress=False, cache=tmp_path)
     res = find(robot, "swing_up", {"duration": 2.1, "directions": None}, opts)
-    rev = reversed_swing(robot, res, opts)
+    rev = reversed_design(robot, res, opts)
     assert rev is not None and rev.candidate.kind == "swing_down" and rev.candidate.feasible
     np.testing.assert_allclose(rev.maneuver.p, swing_down(robot).p, rtol=0, atol=1e-9)
     assert rev.maneuver.verify().boundary_error <= 1e-6
-    assert reversed_swing(robot, res, AutoOptions(progress=False, cache=tmp_path, executor=Refuse())) is not None
-    with pytest.raises(ArgumentError, match="AutoResult of a swing"):
-        reversed_swing(robot, up, opts)
+    assert reversed_design(robot, res, AutoOptions(progress=False, cache=tmp_path, executor=Refuse())) is not None
+    with pytest.raises(ArgumentError, match="AutoResult of one of"):
+        reversed_design(robot, up, opts)

@@ -49,7 +49,7 @@ from .search import (
 )
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
-           "find", "AutoResult", "find_error", "reversed_swing"]
+           "find", "AutoResult", "find_error", "reversed_design", "REVERSED"]
 
 #: The "find it" value of a catalogue argument.
 AUTO = "auto"
@@ -362,33 +362,40 @@ def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> 
     return None
 
 
-def reversed_swing(robot: CartPendulum, source: AutoResult, options: AutoOptions | None = None) -> AutoResult | None:
-    """The opposite swing of a found one, started from its time reversal (same duration and directions).
+#: The design each kind's time reversal gives (mirrored for entry and defuse), for :func:`reversed_design`.
+REVERSED = {"swing_up": ("swing_down", False), "swing_down": ("swing_up", False),
+            "entry": ("defuse", True), "defuse": ("entry", True)}
 
-    A swing-down is, without friction, the time reversal of the swing-up with the same
-    directions (:func:`~tripend_pin.design.continuation.reversed_mesh`), so one design
-    started from the reversed swing-up usually lands on a swing-down with the same peaks; the
-    automatic sequence tries it before the swing-down's grid (cached like a grid point).
+
+def reversed_design(robot: CartPendulum, source: AutoResult, options: AutoOptions | None = None) -> AutoResult | None:
+    """The opposite manoeuvre of a found one, started from its time reversal (same duration, directions, orbit).
+
+    Without friction the swing-down with the same directions is the time reversal of the
+    swing-up, and the defuse of an orbit is the mirrored time reversal of its entry
+    (:func:`~tripend_pin.design.continuation.reversed_mesh`); one design started there
+    usually lands close to it, with similar peaks.  The automatic sequence tries it before
+    the opposite manoeuvre's grid (cached like a grid point).
 
     Parameters
     ----------
     robot : CartPendulum
         The robot.
     source : AutoResult
-        A found ``"swing_up"`` or ``"swing_down"`` (a square design; one with spare terms gives None).
+        A found swing-up, swing-down, entry or defuse (see :data:`REVERSED`); a design with
+        spare terms gives None (no square counterpart to start from).
     options : AutoOptions, optional
         Cache and verification (``verify``).
 
     Returns
     -------
     AutoResult or None
-        The opposite swing when it converged and is feasible (its ``outcome`` holds just its
-        candidate), else None.
+        The opposite manoeuvre when it converged and is feasible (its ``outcome`` holds just
+        its candidate), else None.
 
     Raises
     ------
     ArgumentError
-        ``robot`` not a CartPendulum, ``source`` not the AutoResult of a swing.
+        ``robot`` not a CartPendulum, ``source`` not the AutoResult of one of those kinds.
     """
     from .catalog import MANEUVERS
     from .continuation import reversed_mesh
@@ -396,26 +403,30 @@ def reversed_swing(robot: CartPendulum, source: AutoResult, options: AutoOptions
 
     check_robot(robot)
     opts = AutoOptions() if options is None else options
-    if not isinstance(source, AutoResult) or source.candidate.kind not in ("swing_up", "swing_down"):
-        raise ArgumentError("source must be the AutoResult of a swing_up or swing_down")
-    kind = "swing_down" if source.candidate.kind == "swing_up" else "swing_up"
-    up = source.maneuver
-    if up.p.size != 2 * robot.n_links:  # a re-design with spare terms: no square counterpart to start
+    if not isinstance(source, AutoResult) or source.candidate.kind not in REVERSED:
+        raise ArgumentError(f"source must be the AutoResult of one of {tuple(REVERSED)}")
+    kind, mirror = REVERSED[source.candidate.kind]
+    seed = source.maneuver
+    if seed.p.size != 2 * robot.n_links:
         return None
-    c = Candidate(kind, source.candidate.duration, None, source.candidate.directions, False, False)
+    c = dataclasses.replace(source.candidate, kind=kind, guess=None, success=False, feasible=False, p=(),
+                            stretched_from=None, cached=False)
     folder = cache_dir(opts.cache)
-    key = candidate_key(robot, c, {"reversed_from": [float(v) for v in up.p]})
+    key = candidate_key(robot, c, {"reversed_from": [float(v) for v in seed.p]})
     entry = read_entry(folder, key)
+    m: Maneuver | None = None
     if entry is not None:
         m = read_design(folder, key, robot) if entry.get("feasible") else None
     else:
+        extra: dict[str, Any] = {"directions": c.directions} if c.directions is not None else {}
+        if c.orbit is not None:
+            extra["theta_dot0"] = list(c.orbit[1])
         try:
-            m = MANEUVERS[kind].design(robot, up.duration, directions=c.directions, initial=reversed_mesh(up),
-                                       bvp=SEARCH_BVP)
+            m = MANEUVERS[kind].design(robot, seed.duration, initial=reversed_mesh(seed, mirror=mirror),
+                                       bvp=SEARCH_BVP, **extra)
         except DesignError:
             m = None
-        found = assess(c, m, opts.verify) if m is not None else None
-        if found is None or not found.feasible:
+        if m is not None and not assess(c, m, opts.verify).feasible:
             m = None
         write_entry(folder, key, {"kind": kind, "duration": c.duration, "feasible": m is not None}, m)
     if m is None:

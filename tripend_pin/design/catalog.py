@@ -318,15 +318,34 @@ def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray)
     return orbit
 
 
+def _orbit_bcs(kind: str, rates: np.ndarray) -> Callable[[float], tuple[np.ndarray, ...]]:
+    """Boundary angles and rates of entry/defuse with the rest end's rates ``(1 - lam) * rates`` (lam = 1: at rest)."""
+    n = rates.size
+    turn = TWO_PI * default_turns(n)
+    zero = np.zeros(n)
+    if kind == "defuse":
+        return lambda lam: (zero, rates, turn, rates * (1.0 - lam))
+    return lambda lam: (-turn, rates * (1.0 - lam), zero, rates)
+
+
 def _from_orbit(robot: CartPendulum, duration: float | str, theta_dot0: Sequence[float] | np.ndarray | str | None,
-                kind: str, orbit: Maneuver | None, bvp: BVPOptions | None, auto: AutoOptions | None) -> Maneuver:
+                kind: str, orbit: Maneuver | None, bvp: BVPOptions | None, auto: AutoOptions | None,
+                initial: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Maneuver:
     """Entry or defuse by continuation from the periodic orbit (same rates, same period at first).
 
     The rates at the rest end are lowered from ``theta_dot0`` to zero at
     T = period, then the duration is stretched to ``duration``: a linear-mesh
-    initial guess does not converge for these manoeuvres (docs/design.md).
+    initial guess does not converge for these manoeuvres (docs/design.md).  With
+    ``initial`` (a starting solution) the design is solved from it directly.
     """
     check_robot(robot)
+    if initial is not None and not (is_auto(duration) or is_auto(theta_dot0)):
+        rates = _rates(robot, theta_dot0) if orbit is None else np.asarray(orbit.state(0.0)[robot.nq + 1:], float)
+        if orbit is not None:
+            _check_orbit(robot, orbit, rates)
+        a, a_dot, b, b_dot = _orbit_bcs(kind, rates)(1.0)
+        return design(robot, positive("duration", duration), a, a_dot, b, b_dot, basis="sine", initial=initial,
+                      name=kind, options=bvp)
     if is_auto(duration) or is_auto(theta_dot0):
         if orbit is not None and is_auto(theta_dot0):
             raise ArgumentError("theta_dot0='auto' searches the orbit's rate: pass no orbit with it")
@@ -386,15 +405,8 @@ def sweep_from_orbit(robot: CartPendulum, kind: str, orbit: Maneuver, durations:
     orbit = _check_orbit(robot, orbit, rates)
     Ts = [positive("durations", d) for d in durations]
     turn = TWO_PI * default_turns(n)
-    zero = np.zeros(n)
     shift = 0.0 if kind == "defuse" else -turn  # entry: the links start one turn back, end at the orbit's start
-    if kind == "defuse":
-        def bcs(lam: float):
-            return zero, rates, turn, rates * (1.0 - lam)
-    else:
-        def bcs(lam: float):
-            return -turn, rates * (1.0 - lam), zero, rates
-
+    bcs = _orbit_bcs(kind, rates)
     P = orbit.duration
     try:
         rest = continue_path(robot, solution_mesh(orbit, shift=shift), [(k / 8, P) for k in range(1, 9)], bcs, kind)
@@ -406,7 +418,8 @@ def sweep_from_orbit(robot: CartPendulum, kind: str, orbit: Maneuver, durations:
 def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defuse"],
            theta_dot0: Sequence[float] | np.ndarray | str | None = None, orbit: Maneuver | None = None, *,
            objective: Objective | None = None, optimal: OptimalOptions | None = None,
-           bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
+           bvp: BVPOptions | None = None, auto: AutoOptions | None = None,
+           initial: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Maneuver:
     """From the orbit's final state (upright, rates ``theta_dot0``) to upright at rest; the top link turns once more.
 
     Designed by continuation from :func:`periodic_orbit` (docs/design.md); pass
@@ -437,6 +450,10 @@ def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defus
     auto : AutoOptions, optional
         Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
         when an argument is ``"auto"``.
+    initial : tuple (t, y, p), optional
+        A starting solution (e.g. :func:`~tripend_pin.design.continuation.reversed_mesh` of an
+        entry, mirrored): solved from it directly instead of by continuation from the orbit
+        (which is then needed only for its rates).
 
     Returns
     -------
@@ -455,13 +472,15 @@ def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defus
     DesignError
         The continuation stalled or the final BVP did not converge.
     """
-    return _optimised(_from_orbit(robot, duration, theta_dot0, "defuse", orbit, bvp, auto), objective, optimal)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "defuse", orbit, bvp, auto, initial), objective,
+                      optimal)
 
 
 def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"],
           theta_dot0: Sequence[float] | np.ndarray | str | None = None, orbit: Maneuver | None = None, *,
           objective: Objective | None = None, optimal: OptimalOptions | None = None,
-          bvp: BVPOptions | None = None, auto: AutoOptions | None = None) -> Maneuver:
+          bvp: BVPOptions | None = None, auto: AutoOptions | None = None,
+          initial: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Maneuver:
     """From upright at rest to the orbit's initial state (upright, rates ``theta_dot0``); the top link turns once.
 
     The links start at ``-2 pi`` turns (the same upright pose) so that the end
@@ -491,6 +510,9 @@ def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"
     auto : AutoOptions, optional
         Grids and machinery of the automatic design (:mod:`tripend_pin.design.auto`), used
         when an argument is ``"auto"``.
+    initial : tuple (t, y, p), optional
+        A starting solution (e.g. the mirrored :func:`~tripend_pin.design.continuation.reversed_mesh`
+        of a defuse): solved from it directly instead of by continuation from the orbit.
 
     Returns
     -------
@@ -502,7 +524,8 @@ def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"
     ArgumentError, ParameterError, ShapeError, NonFiniteError, DesignError
         As :func:`defuse`.
     """
-    return _optimised(_from_orbit(robot, duration, theta_dot0, "entry", orbit, bvp, auto), objective, optimal)
+    return _optimised(_from_orbit(robot, duration, theta_dot0, "entry", orbit, bvp, auto, initial), objective,
+                      optimal)
 
 
 # ---------------------------------------------------------------------------- registry
@@ -569,7 +592,7 @@ MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for sp
     ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"],
                  ("directions", "guess", "objective", "optimal", "bvp", "auto", "initial")),
     ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"],
-                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto")),
+                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto", "initial")),
     ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"],
-                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto")),
+                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto", "initial")),
 )})

@@ -52,44 +52,57 @@ def solution_mesh(maneuver: Maneuver, nodes: int = 51,
     return t, y, np.asarray(maneuver.p)
 
 
-def reversed_mesh(maneuver: Maneuver, nodes: int = 51) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The time reversal of a rest-to-rest design as a starting solution ``(t, y, p)`` of the opposite one.
+def reversed_mesh(maneuver: Maneuver, nodes: int = 51,
+                  mirror: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The time reversal of a design as a starting solution ``(t, y, p)`` of the opposite one.
 
-    ``eta(t) = eta_m(T - t)``, ``eta_dot(t) = -eta_dot_m(T - t)`` and the cart ``x_c(t) =
-    x_m(T - t)``: for the cosine series ``x_c = sum c_k cos(k pi t / T)`` that is ``c_k ->
-    (-1)^k c_k``, exactly.  Without friction the reversal is itself a solution of the
-    opposite boundary value problem (the swing-down of a swing-up, same directions); with
-    the robots' small joint damping it is a close initial guess.
+    ``eta(t) = eta_m(T - t)``, ``eta_dot(t) = -eta_dot_m(T - t)``, ``x_c(t) = x_m(T - t)``;
+    with ``mirror`` also ``eta -> -eta`` and ``x_c -> -x_c`` (the reflection in the vertical
+    through the track's origin).  On the coefficients that is exact: ``c_k -> (-1)^k c_k``
+    for the cosine series ``sum c_k cos(k pi t / T)`` and ``c_k -> -(-1)^k c_k`` for the sine
+    series ``sum c_k sin(k pi t / T)``, times -1 when mirrored.  Both maps are
+    symmetries of the frictionless dynamics: the swing-down with the same directions is the
+    reversed swing-up, and the defuse of an orbit is the mirrored reversed entry (both start
+    or end at the orbit's state ``eta = 0 mod 2 pi, eta_dot = (0, ..., 0, w)`` with the cart
+    at rest at 0).  With the robots' small joint damping they are close initial guesses.
 
     Parameters
     ----------
     maneuver : Maneuver
-        A design with the cosine basis (cart at rest at both ends).
+        A design whose cart starts and ends at ``x_c = 0``.
     nodes : int, optional
         Number of samples (default 51).
+    mirror : bool, optional
+        Also reflect it (default False).
 
     Returns
     -------
     t : ndarray, shape (nodes,)
         Times on ``[0, duration]`` [s].
     y : ndarray, shape (2n, nodes)
-        Reversed ``[eta; eta_dot]`` (without the manoeuvre's offset).
+        Reversed (reflected) ``[eta; eta_dot]`` (without the manoeuvre's offset).
     p : ndarray, shape (k,)
-        Reversed series parameters.
+        Reversed (reflected) series parameters.
 
     Raises
     ------
     ArgumentError
-        ``maneuver`` is not a Maneuver with the cosine basis.
+        ``maneuver`` is not a Maneuver, or its cart does not start and end at 0.
     """
-    if not isinstance(maneuver, Maneuver) or maneuver.series.basis != "cosine":
-        raise ArgumentError("reversed_mesh needs a rest-to-rest Maneuver with the cosine basis")
+    if not isinstance(maneuver, Maneuver):
+        raise ArgumentError(f"maneuver must be a Maneuver, got {type(maneuver).__name__}")
+    s = maneuver.series
+    ends = s.evaluate(np.array([0.0, s.duration]), np.asarray(maneuver.p))
+    if np.max(np.abs(ends)) > 1e-12:
+        raise ArgumentError(f"reversed_mesh needs a cart at x_c = 0 at both ends, got {ends.tolist()}")
     t, y, p = solution_mesh(maneuver, nodes)
     n = maneuver.robot.n_links
     y = y[:, ::-1].copy()
-    y[n:] *= -1.0
-    k = np.arange(2, 2 + p.size)  # the free parameters are the coefficients k = 2 .. K - 1
-    return t, y, p * (-1.0) ** k
+    y[:n] *= -1.0 if mirror else 1.0
+    y[n:] *= 1.0 if mirror else -1.0
+    k = np.rint(s.omegas * s.duration / np.pi)[-p.size:]  # the free coefficients are the last ones
+    sign = (-1.0) ** k * (1.0 if s.basis == "cosine" else -1.0) * (-1.0 if mirror else 1.0)
+    return t, y, p * sign
 
 
 def continue_path(robot: CartPendulum, start: tuple[np.ndarray, np.ndarray, np.ndarray],

@@ -13,7 +13,7 @@ import numpy as np
 from .._validate import as_count, as_scalar, as_times
 from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
-from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid, reversed_swing
+from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid, reversed_design
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
@@ -359,6 +359,11 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
             square = design_candidate(robot, c, opts.cache)
             tried = {}
             for kind in ("entry", "defuse"):
+                if kind == "defuse":  # the entry mirrored and reversed in time first: one design
+                    rev = timed("defuse (reversed entry)", reversed_design, robot, tried["entry"], opts)
+                    if rev is not None:
+                        tried[kind] = rev
+                        continue
                 try:
                     tried[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "orbit": square}, opts)
                 except DesignError as exc:
@@ -386,7 +391,7 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
                                        "entry failed first)")
     for kind in ("swing_up", "swing_down"):
         if kind == "swing_down" and "swing_up" in found:  # the swing-up reversed in time first: one design
-            rev = timed("swing_down (reversed swing_up)", reversed_swing, robot, found["swing_up"], opts)
+            rev = timed("swing_down (reversed swing_up)", reversed_design, robot, found["swing_up"], opts)
             if rev is not None:
                 found[kind] = rev
                 continue
@@ -428,9 +433,10 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         report's on the bundled robot).  ``"auto"``: every phase searched
         (:mod:`tripend_pin.design.auto`): the orbit's period and rate first, then the
         durations of entry and defuse continued from it (the next best orbit when
-        they are not feasible), the swing-up's duration and turning directions, and the
-        swing-down as the swing-up's time reversal
-        (:func:`~tripend_pin.design.auto.reversed_swing`), searched only when that is not feasible.
+        they are not feasible), the swing-up's duration and turning directions; the defuse
+        and the swing-down are first designed once from the entry's and the swing-up's time
+        reversal (:func:`~tripend_pin.design.auto.reversed_design`), and searched only when
+        that is not feasible.
     auto : AutoOptions, optional
         Grids, executor, progress and cache of the automatic design.
     settle : float, optional
