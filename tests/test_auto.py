@@ -138,9 +138,9 @@ def test_bad_auto_arguments(robot):
 
 
 def test_swing_down_and_defuse_from_the_time_reversal(tmp_path):
-    from tripend_pin.design.auto import reversed_design
     from tripend_pin.design.catalog import defuse, entry, swing_down
     from tripend_pin.design.continuation import reversed_mesh
+    from tripend_pin.design.reversal import reversed_design
 
     # without friction the time reversal of a swing-up IS a swing-down: the design started there stays there
     p0 = Parameters.preset("adjusted")

@@ -74,12 +74,13 @@ from tripend_pin.design import (
     swing_down,
     swing_up,
 )
-from tripend_pin.design.auto import duration_grid, find, find_error, rate_grid, reversed_design, time_scale
+from tripend_pin.design.auto import duration_grid, find, find_error, rate_grid, time_scale
 from tripend_pin.design.bvp import BVPOptions, BVPProblem, continuation_step
 from tripend_pin.design.cache import cache_key, read_design
 from tripend_pin.design.catalog import sweep_from_orbit
 from tripend_pin.design.continuation import continue_path, sweep_durations
 from tripend_pin.design.homotopy import continue_design
+from tripend_pin.design.reversal import reversed_design
 from tripend_pin.design.search import (
     Candidate,
     SearchOutcome,
@@ -147,7 +148,7 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.auto.time_scale": ("robot", lambda bad, c: time_scale(bad)),
     "tripend_pin.design.auto.duration_grid": ("robot", lambda bad, c: duration_grid(bad, "swing_up")),
     "tripend_pin.design.auto.rate_grid": ("robot", lambda bad, c: rate_grid(bad)),
-    "tripend_pin.design.auto.reversed_design": ("robot", lambda bad, c: reversed_design(bad, None)),
+    "tripend_pin.design.reversal.reversed_design": ("robot", lambda bad, c: reversed_design(bad, None)),
     "tripend_pin.design.search.design_candidate": (
         "robot", lambda bad, c: design_candidate(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),
     "tripend_pin.design.cache.cache_key": ("robot", lambda bad, c: cache_key(bad, "swing_up", {})),

@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import os
 from collections.abc import Mapping
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,12 +43,11 @@ from .search import (
     candidate_key,
     design_candidate,
     search,
-    search_robot,
     stretch_search,
 )
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
-           "find", "AutoResult", "find_error", "reversed_design", "REVERSED"]
+           "find", "AutoResult", "find_error"]
 
 #: The "find it" value of a catalogue argument.
 AUTO = "auto"
@@ -322,12 +320,8 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
 
 
-def _rescued(urdf: str, c: Candidate, cache: Any, verify: bool) -> Maneuver | None:
-    """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached).
-
-    Runs in a worker process (the robot is rebuilt from its URDF text, once per process).
-    """
-    robot = search_robot(urdf)
+def _rescued(robot: CartPendulum, c: Candidate, cache: Any, verify: bool) -> Maneuver | None:
+    """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached)."""
     settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-4)
     folder = cache_dir(cache)
     key = candidate_key(robot, c, {"rescue": "effort", "optimal": dataclasses.asdict(settings)})
@@ -344,96 +338,16 @@ def _rescued(urdf: str, c: Candidate, cache: Any, verify: bool) -> Maneuver | No
 
 
 def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:
-    """The first of ``ranked`` (in rank order) that :func:`_rescued` brings within the limits; all run in parallel."""
-    if not ranked:
-        return None
-    own = opts.executor is None
-    pool = ProcessPoolExecutor(max_workers=min(os.cpu_count() or 1, len(ranked))) if own else opts.executor
-    assert pool is not None
-    try:
-        futures = [pool.submit(_rescued, robot.urdf, c, opts.cache, opts.verify) for c in ranked]
-        for c, fut in zip(ranked, futures, strict=True):
-            m = fut.result()
-            if m is not None:
-                return m, c
-    finally:
-        if own:
-            pool.shutdown(cancel_futures=True)
-    return None
+    """The first of ``ranked`` (in rank order) that :func:`_rescued` brings within the limits.
 
-
-#: The design each kind's time reversal gives (mirrored for entry and defuse), for :func:`reversed_design`.
-REVERSED = {"swing_up": ("swing_down", False), "swing_down": ("swing_up", False),
-            "entry": ("defuse", True), "defuse": ("entry", True)}
-
-
-def reversed_design(robot: CartPendulum, source: AutoResult, options: AutoOptions | None = None) -> AutoResult | None:
-    """The opposite manoeuvre of a found one, started from its time reversal (same duration, directions, orbit).
-
-    Without friction the swing-down with the same directions is the time reversal of the
-    swing-up, and the defuse of an orbit is the mirrored time reversal of its entry
-    (:func:`~tripend_pin.design.continuation.reversed_mesh`); one design started there
-    usually lands close to it, with similar peaks.  The automatic sequence tries it before
-    the opposite manoeuvre's grid (cached like a grid point).
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        The robot.
-    source : AutoResult
-        A found swing-up, swing-down, entry or defuse (see :data:`REVERSED`); a design with
-        spare terms gives None (no square counterpart to start from).
-    options : AutoOptions, optional
-        Cache and verification (``verify``).
-
-    Returns
-    -------
-    AutoResult or None
-        The opposite manoeuvre when it converged and is feasible (its ``outcome`` holds just
-        its candidate), else None.
-
-    Raises
-    ------
-    ArgumentError
-        ``robot`` not a CartPendulum, ``source`` not the AutoResult of one of those kinds.
+    One after the other in this process: the first usually succeeds, and a process pool
+    would wait for the others' optimisations before shutting down.
     """
-    from .catalog import MANEUVERS
-    from .continuation import reversed_mesh
-    from .search import SEARCH_BVP
-
-    check_robot(robot)
-    opts = AutoOptions() if options is None else options
-    if not isinstance(source, AutoResult) or source.candidate.kind not in REVERSED:
-        raise ArgumentError(f"source must be the AutoResult of one of {tuple(REVERSED)}")
-    kind, mirror = REVERSED[source.candidate.kind]
-    seed = source.maneuver
-    if seed.p.size != 2 * robot.n_links:
-        return None
-    c = dataclasses.replace(source.candidate, kind=kind, guess=None, success=False, feasible=False, p=(),
-                            stretched_from=None, cached=False)
-    folder = cache_dir(opts.cache)
-    key = candidate_key(robot, c, {"reversed_from": [float(v) for v in seed.p]})
-    entry = read_entry(folder, key)
-    m: Maneuver | None = None
-    if entry is not None:
-        m = read_design(folder, key, robot) if entry.get("feasible") else None
-    else:
-        extra: dict[str, Any] = {"directions": c.directions} if c.directions is not None else {}
-        if c.orbit is not None:
-            extra["theta_dot0"] = list(c.orbit[1])
-        try:
-            m = MANEUVERS[kind].design(robot, seed.duration, initial=reversed_mesh(seed, mirror=mirror),
-                                       bvp=SEARCH_BVP, **extra)
-        except DesignError:
-            m = None
-        if m is not None and not assess(c, m, opts.verify).feasible:
-            m = None
-        write_entry(folder, key, {"kind": kind, "duration": c.duration, "feasible": m is not None}, m)
-    if m is None:
-        return None
-    done = assess(c, m, opts.verify)
-    done = dataclasses.replace(done, message=f"time reversal of the {source.candidate.kind}; {done.message}")
-    return AutoResult(m, done, SearchOutcome([done]))
+    for c in ranked:
+        m = _rescued(robot, c, opts.cache, opts.verify)
+        if m is not None:
+            return m, c
+    return None
 
 
 def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],

@@ -13,10 +13,11 @@ import numpy as np
 from .._validate import as_count, as_scalar, as_times
 from ..errors import ArgumentError, DesignError, ParameterError
 from ..model import CartPendulum, check_robot
-from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid, reversed_design
+from .auto import AUTO, AutoOptions, AutoResult, duration_grid, find, find_error, is_auto, rate_grid
 from .catalog import TWO_PI, defuse, entry, periodic_orbit, swing_down, swing_up
 from .maneuver import Maneuver
 from .optimal import Objective, OptimalOptions, optimize
+from .reversal import reversed_design
 from .search import Candidate, SearchOutcome, design_candidate, search
 
 __all__ = ["Phase", "ManeuverSequence", "full_sequence", "auto_phases", "PhaseSearch"]
@@ -435,7 +436,7 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         durations of entry and defuse continued from it (the next best orbit when
         they are not feasible), the swing-up's duration and turning directions; the defuse
         and the swing-down are first designed once from the entry's and the swing-up's time
-        reversal (:func:`~tripend_pin.design.auto.reversed_design`), and searched only when
+        reversal (:func:`~tripend_pin.design.reversal.reversed_design`), and searched only when
         that is not feasible.
     auto : AutoOptions, optional
         Grids, executor, progress and cache of the automatic design.
