@@ -29,7 +29,7 @@ from .maneuver import Maneuver
 __all__ = ["CACHE_VERSION", "cache_dir", "cache_key", "read_entry", "write_entry", "read_design"]
 
 #: Bumped whenever what an entry means changes (solver settings, ranking fields).
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: "verified" recorded (designs beyond a limit are not integrated)
 
 
 def cache_dir(cache: str | os.PathLike | bool | None = None) -> Path | None:

@@ -66,7 +66,7 @@ class Candidate:
         Free series parameters of the design (empty when it did not converge).
     peak_acceleration, peak_force, boundary_error : float
         Peak ``|u|`` [m/s^2], peak ``|F|`` [N] and the verification's end-state
-        error (NaN unless ``verify``); NaN when the design did not converge.
+        error (NaN unless ``verify`` and within the limits); NaN when the design did not converge.
     message : str
         Limit violations, else the solver message or the error.
     rate : float or None
@@ -293,7 +293,8 @@ def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: f
     found : Maneuver or DesignError
         Its design, or why it failed.
     verify : bool
-        Run :meth:`Maneuver.verify`; the design is then feasible only with a boundary error <= 1e-6.
+        Run :meth:`Maneuver.verify` on a design within the limits; it is then feasible only with a
+        boundary error <= 1e-6 (a design beyond a limit keeps a NaN boundary error).
     seconds : float, optional
         Design time [s].
 
@@ -306,7 +307,9 @@ def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: f
         return Candidate(**{**asdict(c), "success": False, "feasible": False,
                             "message": str(found).splitlines()[0][:200], "seconds": seconds})
     feas = found.feasibility()
-    err = found.verify().boundary_error if verify else float("nan")
+    # the forward integration only where it decides: a design beyond a limit is infeasible anyway (and
+    # integrating its violent input at rtol 1e-12 can take longer than the design itself)
+    err = found.verify().boundary_error if verify and feas.ok else float("nan")
     ok = feas.ok and (not verify or err <= 1e-6)
     msg = "; ".join(feas.violations) or (f"boundary error {err:.2g} > 1e-6" if not ok else found.message)
     return Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in found.p),
@@ -319,7 +322,7 @@ def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, ve
             seconds: float) -> Candidate:
     """:func:`assess`, stored in the cache."""
     out = assess(c, found, verify, seconds)
-    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), asdict(out),
+    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), {**asdict(out), "verified": verify},
                 None if isinstance(found, DesignError) else found)
     return out
 
@@ -418,7 +421,7 @@ def _jobs(grid: list[Candidate], todo: list[int]) -> list[list[int]]:
 
 def _from_cache(robot: CartPendulum, c: Candidate, verify: bool, cache: Any) -> Candidate | None:
     data = read_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)))
-    if data is None or (verify and data.get("success") and data.get("boundary_error") is None):
+    if data is None or (verify and data.get("success") and not data.get("verified")):
         return None  # absent, or made without the verification asked for now
     try:
         fields = {k: data[k] for k in Candidate.__dataclass_fields__}
