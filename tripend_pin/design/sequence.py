@@ -358,18 +358,7 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
         for c in fresh:
             feasible.append(c)
             square = design_candidate(robot, c, opts.cache)
-            tried = {}
-            for kind in ("entry", "defuse"):
-                if kind == "defuse":  # the entry mirrored and reversed in time first: one design
-                    rev = timed("defuse (reversed entry)", reversed_design, robot, tried["entry"], opts)
-                    if rev is not None:
-                        tried[kind] = rev
-                        continue
-                try:
-                    tried[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "orbit": square}, opts)
-                except DesignError as exc:
-                    tried[kind] = exc
-                    break
+            tried = _pair(robot, ("entry", "defuse"), {"duration": AUTO, "orbit": square}, opts, timed, stop=True)
             found["periodic"] = AutoResult(square, c, orbits)
             if all(isinstance(r, AutoResult) for r in tried.values()) and len(tried) == 2:
                 break
@@ -390,17 +379,37 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
         if kind not in found and kind not in errors:
             errors[kind] = DesignError(f"automatic sequence: {kind} not designed (no feasible orbit, or the "
                                        "entry failed first)")
-    for kind in ("swing_up", "swing_down"):
-        if kind == "swing_down" and "swing_up" in found:  # the swing-up reversed in time first: one design
-            rev = timed("swing_down (reversed swing_up)", reversed_design, robot, found["swing_up"], opts)
+    swings = _pair(robot, ("swing_up", "swing_down"), {"duration": AUTO, "directions": AUTO}, opts, timed, stop=False)
+    for kind, r in swings.items():
+        if isinstance(r, AutoResult):
+            found[kind] = r
+        else:
+            errors[kind] = r
+    return PhaseSearch(found, errors, orbits)
+
+
+def _pair(robot: CartPendulum, kinds: tuple[str, str], fixed: dict[str, Any], opts: AutoOptions,
+          timed: Callable[..., Any], stop: bool) -> dict[str, AutoResult | DesignError]:
+    """Two opposite manoeuvres: the first searched; the second from the first's time reversal, else searched.
+
+    ``stop``: when the first has no feasible design, the second is not tried.
+    """
+    out: dict[str, AutoResult | DesignError] = {}
+    first, second = kinds
+    for kind in kinds:
+        seed = out.get(first)
+        if kind == second and isinstance(seed, AutoResult):  # one design from the reversal first
+            rev = timed(f"{kind} (reversed {first})", reversed_design, robot, seed, opts)
             if rev is not None:
-                found[kind] = rev
+                out[kind] = rev
                 continue
         try:
-            found[kind] = timed(kind, find, robot, kind, {"duration": AUTO, "directions": AUTO}, opts)
+            out[kind] = timed(kind, find, robot, kind, fixed, opts)
         except DesignError as exc:
-            errors[kind] = exc
-    return PhaseSearch(found, errors, orbits)
+            out[kind] = exc
+            if stop:
+                break
+    return out
 
 
 def full_sequence(robot: CartPendulum, cycles: int = 5,
