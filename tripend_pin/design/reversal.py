@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -23,11 +24,11 @@ from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import AutoOptions, AutoResult
 from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, two_sided_reference
-from .cache import cache_dir, read_design, read_entry, write_entry
+from .cache import cache_dir, read_design
 from .continuation import reversed_mesh
 from .least_norm import least_norm_shooting
 from .maneuver import Maneuver
-from .search import SEARCH_BVP, SearchOutcome, assess, candidate_key
+from .search import SEARCH_BVP, SearchOutcome, cached_candidate, candidate_key, record_candidate
 from .series import CartSeries
 
 __all__ = ["REVERSED", "reversed_design", "reversed_spare"]
@@ -143,29 +144,30 @@ def reversed_design(robot: CartPendulum, source: AutoResult, options: AutoOption
     seed = source.maneuver
     c = dataclasses.replace(source.candidate, kind=kind, guess=None, success=False, feasible=False, p=(),
                             stretched_from=None, cached=False)
-    folder = cache_dir(opts.cache)
-    key = candidate_key(robot, c, {"reversed_from": [float(v) for v in seed.p]})
-    entry = read_entry(folder, key)
+    extra = {"reversed_from": [float(v) for v in seed.p]}
+    known = cached_candidate(robot, c, opts.verify, opts.cache, extra)
     m: Maneuver | None = None
-    if entry is not None:
-        m = read_design(folder, key, robot) if entry.get("feasible") else None
-    else:
-        extra: dict[str, Any] = {"directions": c.directions} if c.directions is not None else {}
+    if known is None:
+        args: dict[str, Any] = {"directions": c.directions} if c.directions is not None else {}
         if c.orbit is not None:
-            extra["theta_dot0"] = list(c.orbit[1])
+            args["theta_dot0"] = list(c.orbit[1])
+        t0 = time.perf_counter()
+        found: Maneuver | DesignError
         try:
             if seed.p.size == 2 * robot.n_links:
-                m = MANEUVERS[kind].design(robot, seed.duration, initial=reversed_mesh(seed, mirror=mirror),
-                                           bvp=SEARCH_BVP, **extra)
+                found = MANEUVERS[kind].design(robot, seed.duration, initial=reversed_mesh(seed, mirror=mirror),
+                                               bvp=SEARCH_BVP, **args)
             else:
-                m = reversed_spare(seed, kind, mirror)
-        except DesignError:
-            m = None
-        if m is not None and not assess(c, m, opts.verify).feasible:
-            m = None
-        write_entry(folder, key, {"kind": kind, "duration": c.duration, "feasible": m is not None}, m)
-    if m is None:
+                found = reversed_spare(seed, kind, mirror)
+        except DesignError as exc:
+            found = exc
+        known = record_candidate(robot, c, found, opts.verify, opts.cache, time.perf_counter() - t0, extra)
+        m = found if isinstance(found, Maneuver) else None
+    if not known.feasible:
         return None
-    done = assess(c, m, opts.verify)
-    done = dataclasses.replace(done, message=f"time reversal of the {source.candidate.kind}; {done.message}")
-    return AutoResult(m, done, SearchOutcome([done]))
+    if m is None:
+        m = read_design(cache_dir(opts.cache), candidate_key(robot, c, extra), robot)
+        if m is None:  # the record without its design (removed by hand): design it again
+            return reversed_design(robot, source, dataclasses.replace(opts, cache=False))
+    known = dataclasses.replace(known, message=f"time reversal of the {source.candidate.kind}; {known.message}")
+    return AutoResult(m, known, SearchOutcome([known]))

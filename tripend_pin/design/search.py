@@ -35,7 +35,8 @@ from .continuation import stretch_design
 from .maneuver import Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
-           "design_candidate", "stretch_search", "candidate_key", "assess", "search_robot"]
+           "design_candidate", "stretch_search", "candidate_key", "assess", "search_robot",
+           "record_candidate", "cached_candidate"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -318,11 +319,34 @@ def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: f
                         "binding": feas.binding, "seconds": seconds})
 
 
-def _record(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
-            seconds: float) -> Candidate:
-    """:func:`assess`, stored in the cache."""
+def record_candidate(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
+                     seconds: float, extra: dict[str, Any] | None = None) -> Candidate:
+    """:func:`assess`, stored in the cache (with the design when it converged).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    c : Candidate
+        The grid point.
+    found : Maneuver or DesignError
+        Its design, or why it failed.
+    verify : bool
+        As in :func:`assess`.
+    cache : path-like, bool or None
+        As in :func:`search`.
+    seconds : float
+        Design time [s].
+    extra : dict, optional
+        As in :func:`candidate_key` (a design derived from the grid point's).
+
+    Returns
+    -------
+    Candidate
+        ``c`` assessed.
+    """
     out = assess(c, found, verify, seconds)
-    write_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)), {**asdict(out), "verified": verify},
+    write_entry(cache_dir(cache), candidate_key(robot, c, extra), {**asdict(out), "verified": verify},
                 None if isinstance(found, DesignError) else found)
     return out
 
@@ -374,7 +398,7 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
             continue
         seed = seeds[0]
         wanted = [dataclasses.replace(results[i], stretched_from=seed.duration) for i in failed]
-        known = [_from_cache(robot, c, verify, cache) for c in wanted]
+        known = [cached_candidate(robot, c, verify, cache) for c in wanted]
         if all(k is not None for k in known):  # stretched before: a lookup
             for i, k in zip(failed, known, strict=True):
                 results[i] = k  # type: ignore[assignment]
@@ -383,7 +407,7 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
         found = stretch_design(design_candidate(robot, seed, cache), [c.duration for c in wanted], SEARCH_BVP)
         each = (time.perf_counter() - t0) / len(failed)
         for i, c, f in zip(failed, wanted, found, strict=True):
-            results[i] = _record(robot, c, f, verify, cache, each)
+            results[i] = record_candidate(robot, c, f, verify, cache, each)
     return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start, outcome.skipped)
 
 
@@ -398,13 +422,13 @@ def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list
         found = sweep_from_orbit(robot, job[0].kind, _orbit(urdf, job[0].orbit), [c.duration for c in job],
                                  SEARCH_BVP)
         each = (time.perf_counter() - t0) / len(job)
-        return [_record(robot, c, f, verify, cache, each) for c, f in zip(job, found, strict=True)]
+        return [record_candidate(robot, c, f, verify, cache, each) for c, f in zip(job, found, strict=True)]
     c = job[0]
     try:
         m: Maneuver | DesignError = MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
     except DesignError as exc:
         m = exc
-    return [_record(robot, c, m, verify, cache, time.perf_counter() - t0)]
+    return [record_candidate(robot, c, m, verify, cache, time.perf_counter() - t0)]
 
 
 def _jobs(grid: list[Candidate], todo: list[int]) -> list[list[int]]:
@@ -419,8 +443,29 @@ def _jobs(grid: list[Candidate], todo: list[int]) -> list[list[int]]:
     return out
 
 
-def _from_cache(robot: CartPendulum, c: Candidate, verify: bool, cache: Any) -> Candidate | None:
-    data = read_entry(cache_dir(cache), cache_key(robot, c.kind, _task(c)))
+def cached_candidate(robot: CartPendulum, c: Candidate, verify: bool, cache: Any,
+                     extra: dict[str, Any] | None = None) -> Candidate | None:
+    """The cache's record of a candidate (:func:`record_candidate`), if there is one made with ``verify``.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    c : Candidate
+        The grid point.
+    verify : bool
+        Whether the verification is asked for now: a record made without it does not count.
+    cache : path-like, bool or None
+        As in :func:`search`.
+    extra : dict, optional
+        As in :func:`candidate_key`.
+
+    Returns
+    -------
+    Candidate or None
+        The recorded candidate (``cached`` True), or None.
+    """
+    data = read_entry(cache_dir(cache), candidate_key(robot, c, extra))
     if data is None or (verify and data.get("success") and not data.get("verified")):
         return None  # absent, or made without the verification asked for now
     try:
@@ -546,7 +591,7 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
             for batch in waves:
                 todo: list[list[int]] = []
                 for job in batch:
-                    known = [_from_cache(robot, grid[i], verify, cache) for i in job]
+                    known = [cached_candidate(robot, grid[i], verify, cache) for i in job]
                     if all(k is not None for k in known):
                         for i, k in zip(job, known, strict=True):
                             results[i] = k
