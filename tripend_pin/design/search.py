@@ -35,7 +35,7 @@ from .continuation import stretch_design
 from .maneuver import Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
-           "design_candidate", "stretch_search", "candidate_key", "assess", "search_robot",
+           "design_candidate", "stretch_search", "candidate_key", "assess",
            "record_candidate", "cached_candidate"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
@@ -169,19 +169,8 @@ def orbit_spec(orbit: Maneuver) -> tuple[float, tuple[float, ...], tuple[float, 
 
 
 @functools.lru_cache(maxsize=8)
-def search_robot(urdf: str) -> CartPendulum:
-    """The robot of a URDF text, built once per worker process and shared by its threads.
-
-    Parameters
-    ----------
-    urdf : str
-        URDF text (``CartPendulum.urdf``).
-
-    Returns
-    -------
-    CartPendulum
-        The robot (the same object for the same text within a process).
-    """
+def _robot(urdf: str) -> CartPendulum:
+    """The robot of a URDF text, built once per worker process and shared by its threads."""
     return CartPendulum.from_urdf_text(urdf, "search worker")
 
 
@@ -191,7 +180,7 @@ def _orbit(urdf: str, spec: tuple[Any, ...]) -> Maneuver:
     from .catalog import periodic_orbit
 
     period, rates, turns, p = spec
-    return periodic_orbit(search_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
+    return periodic_orbit(_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
 
 
 def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
@@ -415,7 +404,7 @@ def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list
     """Design one job (runs in a worker process): one grid point, or a sweep of entry/defuse durations."""
     from .catalog import MANEUVERS, sweep_from_orbit
 
-    robot = search_robot(urdf)
+    robot = _robot(urdf)
     t0 = time.perf_counter()
     if job[0].kind in ("entry", "defuse"):
         assert job[0].orbit is not None  # search() always sets it for these kinds
@@ -579,9 +568,8 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
         enough = positive("enough", enough)
     wave = as_count("wave", wave, 1)
     grid = _grid(robot, kind, durs, gs, directions, rates, orbit)
-    points = list(range(len(grid)))
-    waves = [_jobs(grid, points[i:i + (wave if enough is not None else len(grid))])
-             for i in range(0, len(grid), wave if enough is not None else len(grid))]
+    size = wave if enough is not None else len(grid)  # without the early stop, one wave: the whole grid
+    waves = [_jobs(grid, list(range(i, min(i + size, len(grid))))) for i in range(0, len(grid), size)]
     n_jobs = max(len(w) for w in waves)
     results: list[Candidate | None] = [None] * len(grid)
     own = executor is None
