@@ -36,15 +36,7 @@ from ..model import CartPendulum, check_robot
 from .cache import cache_dir, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, optimize
-from .search import (
-    Candidate,
-    SearchOutcome,
-    assess,
-    candidate_key,
-    design_candidate,
-    search,
-    stretch_search,
-)
+from .search import Candidate, SearchOutcome, assess, candidate_key, design_candidate, search, stretch_search
 
 __all__ = ["AUTO", "AutoOptions", "is_auto", "time_scale", "duration_grid", "rate_grid", "direction_grid",
            "find", "AutoResult", "find_error"]
