@@ -84,14 +84,16 @@ from tripend_pin.design.reversal import reversed_design
 from tripend_pin.design.search import (
     Candidate,
     SearchOutcome,
+    cached_candidate,
     candidate_key,
     design_candidate,
+    record_candidate,
     search,
     stretch_search,
 )
 from tripend_pin.design.sequence import auto_phases
 from tripend_pin.design.transition_table import hold, tour, transitions
-from tripend_pin.design.transitions import transition
+from tripend_pin.design.transitions import mirror_symmetric, transition
 from tripend_pin.estimation import EKF, LinearKF
 from tripend_pin.sensors import DirtyDerivative, SensorChannel, Sensors
 from tripend_pin.simulate import simulate
@@ -148,6 +150,10 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.auto.time_scale": ("robot", lambda bad, c: time_scale(bad)),
     "tripend_pin.design.auto.duration_grid": ("robot", lambda bad, c: duration_grid(bad, "swing_up")),
     "tripend_pin.design.auto.rate_grid": ("robot", lambda bad, c: rate_grid(bad)),
+    "tripend_pin.design.transitions.mirror_symmetric": ("robot", lambda bad, c: mirror_symmetric(bad)),
+    "tripend_pin.design.search.record_candidate": ("robot", lambda bad, c: record_candidate(bad, None, None, False,
+                                                                                          False, 0.0)),
+    "tripend_pin.design.search.cached_candidate": ("robot", lambda bad, c: cached_candidate(bad, None, False, False)),
     "tripend_pin.design.reversal.reversed_design": ("robot", lambda bad, c: reversed_design(bad, None)),
     "tripend_pin.design.search.design_candidate": (
         "robot", lambda bad, c: design_candidate(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),

@@ -18,16 +18,19 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from tripend_pin import ArgumentError, CartPendulum, Parameters
 from tripend_pin.control import BalancingLQR, equilibrium_state
+from tripend_pin.design.bvp import BVPProblem, shooting_nodes, shooting_residual
+from tripend_pin.design.least_norm import amplification
+from tripend_pin.design.transition_scan import TransitionOptions, boundary_error
 from tripend_pin.design.transition_table import TransitionTable, hold, tour_order, transitions
 from tripend_pin.design.transitions import (
-    TransitionOptions,
     boundary_angles,
-    boundary_error,
     direction_candidates,
     equilibria,
+    mirror_symmetric,
     transition,
     transition_names,
 )
@@ -95,6 +98,42 @@ def test_boundary_angles_and_directions():
         transition(CartPendulum.default(), "udu", "udu")
 
 
+def test_mirror_images_are_left_out_on_a_symmetric_robot(triple, monkeypatch):
+    full = direction_candidates("uud", "uuu")  # link 3 goes up (+-1), links 1 and 2 stay (0, +-1): 18 sets
+    half = direction_candidates("uud", "uuu", mirror=True)
+    assert len(full) == 18 and len(half) == 9 and half[0] == full[0]
+    assert {d for d in half} | {tuple(-v for v in d) for d in half} == set(full)  # every set or its mirror
+    assert mirror_symmetric(triple)  # links whose centres of mass lie on their axes
+    # the mirror image of a design is a design: f(-x, -u) = -f(x, u) on random states
+    rng = np.random.default_rng(3)
+    x, u = rng.normal(size=triple.nx), 0.7
+    assert np.allclose(triple.dynamics(-x, -u), -triple.dynamics(x, u), atol=1e-12)
+    tilted = triple.dynamics  # a track tilted by 0.1 rad: gravity pulls the cart, no longer symmetric
+    monkeypatch.setattr(triple, "dynamics", lambda x, u: tilted(x, u + 9.81 * np.sin(0.1)))
+    assert not mirror_symmetric(triple)
+
+
+def test_amplification_is_the_growth_of_an_error_from_a_node_to_the_end(triple, swing):
+    """The variational products of ``least_norm.amplification`` against central differences of forward runs."""
+    n, T = triple.n_links, swing.duration
+    ta, tb = boundary_angles("ddd", "udu", swing.settings["directions"])
+    prob = BVPProblem(triple, swing.series, np.r_[ta, np.zeros(n)], np.r_[tb, np.zeros(n)])
+    nodes = shooting_nodes(T, 0.25)
+    S = [np.r_[x[1:n + 1], x[n + 2:]] for x in (swing.state(t) for t in nodes[:-1])]
+    _, J = shooting_residual(prob, nodes, S, swing.p, rtol=1e-10)
+    A = amplification(prob, nodes, np.concatenate(S[1:] + [swing.p]), J)
+    rhs, h = prob.rhs(swing.p), 1e-8
+    norms = []
+    for t, y in zip(nodes[:-1], S):
+        ends = [solve_ivp(rhs, (t, T), y + s * h * e, method="DOP853", rtol=1e-10, atol=1e-10).y[:, -1]
+                for e in np.eye(2 * n) for s in (1.0, -1.0)]
+        Phi = np.column_stack([(ends[2 * j] - ends[2 * j + 1]) / (2 * h) for j in range(2 * n)])
+        norms.append(np.linalg.norm(Phi, 2))
+    assert A == pytest.approx(max(norms), rel=1e-4)
+    assert A == pytest.approx(swing.stats["amplification"], rel=1e-3)  # the design's own measure
+    assert 1e3 < A < 1e8  # the swing-up to udu is well conditioned: verify meets the goal to about 1e-9
+
+
 @pytest.fixture(scope="module")
 def single():
     robot = _sub_robot(1)
@@ -122,6 +161,16 @@ def test_scan_rejects_designs_that_forward_integration_does_not_confirm(single):
     assert all(e["feasible"] for e in log)
     assert m.stats["boundary_error"] == min(e["boundary_error"] for e in log)  # the most exact one is kept
     assert m.verify().boundary_error == m.stats["boundary_error"]  # the scan's value is verify()'s
+
+
+def test_scan_skips_the_forward_integration_of_ill_conditioned_candidates(single):
+    robot, _ = single
+    gate = TransitionOptions(durations=(2.4,), max_direction_sets=1, extra_durations=(), max_amplification=1e-3)
+    m = transition(robot, "d", "u", options=gate)
+    (entry,) = m.settings["scan"]
+    assert entry["feasible"] and entry["amplification"] > 1e-3
+    assert np.isnan(entry["boundary_error"]) and "boundary_error" not in m.stats  # above the gate: not integrated
+    assert boundary_error(m) == m.verify().boundary_error <= 1e-6  # the check itself is not gated
 
 
 def test_double_pendulum_catalogue_sample():

@@ -24,8 +24,8 @@ from .closed_loop import SequenceRun, run_sequence
 from .design.cache import cache_dir, cache_key, read_entry, write_entry
 from .design.maneuver import Maneuver
 from .design.sequence import ManeuverSequence
+from .design.transition_scan import TransitionOptions
 from .design.transition_table import TransitionTable, hold, tour, transitions
-from .design.transitions import TransitionOptions
 from .errors import ArgumentError, TripendError
 from .model import CartPendulum, check_robot
 

@@ -333,7 +333,13 @@ def record_candidate(robot: CartPendulum, c: Candidate, found: Maneuver | Design
     -------
     Candidate
         ``c`` assessed.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
     """
+    check_robot(robot)
     out = assess(c, found, verify, seconds)
     write_entry(cache_dir(cache), candidate_key(robot, c, extra), {**asdict(out), "verified": verify},
                 None if isinstance(found, DesignError) else found)
@@ -453,7 +459,13 @@ def cached_candidate(robot: CartPendulum, c: Candidate, verify: bool, cache: Any
     -------
     Candidate or None
         The recorded candidate (``cached`` True), or None.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
     """
+    check_robot(robot)
     data = read_entry(cache_dir(cache), candidate_key(robot, c, extra))
     if data is None or (verify and data.get("success") and not data.get("verified")):
         return None  # absent, or made without the verification asked for now

@@ -29,14 +29,8 @@ from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
 from .maneuver import Maneuver
 from .sequence import ManeuverSequence
 from .series import CartSeries
-from .transitions import (
-    TransitionOptions,
-    boundary_error,
-    check_equilibrium,
-    equilibria,
-    transition,
-    transition_names,
-)
+from .transition_scan import TransitionOptions, boundary_error
+from .transitions import check_equilibrium, equilibria, transition, transition_names
 
 __all__ = ["transitions", "TransitionRow", "TransitionTable", "hold", "tour", "tour_order"]
 
@@ -316,7 +310,8 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
     :func:`~tripend_pin.design.transitions.transition`; the second then starts from the time
     reversal of the first (``reverse=``), which converges in a few steps, before its own scan.
     A transition whose scan found no feasible design is tried again from the reversal of its
-    opposite when that one is feasible.
+    opposite when that one is feasible.  The transitions with the most upright links (the
+    longest scans) are submitted first.
 
     Parameters
     ----------
@@ -378,7 +373,9 @@ def transitions(robot: CartPendulum, executor: Executor | None = None, *, option
         futures[pool.submit(_worker, robot.urdf, a, b, opts, verify, folder, reverse, scan)] = i
 
     try:
-        for i, (a, b) in enumerate(todo):
+        # the transitions between the most upright equilibria (the longest scans) first: fewer idle workers at the end
+        for i in sorted(range(len(todo)), key=lambda i: -(todo[i][0] + todo[i][1]).count("u")):
+            a, b = todo[i]
             if i not in rows and i not in waiting:
                 submit(i, made.get(f"{b}-{a}"))
         with tqdm(total=len(todo) - len(rows), desc="transitions", disable=not progress, leave=False) as bar:

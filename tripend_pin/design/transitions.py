@@ -17,16 +17,21 @@ angles blended from start to goal by ``3 s^2 - 2 s^3``, cart at rest), by a
 Levenberg-Marquardt iteration with *least-norm* steps: the unknowns outnumber the
 equations, and the steps are the smallest changes of the node states and of the
 cart-acceleration amplitudes (coefficients weighted by ``omega_k^2``) that reduce
-the residual.  The result is polished by Newton's method at the integration
-tolerance of the square design (:func:`~tripend_pin.design.bvp.shooting_newton`),
-so that :meth:`Maneuver.verify` meets the end state to about 1e-9.
+the residual (:func:`~tripend_pin.design.least_norm.least_norm_solve`; the first steps
+integrate at a coarse tolerance).  The result is polished by chord steps at the integration
+tolerance ``polish_rtol`` (DOP853 at 3e-14): a forward integration through the unstable
+equilibria magnifies any imprecision of the coefficients by the design's *amplification*
+(``stats["amplification"]``, up to ``1e13`` for slow designs between upright poses), so
+the coefficients must be as exact as double precision allows.
 
 Turning directions: a link that changes between up and down turns by ``+pi``
 (``direction = +1``, counter-clockwise) or ``-pi`` (``-1``); a link that keeps its
 equilibrium turns by ``0`` (``direction = 0``) or a full ``+-2 pi`` (``+-1``).  With
 ``duration=None`` (and ``directions=None``) :func:`transition` scans durations and
-directions (:class:`TransitionOptions`) and keeps the first feasible design whose forward
-integration (:meth:`Maneuver.verify`) meets the goal to ``max_boundary_error``.
+directions (:class:`~tripend_pin.design.transition_scan.TransitionOptions`, mirror images
+left out on a symmetric robot) and keeps the first feasible design whose forward integration
+(:meth:`Maneuver.verify`) meets the goal to ``max_boundary_error``
+(:func:`~tripend_pin.design.transition_scan.scan`).
 """
 
 from __future__ import annotations
@@ -35,106 +40,26 @@ import dataclasses
 import itertools
 import math
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from .._validate import as_count, positive
-from ..errors import ArgumentError, DesignError, ParameterError
+from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import time_scale
-from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, two_sided_reference
-from .least_norm import least_norm_shooting
+from .bvp import BVPProblem, segment_path, shooting_nodes, two_sided_reference
+from .least_norm import least_norm_solve
 from .maneuver import Maneuver
 from .optimal import optimize
 from .series import CartSeries
+from .transition_scan import Seeded, TransitionOptions, boundary_error, scan as run_scan
 
-__all__ = ["transition", "equilibria", "transition_names", "boundary_angles", "TransitionOptions",
-           "direction_candidates", "check_equilibrium", "boundary_error"]
+__all__ = ["transition", "equilibria", "transition_names", "boundary_angles", "direction_candidates",
+           "mirror_symmetric", "check_equilibrium", "check_directions"]
 
 TWO_PI = 2.0 * np.pi
-
-
-@dataclasses.dataclass(frozen=True)
-class TransitionOptions:
-    """Settings of :func:`transition` and :func:`transitions` (validated on construction).
-
-    Attributes
-    ----------
-    durations : tuple of float
-        Durations [s] tried in this order when ``duration=None``, for the bundled robot: they are
-        scaled by :func:`~tripend_pin.design.auto.time_scale` (``sqrt`` of the chain length's ratio).
-    max_direction_sets : int
-        Turning-direction combinations tried per duration when ``directions=None`` (the
-        default directions first, then those that differ from them in the fewest links), >= 1.
-    spare : int
-        Cosine coefficients beyond the square design's ``2 n``, >= 0.
-    segment : float
-        Largest multiple-shooting segment [s].
-    tol : float
-        Shooting residual (max norm) at which the Levenberg-Marquardt iteration stops.
-    max_iter : int
-        Gauss-Newton / Levenberg-Marquardt steps at most, >= 1.
-    stall_iter : int
-        Steps after which a residual still above 1e-4 abandons the candidate, >= 1.
-    rtol : float
-        Integration tolerance of the iteration (the polish uses 1e-12).
-    stop_at_feasible : bool
-        Scan: stop at the first feasible design (default) instead of trying every candidate.
-    optimize : bool
-        When no candidate is feasible, re-optimise the best one for least effort within the
-        limits (:func:`~tripend_pin.design.optimal.optimize`, spare terms; default True).
-    extra_durations : tuple of float
-        Second scan [s] (scaled as ``durations``) with up to ``extra_direction_sets`` direction
-        sets, run only when the first found no feasible design that passes ``max_boundary_error``
-        (and neither ``duration`` nor ``directions`` is given); empty: no second scan.  On the
-        bundled robot it finds udd-uud at 3.0 s with a full turn of the base link.
-    extra_direction_sets : int
-        Direction sets of the second scan, >= 1.
-    max_boundary_error : float
-        A feasible design is accepted by the scan only when the forward integration of its
-        feedforward (:meth:`Maneuver.verify`) meets the goal to this (default 1e-6); otherwise
-        the scan goes on to the next candidate (and keeps the most exact one if none passes).
-
-    Raises
-    ------
-    ParameterError
-        A count, duration or tolerance out of range.
-    """
-
-    durations: tuple[float, ...] = (2.4, 2.0, 2.8, 1.8, 3.2)
-    max_direction_sets: int = 3
-    spare: int = 6
-    segment: float = 0.25
-    tol: float = 1e-10
-    max_iter: int = 40
-    stall_iter: int = 20
-    rtol: float = 1e-9
-    stop_at_feasible: bool = True
-    optimize: bool = True
-    extra_durations: tuple[float, ...] = (3.6, 4.0, 3.0, 2.6)
-    extra_direction_sets: int = 6
-    max_boundary_error: float = 1e-6
-
-    def __post_init__(self) -> None:
-        durations = tuple(positive("durations", d) for d in self.durations)
-        if not durations:
-            raise ParameterError("durations must not be empty")
-        object.__setattr__(self, "durations", durations)
-        object.__setattr__(self, "max_direction_sets", as_count("max_direction_sets", self.max_direction_sets, 1))
-        object.__setattr__(self, "spare", as_count("spare", self.spare, 0))
-        object.__setattr__(self, "segment", positive("segment", self.segment))
-        object.__setattr__(self, "tol", positive("tol", self.tol))
-        object.__setattr__(self, "max_iter", as_count("max_iter", self.max_iter, 1))
-        object.__setattr__(self, "stall_iter", as_count("stall_iter", self.stall_iter, 1))
-        object.__setattr__(self, "rtol", positive("rtol", self.rtol))
-        object.__setattr__(self, "stop_at_feasible", bool(self.stop_at_feasible))
-        object.__setattr__(self, "optimize", bool(self.optimize))
-        object.__setattr__(self, "extra_durations", tuple(positive("extra_durations", d) for d in self.extra_durations))
-        object.__setattr__(self, "extra_direction_sets",
-                           as_count("extra_direction_sets", self.extra_direction_sets, 1))
-        object.__setattr__(self, "max_boundary_error", positive("max_boundary_error", self.max_boundary_error))
 
 
 def equilibria(n_links: int) -> list[str]:
@@ -213,7 +138,25 @@ def _default_directions(start: str, goal: str) -> tuple[int, ...]:
     return tuple(0 if a == b else (-1 if b == "u" else 1) for a, b in zip(start, goal))
 
 
-def _check_directions(directions: Any, n: int) -> tuple[int, ...]:
+def check_directions(directions: Any, n: int) -> tuple[int, ...]:
+    """``directions`` as a tuple of ``n`` values in ``(-1, 0, +1)``, else ArgumentError.
+
+    Parameters
+    ----------
+    directions : sequence of int
+        The turns per link (:func:`boundary_angles`).
+    n : int
+        Number of links.
+
+    Returns
+    -------
+    tuple of int
+
+    Raises
+    ------
+    ArgumentError
+        Not ``n`` integers in ``(-1, 0, +1)``.
+    """
     try:
         d = tuple(int(v) for v in directions)
         ok = len(d) == n and all(v in (-1, 0, 1) and v == w for v, w in zip(d, directions))
@@ -224,7 +167,7 @@ def _check_directions(directions: Any, n: int) -> tuple[int, ...]:
     return d
 
 
-def direction_candidates(start: str, goal: str) -> list[tuple[int, ...]]:
+def direction_candidates(start: str, goal: str, mirror: bool = False) -> list[tuple[int, ...]]:
     """Turning directions of a transition, the default first, then by the number of links that differ from it.
 
     A link that changes turns by ``pi * d`` (``d = +-1``); a link that keeps its equilibrium
@@ -234,11 +177,15 @@ def direction_candidates(start: str, goal: str) -> list[tuple[int, ...]]:
     ----------
     start, goal : str
         Equilibria (``u``/``d`` per link, base link first), of equal length.
+    mirror : bool, optional
+        Leave out the mirror image ``-d`` of every set ``d`` already listed (default False).  On a
+        robot symmetric under ``x -> -x`` (:func:`mirror_symmetric`) the transition with ``-d`` is
+        the mirror image of the one with ``d``: the same durations, peaks and errors.
 
     Returns
     -------
     list of tuple of int
-        Every combination (``2^changing 3^staying``), each of length ``n``.
+        Every combination (``2^changing 3^staying``, half of them with ``mirror``), each of length ``n``.
 
     Raises
     ------
@@ -250,8 +197,53 @@ def direction_candidates(start: str, goal: str) -> list[tuple[int, ...]]:
     check_equilibrium("goal", goal, max(n, 1))
     default = _default_directions(start, goal)
     options = [(v, -v) if v else (0, 1, -1) for v in default]
-    combos = list(itertools.product(*options))
-    return sorted(combos, key=lambda d: sum(a != b for a, b in zip(d, default)))
+    combos = sorted(itertools.product(*options), key=lambda d: sum(a != b for a, b in zip(d, default)))
+    if not mirror:
+        return combos
+    kept: list[tuple[int, ...]] = []
+    seen: set[tuple[int, ...]] = set()
+    for d in combos:
+        if d not in seen:
+            kept.append(d)
+            seen.update((d, tuple(-v for v in d)))
+    return kept
+
+
+def mirror_symmetric(robot: CartPendulum, samples: int = 4, seed: int = 0) -> bool:
+    """Whether the robot's dynamics are symmetric under the mirror ``x -> -x`` (all positions and rates, ``u -> -u``).
+
+    Checked at random states: ``f(-x, -u) = -f(x, u)`` to 1e-9 relative.  A chain of links whose
+    centres of mass lie on their axes (the bundled robot, every preset) is symmetric; a URDF with
+    a link's centre of mass off its axis is not.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The model.
+    samples : int, optional
+        Random states tried (default 4), >= 1.
+    seed : int, optional
+        Seed of :func:`numpy.random.default_rng` (default 0).
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` not a CartPendulum.
+    ParameterError
+        ``samples`` not an integer >= 1.
+    """
+    check_robot(robot)
+    rng = np.random.default_rng(seed)
+    for _ in range(as_count("samples", samples, 1)):
+        x, u = rng.normal(size=robot.nx), float(rng.normal())
+        f, g = robot.dynamics(x, u), robot.dynamics(-x, -u)
+        if not np.allclose(g, -f, rtol=1e-9, atol=1e-9 * max(1.0, float(np.max(np.abs(f))))):
+            return False
+    return True
 
 
 def boundary_angles(start: str, goal: str, directions: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -281,7 +273,7 @@ def boundary_angles(start: str, goal: str, directions: Sequence[int] | None = No
     n = len(start) if isinstance(start, str) else 1
     check_equilibrium("start", start, n)
     check_equilibrium("goal", goal, n)
-    d = _default_directions(start, goal) if directions is None else _check_directions(directions, n)
+    d = _default_directions(start, goal) if directions is None else check_directions(directions, n)
     ta = np.array([np.pi if c == "d" else 0.0 for c in start])
     turn = np.empty(n)
     for i, (a, b) in enumerate(zip(start, goal)):
@@ -344,20 +336,19 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     scale = np.r_[np.ones(o), 1.0 / series.omegas[2:] ** 2]  # least-norm in the acceleration amplitudes
     z0 = np.concatenate(_smooth_guess(ya, yb, nodes) + [np.zeros(k)] if reverse is None
                         else _reversed_guess(reverse, series, ta, nodes))
-    z, err, iterations = least_norm_shooting(prob, nodes, z0, scale, tol=opts.tol, max_iter=opts.max_iter,
-                                             stall_iter=opts.stall_iter, rtol=opts.rtol)
-    polish = 0
-    if err < 1e-6:
-        z, err, polish = shooting_newton(prob, nodes, z, tol=1e-11, max_iter=4)
+    sol = least_norm_solve(prob, nodes, z0, scale, tol=opts.tol, max_iter=opts.max_iter, stall_iter=opts.stall_iter,
+                           rtol=opts.rtol, coarse_rtol=opts.coarse_rtol, polish_rtol=opts.polish_rtol)
+    z, err, iterations, polish = sol.z, sol.residual, sol.steps, sol.polish_steps
     p = np.asarray(z[o:], float)
     success = bool(err < 1e-9 and np.all(np.isfinite(p)))
     t_grid = np.linspace(0.0, duration, max(int(np.ceil(duration / 1e-3)) + 1, 3))
     S = [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
+    gap = math.nan
+    y_grid = np.zeros((N, t_grid.size))
     if success:
-        fallback = segment_path(prob, nodes, S, p, t_grid)
-        y_grid, gap = two_sided_reference(prob, p, t_grid, fallback)
-    else:
-        y_grid, gap = np.zeros((N, t_grid.size)), math.nan
+        y_grid, gap = two_sided_reference(prob, p, t_grid, y_grid)
+        if not math.isfinite(gap):  # an integration failed: the states segment by segment instead
+            y_grid = segment_path(prob, nodes, S, p, t_grid)
     name = f"{start}-{goal}"
     settings = {"duration": duration, "eta0": ta.tolist(), "eta_dot0": zero.tolist(), "eta_T": tb.tolist(),
                 "eta_dot_T": zero.tolist(), "cart": [0.0, 0.0, 0.0, 0.0], "basis": "cosine", "n_params": k,
@@ -365,6 +356,7 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
                 "options": dataclasses.asdict(opts)}
     stats = {"iterations": iterations, "seed": "smooth" if reverse is None else f"reversed {reverse.name}",
              "polish_iterations": polish, "shooting_residual": err, "segments": m,
+             "residual_history": sol.history, "amplification": sol.amplification,
              "two_sided_gap": gap, "design_time": time.perf_counter() - t_start}
     message = "converged" if success else f"shooting residual {err:.3g} after {iterations} steps"
     man = Maneuver(robot, series, p, t_grid, y_grid.T, settings=settings, stats=stats, success=success,
@@ -375,81 +367,30 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     return man
 
 
-# ---------------------------------------------------------------------------- the scan (swappable)
+# ---------------------------------------------------------------------------- the scan
 Candidate = tuple[float, tuple[int, ...]]
-Seeded = tuple[float, tuple[int, ...], Any]
-
-
-def _scan(candidates: Iterable[Seeded], designer: Callable[[float, tuple[int, ...], Any], Maneuver],
-          stop_at_feasible: bool = True, max_boundary_error: float = 1e-6
-          ) -> tuple[Maneuver | None, list[dict[str, Any]]]:
-    """Design the candidates ``(duration, directions, seed)`` in order; rank by feasible, exact, peak |u|, duration.
-
-    The one place that chooses among candidate designs (to be replaced by the shared
-    automatic-design engine).  A feasible candidate is checked by forward integration
-    (:meth:`Maneuver.verify`, stored as ``stats["boundary_error"]``); it is *exact* when that
-    error is at most ``max_boundary_error``, and the scan stops (``stop_at_feasible``) at the
-    first feasible exact one.  Returns the best manoeuvre (None when none converged) and one
-    log entry per candidate tried.
-    """
-    best: tuple[tuple[bool, bool, float, float], Maneuver] | None = None
-    log: list[dict[str, Any]] = []
-    for T, d, seed in candidates:
-        if best is not None and not best[0][0] and not best[0][1] and stop_at_feasible:
-            break
-        try:
-            m = designer(T, d, seed)
-        except DesignError as exc:
-            log.append({"duration": T, "directions": list(d), "success": False, "message": str(exc)[:200]})
-            continue
-        feas = m.feasibility()
-        err = boundary_error(m) if feas.ok else math.nan
-        exact = bool(err <= max_boundary_error)
-        log.append({"duration": T, "directions": list(d), "success": True, "feasible": feas.ok,
-                    "boundary_error": err, "peak_acceleration": feas.peak_acceleration,
-                    "violations": feas.violations})
-        key = (not feas.ok, not exact, err if feas.ok and not exact else feas.peak_acceleration, T)
-        if best is None or key < best[0]:
-            best = (key, m)
-    return (None if best is None else best[1]), log
-
-
-def boundary_error(m: Maneuver) -> float:
-    """:meth:`Maneuver.verify`'s end-state error of ``m``, computed once and kept in ``m.stats["boundary_error"]``.
-
-    Parameters
-    ----------
-    m : Maneuver
-        A design.
-
-    Returns
-    -------
-    float
-        Largest end-state error of the forward integration (Radau, rtol 1e-12) [mixed SI units].
-
-    Raises
-    ------
-    ArgumentError
-        ``m`` not a Maneuver.
-    """
-    if not isinstance(m, Maneuver):
-        raise ArgumentError(f"m must be a Maneuver, got {type(m).__name__}")
-    err = m.stats.get("boundary_error")
-    if not isinstance(err, float) or not math.isfinite(err):
-        err = float(m.verify().boundary_error)
-        m.stats["boundary_error"] = err
-    return err
 
 
 def _candidates(robot: CartPendulum, start: str, goal: str, duration: float | None,
                 directions: tuple[int, ...] | None, opts: TransitionOptions, extra: bool = False) -> list[Candidate]:
-    """The first scan's candidates, or with ``extra`` the second scan's (:class:`TransitionOptions`)."""
+    """The first scan's candidates (direction-major), or with ``extra`` the second scan's (duration-major).
+
+    The second scan leaves out the first scan's candidates; with a given ``duration`` both scans
+    try that duration only (the second with ``extra_direction_sets`` sets).
+    """
     scale = time_scale(robot)
-    base, sets = (opts.extra_durations, opts.extra_direction_sets) if extra else (opts.durations,
-                                                                                  opts.max_direction_sets)
-    durations = tuple(round(scale * T, 3) for T in base) if duration is None else (duration,)
-    dirs = [directions] if directions is not None else direction_candidates(start, goal)[:sets]
-    return [(T, d) for d in dirs for T in durations]
+    mirror = opts.mirror and mirror_symmetric(robot)
+    sets = direction_candidates(start, goal, mirror=mirror)
+    if directions is not None:
+        return [(T, directions) for T in ((duration,) if duration is not None else
+                                          tuple(round(scale * T, 3) for T in opts.durations))]
+    first_T = tuple(round(scale * T, 3) for T in opts.durations) if duration is None else (duration,)
+    first = [(T, d) for d in sets[:opts.max_direction_sets] for T in first_T]
+    if not extra:
+        return first
+    seen = set(first)
+    extra_T = tuple(round(scale * T, 3) for T in opts.extra_durations) if duration is None else (duration,)
+    return [(T, d) for T in extra_T for d in sets[:opts.extra_direction_sets] if (T, d) not in seen]
 
 
 def transition(robot: CartPendulum, start: str, goal: str, duration: float | None = None,
@@ -480,7 +421,8 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
     -------
     Maneuver
         Named ``"<start>-<goal>"``; the first feasible design of the scan that forward integration
-        confirms (``max_boundary_error``; else the second scan's, ``extra_durations``), else the most
+        confirms (``max_boundary_error``; else the second scan's, ``extra_durations`` and
+        ``extra_direction_sets``, at ``duration`` only when it is given), else the most
         exact feasible one, else the converged design with the smallest peak acceleration
         (re-optimised into the limits when ``options.optimize``); ``settings["scan"]`` lists the
         candidates tried.
@@ -505,10 +447,10 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
     if not isinstance(opts, TransitionOptions):
         raise ArgumentError(f"options must be a TransitionOptions, got {type(opts).__name__}")
     T = None if duration is None else positive("duration", duration)
-    d = None if directions is None else _check_directions(directions, n)
+    d = None if directions is None else check_directions(directions, n)
     if d is not None:
         boundary_angles(start, goal, d)  # checks that changing links turn
-    candidates: list[tuple[float, tuple[int, ...], Maneuver | None]] = []
+    candidates: list[Seeded] = []
     if reverse is not None:
         if not (isinstance(reverse, Maneuver) and reverse.success and reverse.settings.get("start") == goal
                 and reverse.settings.get("goal") == start and reverse.robot.n_links == n):
@@ -517,16 +459,26 @@ def transition(robot: CartPendulum, start: str, goal: str, duration: float | Non
         candidates.append((reverse.duration if T is None else T, d_rev if d is None else d, reverse))
     if scan or reverse is None:
         candidates += [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, T, d, opts)]
-    def designer(T: float, d: tuple[int, ...], rev: Any) -> Maneuver:
-        return _design(robot, start, goal, T, d, opts, rev)
 
-    best, log = _scan(candidates, designer, opts.stop_at_feasible, opts.max_boundary_error)
-    if (scan or reverse is None) and T is None and d is None and opts.extra_durations and not (
-            best is not None and best.feasibility().ok and boundary_error(best) <= opts.max_boundary_error):
-        second = [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, None, None, opts, extra=True)]
-        seeds = ([] if best is None else [(best.duration, tuple(best.settings["directions"]), best)])
-        better, more = _scan(seeds + second, lambda T_, d_, m_: m_ if m_ is not None else designer(T_, d_, None),
-                             opts.stop_at_feasible, opts.max_boundary_error)
+    def designer(T: float, d: tuple[int, ...], seed: Any) -> Maneuver:
+        if isinstance(seed, Maneuver) and seed.settings.get("start") == start:
+            return seed  # a design of this very transition, carried over from the first scan
+        return _design(robot, start, goal, T, d, opts, seed)
+
+    def scan_all(todo: list[Seeded]) -> tuple[Maneuver | None, list[dict[str, Any]]]:
+        return run_scan(todo, designer, stop_at_feasible=opts.stop_at_feasible,
+                        max_boundary_error=opts.max_boundary_error, max_amplification=opts.max_amplification)
+
+    best, log = scan_all(candidates)
+
+    def good(m: Maneuver | None) -> bool:
+        return m is not None and m.feasibility().ok and boundary_error(m) <= opts.max_boundary_error
+
+    if (scan or reverse is None) and d is None and (opts.extra_durations or T is not None) and not good(best):
+        second: list[Seeded] = [(T_, d_, None) for T_, d_ in _candidates(robot, start, goal, T, None, opts,
+                                                                         extra=True)]
+        seeds: list[Seeded] = [] if best is None else [(best.duration, tuple(best.settings["directions"]), best)]
+        better, more = scan_all(seeds + second)
         log += more[len(seeds):]
         best = better
     if best is None:
