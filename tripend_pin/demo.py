@@ -50,7 +50,8 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         Where progress lines go.
     durations : {None, "auto"}, optional
         As in :func:`~tripend_pin.design.sequence.full_sequence`: None the catalogue's
-        defaults (the report's on the bundled robot), ``"auto"`` every phase searched.
+        defaults (the report's on the bundled robot), ``"auto"`` every phase searched
+        (the sequence then ends with one second held at the hanging rest, ``settle=1.0``).
     auto : AutoOptions, optional
         Grids, executor and cache of the automatic design.
 
@@ -72,7 +73,9 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         say(f"  designed {name:<11} in {seconds:6.2f} s")
 
     say("designing the complete sequence (BVP + multiple-shooting polish) ...")
-    seq = full_sequence(robot, cycles=cycles, progress=progress, durations=durations, auto=auto)
+    # an automatic design ends held 1 s at the hanging rest (the balancing LQR takes the tracking error out)
+    seq = full_sequence(robot, cycles=cycles, progress=progress, durations=durations, auto=auto,
+                        settle=0.0 if durations is None else 1.0)
     trajio.save(seq, out / "full_sequence.npz",
                 settings={"command": "tripend demo", "cycles": cycles, "durations": durations or "report"})
     t1 = time.perf_counter()
