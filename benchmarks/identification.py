@@ -1,16 +1,25 @@
 """Identification benchmark (issue 15, part 6): time of a 20 s record at 1 kHz, prediction accuracy, figure.
 
-``python benchmarks/identification.py`` prints, for seeded plants drawn here (the adjusted
-triple pendulum with a, m, J, d changed by 5-10 %): the identification time of a 20 s,
-1 kHz record (target < 2 s; ratio to 20 000 raw ``pin.computeJointTorqueRegressor`` calls
-measured in the same run), the median relative error of the identified model's link
-accelerations against the true plant near hanging and near upright (target < 1 %), for
-noise-free and quantised records (4096-count joint encoders, 10 um cart encoder), and
-writes ``docs/figures/identification.png`` (identified vs true parameters with 95 % intervals).
+``python benchmarks/identification.py [--no-figure] [--no-pipeline]`` prints
+
+1. for seeded plants drawn here (the adjusted triple pendulum with a, m, J, d changed by 5-10 %;
+   masses and the top link's a given), a 20 s, 1 kHz record, exact and quantised (4096-count joint
+   encoders, 10 um cart encoder, rounded, no delay), and both forms of the identification
+   (``method="momentum"``, the default, and ``"acceleration"``): the identification time (target
+   < 2 s; ratio to 20 001 raw ``pin.computeJointTorqueRegressor`` calls timed in the same run), the
+   median relative error of the identified model's link accelerations against the true plant near
+   hanging and near upright (target < 1 %), and the largest ``|error| / 95 % interval`` of ``a, J, d``;
+2. the pipeline's case (unless ``--no-pipeline``): the 40 s excitation, the first 8 plants of the
+   rig study at 5 % (:func:`tripend_pin.rig_study.study_plants`), read through ``RIG_SENSORS``
+   (one-sample delay) and identified with the *nominal* masses
+   (:func:`tripend_pin.rig.identify_plant`): the same errors;
+
+and writes ``docs/figures/identification.png`` (identified vs true parameters with 95 % intervals).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,6 +29,8 @@ import pinocchio as pin
 
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.identification import IdentificationSettings, excitation, identification, record_of
+from tripend_pin.rig import RigSettings, identify_plant, record_on
+from tripend_pin.rig_study import acceleration_error, study_plants
 from tripend_pin.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,6 +65,7 @@ def prediction_error(model: Parameters, plant: CartPendulum, base: float, seed: 
 
 
 def main(seeds=(3, 4, 5, 6)) -> None:
+    print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores)")
     nominal = CartPendulum.default()
     t0 = time.perf_counter()
     exc = excitation(nominal, 20.0)
@@ -65,28 +77,50 @@ def main(seeds=(3, 4, 5, 6)) -> None:
         pin.computeJointTorqueRegressor(model, data, q, q, q)
     raw = time.perf_counter() - t0
     print(f"raw pin.computeJointTorqueRegressor x 20001: {raw:.3f} s")
-    print(f"{'seed':>4} {'record':>9} {'time [s]':>9} {'ratio':>6} {'hanging':>8} {'upright':>8} {'nominal':>8}  "
-          "max |err| / interval (a, J, d)")
+    print(f"{'seed':>4} {'record':>9} {'method':>12} {'time [s]':>9} {'ratio':>6} {'hanging':>8} {'upright':>8} "
+          f"{'nominal':>8}  max |err| / interval (a, J, d)")
     shown = None
     for seed in seeds:
         true = perturbed(seed)
         plant = CartPendulum.from_parameters(true)
         res = simulate(plant, exc, plant.hanging_state(), exc.duration, input="acceleration", rate=1000.0)
         rec = record_of(res, plant)
-        st = IdentificationSettings(masses=true.m, anchor_com=true.a[-1])
+        nominal_error = prediction_error(nominal.parameters, plant, -np.pi)
         for label, y in (("exact", rec.y), ("quantised", quantised(rec.y))):
-            t0 = time.perf_counter()
-            out = identification(nominal, rec.t, y, rec.u, st)
-            dt = time.perf_counter() - t0
-            z = [float(np.max(np.abs(np.asarray(getattr(out.parameters, k)) - getattr(true, k))
-                              / np.maximum(out.intervals[k], 1e-30) * (out.intervals[k] > 0))) for k in "aJd"]
-            hang, up = prediction_error(out.parameters, plant, -np.pi), prediction_error(out.parameters, plant, 0.0)
-            print(f"{seed:>4} {label:>9} {dt:9.3f} {dt / raw:6.2f} {hang:8.4%} {up:8.4%} "
-                  f"{prediction_error(nominal.parameters, plant, -np.pi):8.4%}  {np.round(z, 2).tolist()}")
-            if shown is None and label == "quantised":
-                shown = (true, out)
+            for method in ("momentum", "acceleration"):
+                st = IdentificationSettings(masses=true.m, anchor_com=true.a[-1], method=method)
+                t0 = time.perf_counter()
+                out = identification(nominal, rec.t, y, rec.u, st)
+                dt = time.perf_counter() - t0
+                z = [float(np.max(np.abs(np.asarray(getattr(out.parameters, k)) - getattr(true, k))
+                                  / np.maximum(out.intervals[k], 1e-30) * (out.intervals[k] > 0))) for k in "aJd"]
+                hang, up = prediction_error(out.parameters, plant, -np.pi), prediction_error(out.parameters, plant, 0.0)
+                print(f"{seed:>4} {label:>9} {method:>12} {dt:9.3f} {dt / raw:6.2f} {hang:8.4%} {up:8.4%} "
+                      f"{nominal_error:8.4%}  {np.round(z, 2).tolist()}", flush=True)
+                if shown is None and label == "quantised" and method == "momentum":
+                    shown = (true, out)
+    if "--no-pipeline" not in sys.argv:
+        pipeline(nominal)
     if shown is not None and "--no-figure" not in sys.argv:
         figure(*shown, nominal.parameters)
+
+
+def pipeline(nominal: CartPendulum, plants: int = 8) -> None:
+    """The pipeline's case: 40 s excitation, rig-study plants at 5 %, RIG_SENSORS, nominal masses."""
+    settings = RigSettings()
+    exc = excitation(nominal, settings.duration, settings.excitation)
+    print(f"pipeline case: {exc}")
+    print(f"{'plant':>5} {'time [s]':>9} {'hanging':>8} {'upright':>8} {'nominal':>8}  anchor a [m]")
+    for k, fields in enumerate(study_plants(nominal, 0.05, plants)):
+        plant = nominal.with_parameters(**fields)
+        record = record_on(plant, exc, settings)
+        t0 = time.perf_counter()
+        out, anchor = identify_plant(nominal, record, settings)
+        dt = time.perf_counter() - t0
+        model = CartPendulum.from_parameters(out.parameters)
+        print(f"{k:>5} {dt:9.3f} {acceleration_error(model, plant, 'hanging'):8.4%} "
+              f"{acceleration_error(model, plant):8.4%} {acceleration_error(nominal, plant):8.4%}  {anchor:.4f}",
+              flush=True)
 
 
 def figure(true: Parameters, out, nominal: Parameters) -> None:

@@ -1,12 +1,14 @@
 """Monte Carlo of the rig pipeline (issue 15, item 4): identify, redesign, stabilise, next to the nominal controller.
 
-``python benchmarks/rig.py [OUT.json] [--plants 5%=100,2%=50,10%=50] [--auto failed] [--duration 40]`` draws seeded
-plants (:func:`tripend_pin.rig.study_plants`: ``a, m, J, d`` of every link times ``1 + sigma z``,
-the robustness study's draws), runs :func:`tripend_pin.rig.commission`'s stages on each (excite the
-plant, identify with the nominal masses, redesign, TV-LQR + EKF through the rig's sensors) and the
-nominal controller (orbit, TV-LQR and EKF of the nominal robot, same sensors) on the same plant,
-prints the table after every spread, saves the outcomes as JSON and, with ``--doc``, writes the
-table into docs/rig.md (section "Identify, redesign, stabilise: Monte Carlo").
+``python benchmarks/rig.py [OUT.json] [--plants 5%=100,2%=50,10%=50] [--auto infeasible]
+[--duration 40] [--workers 1]`` draws seeded plants (:func:`tripend_pin.rig_study.study_plants`:
+``a, m, J, d`` of every link times ``1 + sigma z``, the robustness study's draws), runs
+:func:`tripend_pin.rig.commission`'s stages on each (excite the plant, identify with the
+nominal masses, redesign, TV-LQR + EKF through the rig's sensors) and the nominal controller
+(orbit, TV-LQR and EKF of the nominal robot, same sensors) on the same plant, prints the
+table after every spread and saves the outcomes (with each identified model's
+link-acceleration error against its plant) as JSON.  ``--workers`` plants run at a time
+(default 1: the machine is shared).
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ def main(argv: list[str]) -> None:
     if "--plants" in argv:
         plan = {float(k.rstrip("%")) / 100: int(v)
                 for k, v in (kv.split("=") for kv in argv[argv.index("--plants") + 1].split(","))}
-    auto = argv[argv.index("--auto") + 1] if "--auto" in argv else "failed"
+    auto = argv[argv.index("--auto") + 1] if "--auto" in argv else "infeasible"
     duration = float(argv[argv.index("--duration") + 1]) if "--duration" in argv else 40.0
+    workers = int(argv[argv.index("--workers") + 1]) if "--workers" in argv else 1
     robot = CartPendulum.default()
     settings = RigSettings(auto=auto, duration=duration)
     t0 = time.perf_counter()
@@ -42,7 +45,7 @@ def main(argv: list[str]) -> None:
     outcomes = []
     for sigma, n in plan.items():
         t1 = time.perf_counter()
-        study = monte_carlo(robot, (sigma,), n, settings, seed=0, exc=exc, progress=False)
+        study = monte_carlo(robot, (sigma,), n, settings, seed=0, exc=exc, progress=False, max_workers=workers)
         outcomes += study.outcomes
         total = RigStudy(sorted(outcomes, key=lambda o: (o.sigma, o.index)), 0)
         wall = time.perf_counter() - t1

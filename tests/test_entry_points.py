@@ -26,6 +26,8 @@ import numpy as np
 import pytest
 
 import tripend_pin
+import tripend_pin.identification.regressors
+import tripend_pin.identification.settings
 from tripend_pin import (
     ArgumentError,
     CartPendulum,
@@ -230,6 +232,13 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.rig.nominal_loop": ("plant", lambda bad, c: rig.nominal_loop(bad, c.robot)),
     "tripend_pin.rig_study.study_plants": ("robot", lambda bad, c: rig_study.study_plants(bad, 0.05, 1)),
     "tripend_pin.rig_study.monte_carlo": ("robot", lambda bad, c: rig_study.monte_carlo(bad, progress=False)),
+    "tripend_pin.rig_study.acceleration_error": ("model", lambda bad, c: rig_study.acceleration_error(bad, c.robot)),
+    "tripend_pin.identification.regressors.acceleration_rows": (
+        "robot", lambda bad, c: identification.regressors.acceleration_rows(bad, None, None, None)),
+    "tripend_pin.identification.regressors.momentum_signals": (
+        "robot", lambda bad, c: identification.regressors.momentum_signals(bad, None, None)),
+    "tripend_pin.identification.settings.IdentificationSettings.resolve": (
+        "robot", lambda bad, c: identification.settings.IdentificationSettings().resolve(bad)),
     "tripend_pin.trajio.SimulationRecord": (
         "robot", lambda bad, c: trajio.save(trajio.SimulationRecord(bad, c.record.t, c.record.x, np.zeros(3), np.zeros(3)),
                                             c.out / "rec.npz")),

@@ -161,6 +161,16 @@ def test_simulate_without_sensors_records_no_estimate(robot):
     assert not plain.has_estimate and np.all(np.isnan(plain.x_hat))
 
 
+def test_accel_std_sets_the_default_process_covariance(robot):
+    """accel_std = (cart, links) is process_covariance's std per coordinate (checked written out for one entry)."""
+    ekf = EKF(robot, accel_std=(0.05, 1.0))
+    np.testing.assert_array_equal(ekf.Q, process_covariance(1e-3, [0.05, 1.0, 1.0, 1.0]))
+    assert ekf.Q[7, 7] == pytest.approx(1e-3**2 * 1.0) and ekf.Q[4, 4] == pytest.approx(1e-3**2 * 0.05**2)
+    np.testing.assert_array_equal(EKF(robot).Q, process_covariance(1e-3, [0.05, 3.0, 3.0, 3.0]))
+    assert np.array_equal(LinearKF(robot, accel_std=(0.05, 1.0)).Q, ekf.Q)
+    np.testing.assert_array_equal(EKF(robot, Q=np.ones(8), accel_std=(1.0, 1.0)).Q, np.eye(8))  # Q wins
+
+
 def test_bad_estimator_inputs_raise_named_errors(robot):
     from tripend_pin.control import BalancingLQR
 
@@ -193,6 +203,10 @@ def test_bad_estimator_inputs_raise_named_errors(robot):
         broken.update(np.zeros(4), 0.0)
     with pytest.raises(ParameterError, match="accel_std"):
         process_covariance(1e-3, [-1.0, 1.0])
+    with pytest.raises(ParameterError, match="accel_std must be two numbers"):
+        EKF(robot, accel_std=(0.05, -1.0))
+    with pytest.raises(ShapeError, match="accel_std"):
+        EKF(robot, accel_std=(0.05, 1.0, 1.0))
     ctl, x0 = BalancingLQR(robot), robot.upright_state()
     with pytest.raises(ArgumentError, match="estimator is missing"):
         simulate(robot, ctl, x0, 0.01, sensors=RIG_SENSORS)

@@ -9,6 +9,7 @@ rig would log them (4096-count joint encoders, 10 um cart encoder; replace by
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -17,10 +18,11 @@ import pytest
 
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.cli import main
-from tripend_pin.errors import IdentificationError, TripendError
+from tripend_pin.errors import ArgumentError, IdentificationError, ParameterError, TripendError
 from tripend_pin.identification import (
     ExcitationSettings,
     IdentificationSettings,
+    base_fit,
     excitation,
     identification,
     identify,
@@ -28,6 +30,7 @@ from tripend_pin.identification import (
     record_of,
     write_record,
 )
+from tripend_pin.identification.regressors import base_columns, convolve_rows, momentum_signals, smoothing_kernel
 from tripend_pin.simulate import simulate
 
 ENCODER = 2 * np.pi / 4096
@@ -87,15 +90,20 @@ def triple(exc):
 
 
 # ---------------------------------------------------------------- the regressor
+def _base(p: Parameters) -> tuple[np.ndarray, np.ndarray]:
+    """Base parameters h, I of the module docstring, by hand."""
+    m, a, J, l = (np.asarray(v) for v in (p.m, p.a, p.J, p.l))
+    M_up = np.array([m[j + 1:].sum() for j in range(len(m))])
+    return m * a + l * M_up, J + m * a * a + l * l * M_up
+
+
 def test_base_regressor_reproduces_rnea(nominal):
     """Link rows of pin.rnea = the regrouped base columns times the base parameters (module docstring)."""
     p = _perturbed(11)
     robot = CartPendulum.from_parameters(p)
     model, data = robot.model, robot.model.createData()
     n = robot.n_links
-    m, a, J, l = (np.asarray(v) for v in (p.m, p.a, p.J, p.l))
-    M_up = np.array([m[j + 1:].sum() for j in range(n)])
-    h, I_ = m * a + l * M_up, J + m * a * a + l * l * M_up
+    h, I_ = _base(p)
     rng = np.random.default_rng(0)
     for _ in range(20):
         q, v, acc = rng.normal(size=robot.nq), rng.normal(size=robot.nq), rng.normal(size=robot.nq)
@@ -103,6 +111,7 @@ def test_base_regressor_reproduces_rnea(nominal):
         cols = 10 * np.arange(1, n + 1)
         tau = pin.rnea(model, data, q, v, acc)[1:]
         np.testing.assert_allclose(Y[:, cols + 3] @ h + Y[:, cols + 6] @ I_, tau, atol=1e-12)
+        np.testing.assert_array_equal(base_columns(n), np.concatenate([cols + 3, cols + 6]))
 
 
 # ---------------------------------------------------------------- excitation
@@ -122,18 +131,84 @@ def test_excitation_within_limits_and_at_rest(nominal, exc):
     assert abs(v[-1]) < 1e-8 and abs(np.trapezoid(v, t)) < 1e-6
 
 
+# ---------------------------------------------------------------- the momentum form
+def test_momentum_signals_against_crba_and_energy(nominal):
+    """P pi = M(q) v (pin.crba) and E pi = g - dT/dq (finite differences of pin.computeKineticEnergy)."""
+    p = _perturbed(12)
+    robot = CartPendulum.from_parameters(p)
+    model, data = robot.model, robot.model.createData()
+    base = np.concatenate(_base(p))
+    rng = np.random.default_rng(1)
+    Q, V = rng.normal(size=(6, robot.nq)), 2 * rng.normal(size=(6, robot.nq))
+    P, E = momentum_signals(robot, Q, V)
+    for q, v, Pk, Ek in zip(Q, V, P, E):
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(Pk @ base, (M @ v)[1:], rtol=1e-10, atol=1e-12)
+        dT = np.zeros(robot.nq)
+        for k in range(robot.nq):
+            e = np.eye(robot.nq)[k] * 1e-6
+            energy = (pin.computeKineticEnergy(model, data, q + s * e, v) for s in (1, -1))
+            dT[k] = (next(energy) - next(energy)) / 2e-6
+        g = pin.computeGeneralizedGravity(model, data, q)
+        np.testing.assert_allclose(Ek @ base, (g - dT)[1:], rtol=1e-6, atol=1e-7)
+
+
+def test_filtered_equation_holds_on_a_simulated_record(triple, exc):
+    """F' * (P pi) + F * (E pi) + d (F' * q) = 0 along the exact trajectory: the filter moves d/dt onto the kernel."""
+    true, plant, _ = triple
+    base = np.concatenate(_base(true))
+    res = simulate(plant, exc, plant.hanging_state(), 8.0, input="acceleration", rate=1000.0)
+    q = (res.x[:, :plant.nq] - plant.maps.phi) @ plant.maps.Tinv.T
+    v = res.x[:, plant.nq:] @ plant.maps.Tinv.T
+    P, E = momentum_signals(plant, q, v)
+    F, dF = smoothing_kernel(0.2, 1e-3)
+    rows = np.arange(300, len(q) - 300, 50)
+    lhs = convolve_rows(P, dF, rows) @ base + convolve_rows(E, F, rows) @ base
+    friction = np.asarray(true.d) * convolve_rows(q[:, 1:], dF, rows)
+    scale = np.abs(convolve_rows(E, F, rows) @ base).max()
+    assert np.abs(lhs + friction).max() < 1e-5 * scale
+    # without the friction the rows are clearly off zero (the check has teeth)
+    assert np.abs(lhs).max() > 1e-3 * scale
+
+
+def test_smoothing_kernel_derivative():
+    """sum(dF x) is the derivative of sum(F x): checked on a sine against the smoothed sine's central difference."""
+    F, dF = smoothing_kernel(0.1, 1e-3)
+    assert abs(F.sum() - 1.0) < 1e-12 and abs(dF.sum()) < 1e-12 and len(F) == 201
+    t = np.arange(2000) * 1e-3
+    x = np.sin(2 * np.pi * 2.3 * t + 0.4)
+    rows = np.arange(300, 1700)
+    smooth = convolve_rows(x, F, np.arange(100, 1900))
+    deriv = convolve_rows(x, dF, rows)
+    np.testing.assert_allclose(deriv, (smooth[rows - 100 + 1] - smooth[rows - 100 - 1]) / 2e-3, rtol=2e-4, atol=1e-4)
+
+
 # ---------------------------------------------------------------- identification
 def test_noise_free_triple(nominal, triple):
     true, plant, rec = triple
     st = IdentificationSettings(masses=true.m, anchor_com=true.a[-1])
     res = identification(nominal, rec.t, rec.y, rec.u, st)
     p = res.parameters
-    np.testing.assert_allclose(p.a, true.a, rtol=0.02)  # the filter's bias (docs/rig.md has the numbers)
-    np.testing.assert_allclose(p.J, true.J, rtol=0.06)
-    np.testing.assert_allclose(p.d, true.d, rtol=0.05, atol=2e-4)
+    np.testing.assert_allclose(p.a, true.a, rtol=1e-4)  # the momentum form is unbiased (measured ~1e-5)
+    np.testing.assert_allclose(p.J, true.J, rtol=1e-3)
+    np.testing.assert_allclose(p.d, true.d, rtol=2e-3)
     assert p.l == true.l and p.m0 == nominal.parameters.m0 and p.name == "identified"
-    assert _prediction_error(p, plant, -np.pi) < 0.01 and _prediction_error(p, plant, 0.0) < 0.01
+    assert _prediction_error(p, plant, -np.pi) < 1e-4 and _prediction_error(p, plant, 0.0) < 1e-4
     assert _prediction_error(nominal.parameters, plant, -np.pi) > 0.02  # the nominal model is worse
+    # the cart velocity from the applied u (held over each sample) instead of the cart encoder
+    p_in = identify(nominal, rec.t, rec.y, rec.u, dataclasses.replace(st, cart_acceleration="input"))
+    np.testing.assert_allclose(p_in.J, true.J, rtol=1e-3)
+
+
+def test_acceleration_form_is_biased_by_its_filter(nominal, triple):
+    """The Savitzky-Golay acceleration form on the same exact record: the filter's smoothing costs ~0.2 %."""
+    true, plant, rec = triple
+    st = IdentificationSettings(masses=true.m, anchor_com=true.a[-1], method="acceleration")
+    p = identification(nominal, rec.t, rec.y, rec.u, st).parameters
+    np.testing.assert_allclose(p.a, true.a, rtol=0.02)
+    np.testing.assert_allclose(p.J, true.J, rtol=0.06)
+    assert 1e-4 < _prediction_error(p, plant, 0.0) < 0.01
 
 
 def test_quantised_triple_within_intervals(nominal, triple):
@@ -144,8 +219,8 @@ def test_quantised_triple_within_intervals(nominal, triple):
     for key in ("a", "J", "d"):
         err = np.abs(np.asarray(getattr(p, key)) - getattr(true, key))
         assert np.all(err <= res.intervals[key] * 1.5 + 1e-12), (key, err, res.intervals[key])
-    np.testing.assert_allclose(p.J, true.J, rtol=0.08)
-    assert _prediction_error(p, plant, -np.pi) < 0.01 and _prediction_error(p, plant, 0.0) < 0.01
+    np.testing.assert_allclose(p.J, true.J, rtol=0.02)
+    assert _prediction_error(p, plant, -np.pi) < 0.003 and _prediction_error(p, plant, 0.0) < 0.003  # measured 0.03 %
 
 
 def test_wrong_masses_still_predict(nominal, triple):
@@ -194,6 +269,53 @@ def test_bad_records(case, nominal, triple):
     (t, y, u), message = _bad_cases(triple[2])[case]
     with pytest.raises(IdentificationError, match=message):
         identification(nominal, t, y, u)
+
+
+@pytest.mark.parametrize("kw, err, msg", [
+    (dict(anchor_com=0.0), IdentificationError, "fixes no scale"),
+    (dict(anchor_com=-0.01), ParameterError, "anchor_com must lie in"),
+    (dict(anchor_link=3), ParameterError, "anchor_link must be an integer"),
+    (dict(masses=(0.6, 0.0, 0.5)), ParameterError, "masses must be 3 positive"),
+    (dict(masses=(0.6, 0.5)), ParameterError, "masses must be 3 positive"),
+    (dict(method="energy"), ArgumentError, "method must be"),
+    (dict(filter_width=0.0), ParameterError, "filter_width must be > 0"),
+])
+def test_degenerate_settings_refused_up_front(kw, err, msg, nominal):
+    """Refused by resolve(), before any record is looked at (the record here is garbage)."""
+    settings = IdentificationSettings(**kw)
+    with pytest.raises(err, match=msg):
+        settings.resolve(nominal)
+    with pytest.raises(err, match=msg):
+        identification(nominal, np.zeros(3), np.zeros((3, 4)), np.zeros(3), settings)
+
+
+def test_base_fit_scales_exactly_with_the_anchor(nominal, triple):
+    """One fit, any convention: the physical sets of two anchors agree with two full identifications."""
+    true, plant, rec = triple
+    y = _quantised(rec.y)
+    fit = base_fit(nominal, rec.t, y, rec.u, IdentificationSettings(masses=true.m))
+    assert fit.shape[2] == 1.0  # the top link's first moment
+    for a3 in (true.a[-1], 0.9 * true.a[-1]):
+        direct = identification(nominal, rec.t, y, rec.u, IdentificationSettings(masses=true.m, anchor_com=a3))
+        via = fit.physical(anchor_com=a3)
+        np.testing.assert_allclose(via.base, direct.base, rtol=1e-9)
+        np.testing.assert_allclose(via.intervals["J"], direct.intervals["J"], rtol=1e-9)
+    # a 10 % smaller anchor scales every base parameter by the same factor (the unobservable scale)
+    ratio = fit.physical(anchor_com=0.9 * true.a[-1]).base / fit.physical(anchor_com=true.a[-1]).base
+    np.testing.assert_allclose(ratio, 0.9, rtol=1e-12)
+
+
+def test_nearest_consistent_masses_predict_the_plant(nominal, triple):
+    """A top link guessed 5x too heavy is impossible as given; the nearest consistent masses predict the plant."""
+    true, plant, rec = triple
+    guess = (true.m[0], true.m[1], 5 * true.m[2])
+    fit = base_fit(nominal, rec.t, _quantised(rec.y), rec.u, IdentificationSettings(masses=guess))
+    with pytest.raises(IdentificationError, match="physically impossible"):
+        fit.physical()
+    out = fit.nearest_consistent()
+    p = out.parameters
+    assert p.m != guess and all(0 < a < l for a, l in zip(p.a, p.l)) and min(p.J) > 0
+    assert _prediction_error(p, plant, 0.0) < 0.003 and _prediction_error(p, plant, -np.pi) < 0.003
 
 
 def test_physically_impossible(nominal, triple):

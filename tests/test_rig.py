@@ -7,6 +7,7 @@ excitation design allows (12 s) to keep the file fast; the benchmark (benchmarks
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -14,12 +15,12 @@ import pytest
 
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.cli import main
-from tripend_pin.errors import ArgumentError, ParameterError
+from tripend_pin.errors import ArgumentError, DesignError, IdentificationError, ParameterError
 from tripend_pin.identification import IdentificationSettings, excitation
-from tripend_pin.rig import RigSettings, commission, nominal_loop
-from tripend_pin.rig_study import study_plants
+from tripend_pin.rig import RigSettings, commission, identify_plant, nominal_loop, record_on, redesign
+from tripend_pin.rig_study import acceleration_error, study_plants
 
-SETTINGS = RigSettings(duration=12.0, identification=IdentificationSettings(window=0.2), auto="failed", periods=3)
+SETTINGS = RigSettings(duration=12.0, identification=IdentificationSettings(), auto="failed", periods=3)
 
 
 def _plant(seed: int, spread: float) -> Parameters:
@@ -82,8 +83,48 @@ def test_study_plants_are_the_robustness_draws(robot):
     assert a[0] != a[1]
 
 
+def test_redesign_stretches_an_orbit_beyond_u_max(robot):
+    """Study plant 1 at 5 %: the report's orbit needs |u| = 101 > 80; 2.5 % longer, it is within every limit."""
+    plant = robot.with_parameters(**study_plants(robot, 0.05, 2)[1])
+    orbit, design = redesign(plant, RigSettings())
+    assert design == "stretched x1.025" and orbit.feasibility().ok
+    assert orbit.duration == pytest.approx(1.025 * 1.096)
+    err = orbit.verify().boundary_error  # a true periodic orbit of the model (forward integration, rtol 1e-12)
+    assert err <= 1e-6, err
+    with pytest.raises(DesignError, match="beyond a limit"):
+        redesign(plant, RigSettings(auto="off"))
+    assert redesign(plant, RigSettings(auto="failed"))[1] == "report-infeasible"
+
+
+def test_identify_plant_moves_guessed_masses_to_a_consistent_set(robot, exc):
+    """Nominal masses with a top link 5x too heavy: no anchor factor helps, the nearest consistent masses do."""
+    plant = CartPendulum.from_parameters(_plant(22, 0.05))
+    record = record_on(plant, exc, SETTINGS)
+    wrong = robot.with_parameters(m=(robot.parameters.m[0], robot.parameters.m[1], 5 * robot.parameters.m[2]))
+    settings = dataclasses.replace(SETTINGS, anchor_factors=(1.0, 0.9, 1.1))
+    ide, anchor = identify_plant(wrong, record, settings)
+    p = ide.parameters
+    assert p.m != wrong.parameters.m and anchor == p.a[-1]
+    assert _link_accel_error(CartPendulum.from_parameters(p), plant) < 0.005
+    weighed = dataclasses.replace(settings, identification=IdentificationSettings(masses=wrong.parameters.m))
+    with pytest.raises(IdentificationError, match="physically impossible"):  # weighed masses are not moved
+        identify_plant(wrong, record, weighed)
+
+
+def test_acceleration_error(robot):
+    plant = robot.with_parameters(**study_plants(robot, 0.05, 1)[0])
+    assert acceleration_error(plant, plant) == 0.0
+    e_up, e_hang = acceleration_error(robot, plant), acceleration_error(robot, plant, "hanging")
+    assert 0.005 < e_up < 0.2 and 0.005 < e_hang < 0.2
+    with pytest.raises(ArgumentError, match="near must be"):
+        acceleration_error(robot, plant, "sideways")
+
+
 @pytest.mark.parametrize("kw, err, msg", [
     ({"auto": "sometimes"}, ArgumentError, "auto must be"),
+    ({"stretch": (1.05, -1.0)}, ParameterError, "stretch must be > 0"),
+    ({"ekf_accel_std": (0.05,)}, ParameterError, "ekf_accel_std must be two numbers"),
+    ({"input_weight": 0.0}, ParameterError, "input_weight must be > 0"),
     ({"periods": 1}, ParameterError, "periods"),
     ({"anchor_factors": (0.9, 1.0)}, ParameterError, "anchor_factors must start with 1.0"),
     ({"sensors": "rig"}, ArgumentError, "sensors must be a Sensors"),
@@ -113,12 +154,12 @@ def test_cli_writes_nothing_on_failure(tmp_path, capsys):
     # an excitation too short for its ramps: refused before anything runs
     assert main(["commission", "--plant-params", str(bad), "--duration", "5", "--out", str(out)]) == 2
     assert not out.exists()
-    # a zero anchor (no scale): every estimate is impossible, the identification stage raises
+    # a zero anchor (no scale): refused before the excitation runs
     assert main(["commission", "--plant-params", str(bad), "--duration", "12", "--anchor-com", "0",
                  "--out", str(out)]) == 2
     assert not out.exists()
     err = capsys.readouterr().err
-    assert "duration must be >=" in err and "physically impossible" in err
+    assert "duration must be >=" in err and "fixes no scale" in err
     assert main(["commission", "--plant-seed", "1", "--plant-params", str(bad), "--out", str(out)]) == 2
     assert not out.exists()
 

@@ -18,9 +18,11 @@ is its own model's, as on a rig where only the force command is known.
 
 Extended Kalman filter
 ----------------------
-State: the absolute state ``x``.  Prediction: one classical RK4 step of the
-Pinocchio model over ``dt`` with ``u`` held (the simulator's zero-order hold);
-its Jacobian ``F = I + dt A + (dt A)^2 / 2`` from the analytic ABA derivatives at
+State: the absolute state ``x``.  Prediction: one second-order Taylor step
+``x + dt f + dt^2 / 2 A f`` of the Pinocchio model over ``dt`` with ``u`` held
+(the simulator's zero-order hold; one dynamics evaluation and one linearisation,
+local error ``O(dt^3)``, far below the process noise at 1 kHz); its Jacobian
+``F = I + dt A + (dt A)^2 / 2`` from the analytic ABA derivatives at
 the corrected estimate (:meth:`~tripend_pin.kernels.Kernels.linearize_rel` /
 ``linearize_force_rel``; the neglected terms are ``O((dt |A|)^3)``, 1e-4 of ``F``
 at 1 kHz).  Measurement: ``y = T^-1 (q - phi) + noise`` is *linear*
@@ -31,14 +33,15 @@ Delay: with ``delay = d`` the reading of sample ``k`` was taken at ``k - d``.
 The filter keeps its estimate at the time of the last reading and the last
 ``d`` inputs; :meth:`EKF.update` corrects that estimate and returns it
 predicted ``d`` steps ahead.  The first step of that prediction (with its
-Jacobian) is the next update's prior, so an update costs one RK4 step and one
-linearisation for ``d <= 1`` (``d - 1`` more RK4 steps otherwise).
+Jacobian) is the next update's prior, so an update costs one step and one
+linearisation for ``d <= 1`` (``d - 1`` more steps otherwise).
 
 Tuning (defaults): ``R = diag(Sensors.variance)`` (quantisation ``step^2 / 12``);
 ``Q`` from white accelerations held over a sample (:func:`process_covariance`)
 with std ``accel_std`` = 0.05 m/s^2 on the cart and 3 rad/s^2 on the links
 (model errors of a few percent in the parameters on the report's orbit) for
-the acceleration input; 1 m/s^2 on the cart with the force input.
+the acceleration input; 1 m/s^2 on the cart with the force input; ``accel_std``
+sets both (the rig pipeline uses 1 rad/s^2 on the links of an identified model).
 
 Linear Kalman filter
 --------------------
@@ -148,7 +151,7 @@ class _Kalman(abc.ABC):
     """Shared correction, delay line and settings of the Kalman filters (``_step`` in subclasses)."""
 
     def __init__(self, robot: CartPendulum, dt: float, input: str, sensors: Sensors | None, Q: Any, R: Any,
-                 P0: Any, delay: int | None) -> None:
+                 P0: Any, delay: int | None, accel_std: Any = None) -> None:
         self.robot = check_robot(robot)
         if input not in INPUTS:
             raise ArgumentError(f"input must be 'acceleration' or 'force', got {input!r:.40}")
@@ -163,7 +166,13 @@ class _Kalman(abc.ABC):
         if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
             raise ParameterError(f"delay must be an integer >= 0, got {delay!r:.40}")
         self.delay = int(delay)
-        cart_s, link_s = _ACCEL_STD[input]
+        if accel_std is None:
+            cart_s, link_s = _ACCEL_STD[input]
+        else:
+            pair = as_vector("accel_std", accel_std, 2) if not isinstance(accel_std, str) else None
+            if pair is None or np.any(pair < 0):
+                raise ParameterError(f"accel_std must be two numbers >= 0 (cart, links), got {accel_std!r:.60}")
+            cart_s, link_s = float(pair[0]), float(pair[1])
         self.Q = (process_covariance(self.dt, [cart_s] + [link_s] * robot.n_links) if Q is None
                   else _covariance("Q", Q, nx))
         self.R = np.diag(sensors.variance(robot)) if R is None else _covariance("R", R, nq)
@@ -343,13 +352,18 @@ class EKF(_Kalman):
         counts, 10 um, one-sample delay); give the default ``R`` and ``delay``.
     Q : array_like, shape (nx, nx) or (nx,), optional
         Process covariance per sample (a vector is a diagonal); default from
-        :func:`process_covariance` (module docstring).
+        :func:`process_covariance` with ``accel_std`` (module docstring).
     R : array_like, shape (nq, nq) or (nq,), optional
         Measurement covariance; default ``diag(sensors.variance(robot))``.
     P0 : array_like, shape (nx, nx) or (nx,), optional
         Covariance after :meth:`reset`; default ``diag(step^2, 0.05^2)``.
     delay : int or None
         Age of the readings in samples; default ``sensors.delay``.
+    accel_std : array_like, shape (2,), optional
+        ``(cart, links)`` std of the default ``Q``'s white accelerations [m/s^2, rad/s^2]
+        (ignored when ``Q`` is given); default (0.05, 3) with the acceleration input,
+        (1, 3) with the force input.  A model identified to 0.1 % (docs/rig.md) takes
+        ``(0.05, 1)``.
 
     Attributes
     ----------
@@ -375,8 +389,8 @@ class EKF(_Kalman):
 
     def __init__(self, robot: CartPendulum, dt: float = 1e-3, *, input: str = "acceleration",
                  sensors: Sensors | None = None, Q: Any = None, R: Any = None, P0: Any = None,
-                 delay: int | None = None) -> None:
-        super().__init__(robot, dt, input, sensors, Q, R, P0, delay)
+                 delay: int | None = None, accel_std: Any = None) -> None:
+        super().__init__(robot, dt, input, sensors, Q, R, P0, delay, accel_std)
         self._ker = robot.kernels()
         m = robot.maps
         self._Tinv, self._T, self._phi, self._negd = m.Tinv, m.T, m.phi, m.negd
@@ -434,6 +448,8 @@ class LinearKF(_Kalman):
         Linearisation state; default ``robot.upright_state()``.
     u_ref : float
         Input at the linearisation point.
+    accel_std : array_like, shape (2,), optional
+        As for :class:`EKF`.
 
     Attributes
     ----------
@@ -452,8 +468,8 @@ class LinearKF(_Kalman):
 
     def __init__(self, robot: CartPendulum, dt: float = 1e-3, *, input: str = "acceleration",
                  sensors: Sensors | None = None, Q: Any = None, R: Any = None, P0: Any = None,
-                 delay: int | None = None, x_ref: Any = None, u_ref: float = 0.0) -> None:
-        super().__init__(robot, dt, input, sensors, Q, R, P0, delay)
+                 delay: int | None = None, x_ref: Any = None, u_ref: float = 0.0, accel_std: Any = None) -> None:
+        super().__init__(robot, dt, input, sensors, Q, R, P0, delay, accel_std)
         self.x_ref = robot.upright_state() if x_ref is None else as_vector("x_ref", x_ref, self.nx).copy()
         self.u_ref = fast_number("u_ref", u_ref)
         if input == "force":

@@ -19,15 +19,19 @@ a stabilised periodic orbit:
    given values can still make the estimate physically impossible (most often ``J_1 <= 0``,
    the difference of larger regrouped terms): then the anchor's ``a`` is scaled by
    ``settings.anchor_factors`` in turn (this moves only the unobservable overall scale)
-   and the first consistent set is kept (``RigResult.anchor_com``).
+   and the first consistent set is kept (``RigResult.anchor_com``); when none is and the
+   masses are the nominal guesses, the consistent masses nearest to them
+   (:func:`identify_plant`).
 3. **Redesign** the report's periodic orbit (period 1.096 s, top rate 1.89 rad/s) on the
    identified model (:meth:`CartPendulum.from_parameters`); if it does not converge or is
-   beyond a limit, the automatic design ``periodic_orbit(identified, "auto", "auto")``
-   (``settings.auto``).
-4. **Stabilise**: the periodic TV-LQR (:func:`~tripend_pin.control.tvlqr.tvlqr`) on the
-   identified model, and the closed loop on the plant from the orbit start for
-   ``periods`` periods, through the same sensors and an
-   :class:`~tripend_pin.estimation.EKF` on the identified model.
+   beyond a limit, the same orbit with the period stretched by a few percent
+   (``settings.stretch``, ~1 s per try), then the automatic design
+   ``periodic_orbit(identified, "auto", "auto")`` (``settings.auto``).
+4. **Stabilise**: the periodic TV-LQR (:func:`controller_for`: default weights, the input
+   weight times ``settings.input_weight``) on the identified model, and the closed loop on
+   the plant from the orbit start for ``periods`` periods, through the same sensors and an
+   :class:`~tripend_pin.estimation.EKF` on the identified model (process noise
+   ``settings.ekf_accel_std``, matched to the identified model's accuracy).
 
 Success is the robustness study's test of an orbit
 (:func:`~tripend_pin.robustness.orbit_verdict`: every period completed without a slipped
@@ -46,9 +50,10 @@ from typing import Any
 import numpy as np
 
 from ._validate import as_count, positive
-from .control.tvlqr import TVLQR, tvlqr
+from .control.tvlqr import TVLQR, default_weights, tvlqr
 from .design.auto import AutoOptions
-from .design.catalog import periodic_orbit
+from .design.bvp import BVPOptions
+from .design.catalog import DEFAULT_DURATIONS, periodic_orbit
 from .design.maneuver import Maneuver
 from .errors import ArgumentError, DesignError, IdentificationError, ParameterError
 from .estimation import EKF
@@ -58,8 +63,8 @@ from .identification import (
     Identification,
     IdentificationSettings,
     Record,
+    base_fit,
     excitation,
-    identification,
 )
 from .model import CartPendulum, check_robot
 from .robustness import (
@@ -72,7 +77,7 @@ from .sensors import RIG_SENSORS, Sensors
 from .simulate import SimulationResult, simulate
 
 __all__ = ["RigSettings", "RigResult", "LoopResult", "commission", "nominal_loop", "closed_loop",
-           "record_on", "identify_plant", "redesign"]
+           "record_on", "identify_plant", "redesign", "controller_for"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,9 +94,8 @@ class RigSettings:
     excitation : ExcitationSettings or None
         Settings of the excitation design (default :class:`ExcitationSettings` ``()``).
     identification : IdentificationSettings or None
-        Scale convention and differentiator; ``masses=None`` takes the nominal robot's
-        (module docstring).  None: ``IdentificationSettings(window=0.3)`` (a longer filter
-        window than the identification's default 0.2 s, for the quantised readings).
+        Scale convention and filters; ``masses=None`` takes the nominal robot's (module
+        docstring).  None: :class:`IdentificationSettings` ``()`` (the momentum form).
     anchor_factors : tuple of float
         Factors of the anchor's ``a`` tried in turn while the estimate is physically
         impossible; the first must be 1 (all > 0).
@@ -103,6 +107,22 @@ class RigSettings:
         Its grids; None: a small grid around the report's orbit (period factors 0.9, 1,
         1.15, top-rate factors 0.85, 1; one guess), serial, no cache, no progress bar.
         The full default grid (:class:`AutoOptions` ``()``) takes minutes per plant.
+    stretch : tuple of float
+        Period factors of the report's orbit tried in turn (same top rate, a fail-fast BVP
+        of at most 5000 nodes, ~1 s each) when the report's orbit fails or is beyond a
+        limit, before the automatic design; ``()``: none.  The BVP of this orbit is
+        sensitive: 2.5 % longer or shorter periods converge, and within the limits, on
+        most plants where the report's does not (docs/rig.md).
+    ekf_accel_std : tuple of float or None
+        ``(cart, links)`` std [m/s^2, rad/s^2] of the process accelerations of the EKF on
+        the identified model (:class:`~tripend_pin.estimation.EKF` ``accel_std``); None the
+        EKF's default (0.05, 3), tuned for model errors of a few percent.  An identified
+        model is good to ~0.1 %: (0.05, 1) halves the estimates' noise and with it the
+        feedback's share of the cart acceleration.
+    input_weight : float
+        Multiple of the TV-LQR's default input weight ``R`` (:func:`~tripend_pin.control.tvlqr.default_weights`)
+        on the identified model (> 0); 3 keeps the closed loop's peak cart acceleration
+        clear of ``u_max`` on plants whose orbits come close to it.
     periods : int
         Simulated periods of the closed loop (>= 2).
     rate : float
@@ -126,6 +146,9 @@ class RigSettings:
     anchor_factors: tuple[float, ...] = (1.0, 0.95, 1.05, 0.9, 1.1, 0.85, 1.15, 0.8, 1.2)
     auto: str = "infeasible"
     auto_options: AutoOptions | None = None
+    stretch: tuple[float, ...] = (1.025, 0.975, 1.05, 0.95, 1.0125, 0.9875, 1.075, 0.925)
+    ekf_accel_std: tuple[float, float] | None = (0.05, 1.0)
+    input_weight: float = 3.0
     periods: int = 5
     rate: float = 1000.0
     angle_tolerance: float = 0.2
@@ -137,8 +160,18 @@ class RigSettings:
             value = getattr(self, name)
             if not (isinstance(value, kind) or (value is None and name != "sensors")):
                 raise ArgumentError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
-        for name in ("duration", "rate", "angle_tolerance", "cart_tolerance"):
+        for name in ("duration", "rate", "angle_tolerance", "cart_tolerance", "input_weight"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
+        try:
+            object.__setattr__(self, "stretch", tuple(positive("stretch", f) for f in self.stretch))
+            if self.ekf_accel_std is not None:
+                std = tuple(positive("ekf_accel_std", v, strict=False) for v in self.ekf_accel_std)
+                if len(std) != 2:
+                    raise ParameterError(f"ekf_accel_std must be two numbers (cart, links), got {std}")
+                object.__setattr__(self, "ekf_accel_std", std)
+        except TypeError as exc:
+            raise ArgumentError(f"stretch and ekf_accel_std must be sequences of numbers, got {self.stretch!r:.60}, "
+                                f"{self.ekf_accel_std!r:.60}") from exc
         object.__setattr__(self, "periods", as_count("periods", self.periods, 2))
         try:
             factors = tuple(positive("anchor_factors", f) for f in self.anchor_factors)
@@ -286,7 +319,15 @@ def record_on(plant: CartPendulum, exc: Excitation, settings: RigSettings | None
 
 def identify_plant(robot: CartPendulum, record: Record,
                    settings: RigSettings | None = None) -> tuple[Identification, float]:
-    """Identify the plant from a record; rescale the anchor while the estimate is impossible (module docstring).
+    """Identify the plant from a record; rescale the anchor, then move the masses, while the estimate is impossible.
+
+    One least-squares fit (:func:`~tripend_pin.identification.base_fit`), then the convention:
+    the given (or nominal) masses with the anchor's ``a`` times each of ``anchor_factors`` in
+    turn (this moves only the unobservable overall scale); when none is consistent and the
+    masses are not given (``settings.identification.masses`` None: they are guesses), the
+    consistent masses and anchor nearest to the nominal ones
+    (:meth:`~tripend_pin.identification.BaseFit.nearest_consistent`).  Neither changes the
+    identified link accelerations.
 
     Parameters
     ----------
@@ -306,43 +347,51 @@ def identify_plant(robot: CartPendulum, record: Record,
     ------
     ArgumentError
         ``robot`` not a robot.
+    ParameterError
+        A bad identification setting (:meth:`IdentificationSettings.resolve`).
     IdentificationError
-        Every factor gives an impossible estimate (the message is the first factor's), or
-        the record is unusable.
+        An anchor that fixes no scale, an unusable record, or no consistent convention (the
+        message is the first factor's).
     """
     check_robot(robot)
     s = RigSettings() if settings is None else settings
-    ids = IdentificationSettings(window=0.3) if s.identification is None else s.identification
-    k = ids.anchor_link % robot.n_links
-    a0 = robot.parameters.a[k] if ids.anchor_com is None else float(ids.anchor_com)
+    ids = IdentificationSettings() if s.identification is None else s.identification
+    _, k, a0 = ids.resolve(robot)
+    fit = base_fit(robot, record.t, record.y, record.u, ids)
     first: IdentificationError | None = None
     for f in s.anchor_factors:
+        anchor = min(f * a0, robot.parameters.l[k])
         try:
-            out = identification(robot, record.t, record.y, record.u,
-                                 dataclasses.replace(ids, anchor_com=min(f * a0, robot.parameters.l[k])))
-            return out, min(f * a0, robot.parameters.l[k])
+            return fit.physical(anchor_com=anchor), anchor
         except IdentificationError as exc:
-            if "physically impossible" not in str(exc):
-                raise
             first = first or exc
     assert first is not None
-    raise IdentificationError(f"{first} (also with the anchor's a scaled by {s.anchor_factors[1:]})") from first
+    if ids.masses is None:
+        try:
+            out = fit.nearest_consistent()
+            return out, out.parameters.a[k]
+        except IdentificationError:
+            pass
+    raise IdentificationError(f"{first} (also with the anchor's a scaled by {s.anchor_factors[1:]}"
+                              f"{'' if ids.masses is not None else ' and with the masses moved'})") from first
 
 
 def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[Maneuver, str]:
-    """The report's periodic orbit on ``model``, or the automatic design when it fails or is infeasible.
+    """The report's orbit on ``model``; if it fails or is infeasible, a stretched period, then the automatic design.
 
     Parameters
     ----------
     model : CartPendulum
         The identified robot.
     settings : RigSettings, optional
-        ``auto`` switches the fallback on.
+        ``auto`` (when to fall back), ``stretch`` (the period factors tried first) and
+        ``auto_options``.
 
     Returns
     -------
     (Maneuver, str)
-        The orbit and ``"report"``, ``"report-infeasible"`` or ``"auto"``.
+        The orbit and ``"report"``, ``"report-infeasible"`` (``auto="failed"``: an orbit
+        beyond a limit flown as it is), ``"stretched x1.025"`` (the factor) or ``"auto"``.
 
     Raises
     ------
@@ -360,11 +409,19 @@ def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[
             return orbit, "report"
         if s.auto == "failed":
             return orbit, "report-infeasible"
-        reason = "beyond a limit: " + "; ".join(orbit.feasibility().violations)
+        reason = "is beyond a limit: " + "; ".join(orbit.feasibility().violations)
     except DesignError as exc:
-        reason = str(exc).splitlines()[0]
+        reason = "failed: " + str(exc).splitlines()[0]
     if s.auto == "off":
         raise DesignError(f"the report's orbit on the identified model {reason} (automatic design off)")
+    fast = BVPOptions(max_nodes=5000)
+    for f in s.stretch:
+        try:
+            orbit = periodic_orbit(model, f * DEFAULT_DURATIONS["periodic"], bvp=fast)
+        except DesignError:
+            continue
+        if orbit.feasibility().ok:
+            return orbit, f"stretched x{f:g}"
     if s.auto_options is not None and s.auto_options.executor is not None:
         return periodic_orbit(model, "auto", "auto", auto=s.auto_options), "auto"
     with ThreadPoolExecutor(max_workers=1) as pool:  # serial: commission may itself run in a worker
@@ -373,6 +430,35 @@ def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[
                 else dataclasses.replace(s.auto_options, executor=pool))
         orbit = periodic_orbit(model, "auto", "auto", auto=opts)
     return orbit, "auto"
+
+
+def controller_for(model: CartPendulum, orbit: Maneuver, settings: RigSettings | None = None) -> TVLQR:
+    """The pipeline's periodic TV-LQR on the identified model: default weights, ``R`` times ``input_weight``.
+
+    Parameters
+    ----------
+    model : CartPendulum
+        The identified robot.
+    orbit : Maneuver
+        Its orbit (:func:`redesign`).
+    settings : RigSettings, optional
+        ``input_weight``.
+
+    Returns
+    -------
+    TVLQR
+
+    Raises
+    ------
+    ArgumentError
+        ``model`` not a robot.
+    ControlError
+        The Riccati iteration failed.
+    """
+    check_robot(model, "model")
+    s = RigSettings() if settings is None else settings
+    Q, R = default_weights(model.n_links)
+    return tvlqr(model, orbit, Q, R * s.input_weight)
 
 
 def closed_loop(plant: CartPendulum, model: CartPendulum, orbit: Maneuver, controller: Any,
@@ -390,7 +476,7 @@ def closed_loop(plant: CartPendulum, model: CartPendulum, orbit: Maneuver, contr
     controller : object
         Its controller (``acceleration(t, x)``, ``reference_state(t)``), e.g. a TVLQR.
     settings : RigSettings, optional
-        Sensors, rate, periods, tolerances.
+        Sensors, rate, periods, tolerances, the EKF's ``ekf_accel_std``.
 
     Returns
     -------
@@ -405,7 +491,8 @@ def closed_loop(plant: CartPendulum, model: CartPendulum, orbit: Maneuver, contr
     check_robot(model)
     s = RigSettings() if settings is None else settings
     guarded = GuardedController(controller)
-    est = GuardedEstimator(EKF(model, 1.0 / s.rate, input="acceleration", sensors=s.sensors))
+    est = GuardedEstimator(EKF(model, 1.0 / s.rate, input="acceleration", sensors=s.sensors,
+                               accel_std=s.ekf_accel_std))
     res = simulate(plant, guarded, orbit.state(0.0), s.periods * orbit.duration, rate=s.rate, input="acceleration",
                    sensors=s.sensors, estimator=est)
     verdict = orbit_verdict(res, orbit.duration, s.periods, s.rate, s.angle_tolerance, s.cart_tolerance)
@@ -415,7 +502,7 @@ def closed_loop(plant: CartPendulum, model: CartPendulum, orbit: Maneuver, contr
 
 def nominal_loop(plant: CartPendulum, robot: CartPendulum, settings: RigSettings | None = None, *,
                  orbit: Maneuver | None = None, controller: Any = None) -> LoopResult:
-    """The comparison: the report's orbit, TV-LQR and EKF of the nominal robot on the plant.
+    """The comparison: the report's orbit, TV-LQR and EKF of the nominal robot (default tunings) on the plant.
 
     Parameters
     ----------
@@ -424,7 +511,8 @@ def nominal_loop(plant: CartPendulum, robot: CartPendulum, settings: RigSettings
     robot : CartPendulum
         The nominal robot.
     settings : RigSettings, optional
-        Sensors, rate, periods, tolerances.
+        Sensors, rate, periods, tolerances (the EKF takes its default ``accel_std``, tuned
+        for a model a few percent off, whatever ``ekf_accel_std`` says).
     orbit : Maneuver, optional
         The nominal orbit (default ``periodic_orbit(robot)``).
     controller : object, optional
@@ -445,7 +533,8 @@ def nominal_loop(plant: CartPendulum, robot: CartPendulum, settings: RigSettings
     check_robot(robot)
     orbit = periodic_orbit(robot) if orbit is None else orbit
     controller = tvlqr(robot, orbit) if controller is None else controller
-    return closed_loop(plant, robot, orbit, controller, settings)
+    s = RigSettings() if settings is None else settings
+    return closed_loop(plant, robot, orbit, controller, dataclasses.replace(s, ekf_accel_std=None))
 
 
 def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings | None = None, *,
@@ -472,8 +561,11 @@ def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings |
     ------
     ArgumentError
         ``plant`` or ``robot`` not a robot, ``settings`` not a RigSettings.
+    ParameterError
+        A bad identification setting (checked before the excitation runs).
     IdentificationError
-        The excitation failed on the plant or the record gave no consistent model.
+        An anchor that fixes no scale (checked before the excitation runs), the excitation
+        failed on the plant, or the record gave no consistent model.
     DesignError
         No orbit on the identified model (report's and automatic).
     ControlError
@@ -486,12 +578,13 @@ def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings |
         raise ArgumentError(f"settings must be a RigSettings, got {type(s).__name__}")
     if plant.n_links != robot.n_links:
         raise ArgumentError(f"plant has {plant.n_links} links, the robot {robot.n_links}")
+    (IdentificationSettings() if s.identification is None else s.identification).resolve(robot)  # before exciting
     if exc is None:
         exc = excitation(robot, s.duration, s.excitation)
     record = record_on(plant, exc, s)
     ide, anchor = identify_plant(robot, record, s)
     model = CartPendulum.from_parameters(ide.parameters)
     orbit, design = redesign(model, s)
-    ctl = tvlqr(model, orbit)
+    ctl = controller_for(model, orbit, s)
     loop = closed_loop(plant, model, orbit, ctl, s)
     return RigResult(record, ide, anchor, model, orbit, design, ctl, loop)

@@ -21,17 +21,17 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._validate import positive
+from ._validate import as_count, positive
 from .control.tvlqr import TVLQR, tvlqr
 from .design.catalog import periodic_orbit
 from .design.maneuver import Maneuver
 from .errors import ArgumentError, ParameterError, TripendError
 from .identification import Excitation, excitation
 from .model import CartPendulum, check_robot
-from .rig import RigSettings, closed_loop, identify_plant, nominal_loop, record_on, redesign
+from .rig import RigSettings, closed_loop, controller_for, identify_plant, nominal_loop, record_on, redesign
 from .robustness import SIGMA_MAX, perturbed_parameters, plant_draws
 
-__all__ = ["RigOutcome", "RigStudy", "study_plants", "monte_carlo"]
+__all__ = ["RigOutcome", "RigStudy", "study_plants", "monte_carlo", "acceleration_error"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,7 +50,8 @@ class RigOutcome:
         ``"ok"``, the stage that raised (``"identification"``, ``"design"``, ``"control"``)
         or the verdict's reason (``"track_end"``, ``"lost_turn"``, ``"angle"``, ...).
     design : str
-        ``"report"``, ``"auto"`` or "" (no design).
+        The design of :func:`~tripend_pin.rig.redesign` (``"report"``, ``"stretched x1.025"``,
+        ``"auto"``, ...) or "" (none).
     end_error : float
         Pipeline: largest link-angle error over the last period [rad] (NaN without a loop).
     nominal_success : bool
@@ -59,6 +60,9 @@ class RigOutcome:
         Its reason.
     detail : str
         The pipeline's error message or verdict detail.
+    model_error : float
+        Median relative link-acceleration error of the identified model against the plant
+        near upright (:func:`acceleration_error`; NaN without an identified model).
     """
 
     sigma: float
@@ -70,6 +74,7 @@ class RigOutcome:
     nominal_success: bool
     nominal_reason: str
     detail: str = ""
+    model_error: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,8 +99,8 @@ class RigStudy:
         -------
         str
         """
-        lines = ["| spread | plants | pipeline success | nominal success | pipeline failures | auto designs |",
-                 "|---|---|---|---|---|---|"]
+        lines = ["| spread | plants | pipeline success | nominal success | pipeline failures "
+                 "| stretched / auto designs |", "|---|---|---|---|---|---|"]
         for sigma in sorted({o.sigma for o in self.outcomes}):
             rows = [o for o in self.outcomes if o.sigma == sigma]
             ok, nom = sum(o.success for o in rows), sum(o.nominal_success for o in rows)
@@ -105,7 +110,8 @@ class RigStudy:
                     fails[o.reason] = fails.get(o.reason, 0) + 1
             fail_text = ", ".join(f"{k} {v}" for k, v in sorted(fails.items())) or "-"
             lines.append(f"| {sigma:.0%} | {len(rows)} | {ok} ({ok / len(rows):.0%}) | {nom} ({nom / len(rows):.0%}) "
-                         f"| {fail_text} | {sum(o.design == 'auto' for o in rows)} |")
+                         f"| {fail_text} | {sum(o.design.startswith('stretched') for o in rows)} / "
+                         f"{sum(o.design == 'auto' for o in rows)} |")
         return "\n".join(lines)
 
 
@@ -122,21 +128,74 @@ def _evaluate(task: tuple[str, RigSettings, Excitation, float, int, dict[str, An
     plant = robot.with_parameters(**fields)
     nominal = nominal_loop(plant, robot, s, orbit=orbit0, controller=ctl0)
     nom_reason = "controller_error" if nominal.error else nominal.verdict.reason
-    stage, design = "identification", ""
+    stage, design, model_error = "identification", "", math.nan
     try:
         record = record_on(plant, exc, s)
         ide, _ = identify_plant(robot, record, s)
         model = CartPendulum.from_parameters(ide.parameters)
+        model_error = acceleration_error(model, plant)
         stage = "design"
         orbit, design = redesign(model, s)
         stage = "control"
-        loop = closed_loop(plant, model, orbit, tvlqr(model, orbit), s)
+        loop = closed_loop(plant, model, orbit, controller_for(model, orbit, s), s)
     except TripendError as exc_:
         return RigOutcome(sigma, index, False, stage, design, math.nan, nominal.success, nom_reason,
-                          str(exc_).splitlines()[0][:200])
+                          str(exc_).splitlines()[0][:200], model_error)
     reason = "controller_error" if loop.error else loop.verdict.reason
     return RigOutcome(sigma, index, loop.success, reason, design, loop.end_error, nominal.success, nom_reason,
-                      loop.error or loop.verdict.detail)
+                      loop.error or loop.verdict.detail, model_error)
+
+
+def acceleration_error(model: CartPendulum, plant: CartPendulum, near: str = "upright", samples: int = 100,
+                       seed: int = 0) -> float:
+    """Median relative error of a model's link accelerations against the plant's, at random states.
+
+    The states are ``theta = base + N(0, 0.2)`` rad (``base`` 0 upright, ``-pi`` hanging),
+    link rates ``N(0, 1)`` rad/s and cart accelerations ``N(0, 3)`` m/s^2 (seeded);
+    the error of one state is ``|eta''_model - eta''_plant| / |eta''_plant|``
+    (:meth:`CartPendulum.internal_dynamics`).
+
+    Parameters
+    ----------
+    model : CartPendulum
+        The model (e.g. identified).
+    plant : CartPendulum
+        The reference (the true plant).
+    near : {"upright", "hanging"}
+        Where the states are drawn.
+    samples : int
+        Number of states (>= 1).
+    seed : int
+        Seed of the states.
+
+    Returns
+    -------
+    float
+        The median relative error.
+
+    Raises
+    ------
+    ArgumentError
+        ``model`` or ``plant`` not a robot, different link counts, an unknown ``near``.
+    ParameterError
+        ``samples < 1``.
+    """
+    check_robot(model, "model")
+    check_robot(plant, "plant")
+    if model.n_links != plant.n_links:
+        raise ArgumentError(f"model has {model.n_links} links, the plant {plant.n_links}")
+    if near not in ("upright", "hanging"):
+        raise ArgumentError(f"near must be 'upright' or 'hanging', got {near!r:.40}")
+    count = as_count("samples", samples, 1)
+    base = 0.0 if near == "upright" else -math.pi
+    rng = np.random.default_rng(seed)
+    n = plant.n_links
+    errs = np.empty(count)
+    for k in range(count):
+        eta, eta_dot, u = base + rng.normal(0, 0.2, n), rng.normal(0, 1.0, n), float(rng.normal(0, 3))
+        ref = plant.internal_dynamics(eta, eta_dot, u)
+        errs[k] = np.linalg.norm(model.internal_dynamics(eta, eta_dot, u) - ref) / np.linalg.norm(ref)
+    return float(np.median(errs))
 
 
 def study_plants(robot: CartPendulum, sigma: float, plants: int, seed: int = 0) -> list[dict[str, Any]]:

@@ -34,16 +34,20 @@ identified, with confidence intervals.
 
 Method
 ------
-Positions are smoothed and differentiated by a Savitzky-Golay filter (degree
-``polyorder`` over ``window`` seconds, :func:`scipy.signal.savgol_filter`); the cart
-acceleration is the second derivative of the measured cart position by the same
-filter (``cart_acceleration="measured"``) or the applied ``u`` smoothed by it
-(``"input"``).  Samples within one window of the record ends are dropped and the
-rest taken every ``stride`` samples (the covariance is inflated by the number of
-correlated rows per half window, as the residuals of smoothed signals are correlated).
-The anchor's base parameter moves to the right-hand side; the others follow from
-least squares with the link rows weighted by the inverse residual spread of a first pass.  Their covariance
-``s^2 (A^T W A)^-1`` is propagated (linearised) to ``a, J, d``.
+The default (``method="momentum"``, :mod:`~tripend_pin.identification.regressors`) writes the
+link rows as Lagrange's equations, ``d/dt [P(q, v) pi] + E(q, v) pi + d v = 0`` (``P pi`` the
+generalised momenta, ``E pi`` gravity minus ``dT/dq``), and convolves both sides with one
+smooth kernel (``cos^4`` of half-width ``filter_width``, 0.2 s): the time derivative moves onto
+the kernel, so the filtered equation holds exactly whatever the kernel, only first derivatives
+of the measured angles are needed (Savitzky-Golay, ``velocity_window`` 0.05 s), and the kernel
+can be as narrow in frequency as the encoder noise demands without biasing the estimate.
+``method="acceleration"`` is the direct form: Pinocchio's joint-torque regressor on
+Savitzky-Golay second derivatives (degree ``polyorder`` over ``window``), biased by the
+filter's smoothing (kept for comparison).  Samples within the filters of the record ends are
+dropped and the rest taken every ``stride`` samples.  The anchor's base parameter moves to the
+right-hand side; the others follow from least squares with the link rows weighted by the
+inverse residual spread of a first pass.  Their covariance is the Newey-West (sandwich) estimate
+with the residuals correlated over the filters' support, propagated (linearised) to ``a, J, d``.
 
 Record files
 ------------
@@ -53,8 +57,9 @@ angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_
 
 from .excitation import Excitation, ExcitationSettings, excitation
 from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
-from .solver import Identification, IdentificationSettings, identification, identify
+from .settings import IdentificationSettings
+from .solver import BaseFit, Identification, base_fit, identification, identify
 
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
-           "identify", "identification", "Record", "read_record", "write_record", "record_of", "check_record",
-           "MIN_SAMPLES"]
+           "identify", "identification", "BaseFit", "base_fit", "Record", "read_record", "write_record", "record_of",
+           "check_record", "MIN_SAMPLES"]

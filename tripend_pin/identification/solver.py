@@ -10,59 +10,18 @@ import math
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from scipy.signal import savgol_filter
 from scipy.stats import norm
 
-from .._validate import as_count, positive
+from .._validate import positive
 from ..errors import ArgumentError, IdentificationError, ParameterError
 from ..model import CartPendulum, check_robot
 from ..parameters import Parameters
 from .records import check_record
+from .regressors import acceleration_rows, convolve_rows, momentum_signals, smoothing_kernel
+from .settings import IdentificationSettings
 
-__all__ = ["IdentificationSettings", "Identification", "identification", "identify"]
-
-@dataclasses.dataclass(frozen=True)
-class IdentificationSettings:
-    """Settings of :func:`identification` (the scale convention and the differentiator).
-
-    Attributes
-    ----------
-    masses : tuple of float or None
-        Link masses [kg] (weighed); None takes the robot's.  The link rows cannot see them.
-    anchor_link : int
-        Link (0-based, negative counts from the top) whose centre-of-mass distance fixes
-        the overall scale.
-    anchor_com : float or None
-        That link's ``a`` [m] (balanced on an edge); None takes the robot's.
-    window : float
-        Savitzky-Golay window [s] (rounded to an odd number of samples).
-    polyorder : int
-        Savitzky-Golay polynomial degree, 3 to 5 (the second derivative is used; higher
-        degrees are numerically unreliable over long windows).
-    stride : int or None
-        Take every ``stride``-th sample into the regression; None: a thirtieth of a window.
-        The covariance is inflated by ``(window / 2) / stride`` (the residuals of smoothed
-        signals are correlated over about half a window).
-    cart_acceleration : {"measured", "input"}
-        Cart acceleration from the measured cart position (same filter as the links), or
-        the applied ``u`` (smoothed by the filter).
-    confidence : float
-        Confidence level of the intervals (normal quantile of the standard errors).
-    max_condition : float
-        Largest condition number of the column-scaled regressor accepted (unexciting data above).
-    """
-
-    masses: tuple[float, ...] | None = None
-    anchor_link: int = -1
-    anchor_com: float | None = None
-    window: float = 0.2
-    polyorder: int = 4
-    stride: int | None = None
-    cart_acceleration: str = "measured"
-    confidence: float = 0.95
-    max_condition: float = 1e6
-
+__all__ = ["Identification", "BaseFit", "base_fit", "identification", "identify"]
 
 @dataclasses.dataclass(frozen=True)
 class Identification:
@@ -128,105 +87,252 @@ def _uniform(t: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return grid, np.column_stack([np.interp(grid, t, c) for c in cols.T])
 
 
-def _settings(robot: CartPendulum, s: IdentificationSettings) -> tuple[np.ndarray, int, float]:
-    n = robot.n_links
-    if not isinstance(s, IdentificationSettings):
-        raise ArgumentError(f"settings must be an IdentificationSettings, got {type(s).__name__}")
-    if s.cart_acceleration not in ("measured", "input"):
-        raise ArgumentError(f"cart_acceleration must be 'measured' or 'input', got {s.cart_acceleration!r}")
-    masses = np.asarray(robot.parameters.m if s.masses is None else s.masses, float)
-    if masses.shape != (n,) or not np.all(np.isfinite(masses)) or np.any(masses <= 0):
-        raise ParameterError(f"masses must be {n} positive numbers, got {s.masses!r:.80}")
-    if not isinstance(s.anchor_link, int) or not -n <= s.anchor_link < n:
-        raise ParameterError(f"anchor_link must be an integer in [-{n}, {n - 1}], got {s.anchor_link!r}")
-    k = s.anchor_link % n
-    a_k = robot.parameters.a[k] if s.anchor_com is None else float(s.anchor_com)
-    if not 0.0 <= a_k <= robot.parameters.l[k]:
-        raise ParameterError(f"anchor_com must lie in [0, l] = [0, {robot.parameters.l[k]}], got {a_k}")
-    for name in ("window", "confidence", "max_condition"):
-        positive(name, getattr(s, name))
-    if not s.confidence < 1.0:
-        raise ParameterError(f"confidence must be < 1, got {s.confidence}")
-    if as_count("polyorder", s.polyorder, 3) > 5:
-        raise ParameterError(f"polyorder must be 3, 4 or 5, got {s.polyorder}")
-    if s.stride is not None:
-        as_count("stride", s.stride, 1)
-    return masses, k, a_k
+def _odd_window(seconds: float, h: float, polyorder: int) -> int:
+    """Savitzky-Golay window [samples]: odd, at least ``polyorder + 2``."""
+    return max(int(round(seconds / h)) | 1, (polyorder + 2) | 1)
 
 
-def identification(robot: CartPendulum, t: Any, y: Any, u: Any,
-                   settings: IdentificationSettings | None = None) -> Identification:
-    """Identify the link parameters from a measured record (the full result; :func:`identify` returns the set).
+def _momentum_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
+                   s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
+    """Filtered momentum-form rows ``(R, n, 3 n)``, the samples used and the rows over which errors correlate."""
+    n, N = gen.n_links, len(qr)
+    wv = _odd_window(s.velocity_window, h, s.polyorder)
+    F, dF = smoothing_kernel(s.filter_width, h)
+    m = len(F) // 2
+    stride = max(1, m // 20) if s.stride is None else s.stride
+    idx = np.arange(m + wv, N - m - wv, stride)
+    if len(idx) < 10 * n:
+        raise IdentificationError(f"record too short: {N} samples, the filter (2 x {m} + 1) and velocity "
+                                  f"({wv}) windows need at least {2 * (m + wv) + 10 * n * stride}")
+    Q = savgol_filter(qr, wv, s.polyorder, axis=0)
+    V = savgol_filter(qr, wv, s.polyorder, deriv=1, delta=h, axis=0)
+    if s.cart_acceleration == "input":
+        vc = np.concatenate([[0.0], np.cumsum(u[:-1]) * h])  # u held over each sample (the servo's command)
+        V[:, 0] = vc + float(np.mean(V[wv:-wv, 0] - vc[wv:-wv]))
+    P, E = momentum_signals(gen, Q, V)
+    friction = convolve_rows(qr[:, 1:], dF, idx)  # F * v = F' * q
+    rows = convolve_rows(P, dF, idx) + convolve_rows(E, F, idx)
+    Phi = np.concatenate([rows, np.einsum("rj,jk->rjk", friction, np.eye(n))], axis=2)
+    return Phi, idx, int(math.ceil((2 * m + wv) / stride))
 
-    Parameters
-    ----------
-    robot : CartPendulum
-        The nominal robot: lengths, joint coordinates of ``y``, cart values, limits, and
-        the masses and anchor of the scale convention unless ``settings`` gives them.
-    t : array_like, shape (N,)
-        Sample times [s], strictly increasing (resampled when not uniform).
-    y : array_like, shape (N, nq)
-        Measured ``[x_c, phi_1..phi_n]``: cart position [m] and the robot's URDF joint
-        angles [rad] (relative; unwrapped here).
-    u : array_like, shape (N,)
-        Applied cart acceleration [m/s^2].
-    settings : IdentificationSettings, optional
-        Scale convention and differentiator (defaults: :class:`IdentificationSettings`).
 
-    Returns
-    -------
-    Identification
+def _acceleration_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
+                       s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
+    """Savitzky-Golay acceleration-form rows ``(R, n, 3 n)``, the samples used, the rows errors correlate over."""
+    n, N = gen.n_links, len(qr)
+    win = _odd_window(s.window, h, s.polyorder)
+    if N < 3 * win:
+        raise IdentificationError(f"record too short: {N} samples, the filter window of {win} samples "
+                                  f"needs at least {3 * win}")
+    Q, V, Acc = (savgol_filter(qr, win, s.polyorder, deriv=k, delta=h, axis=0) for k in (0, 1, 2))
+    if s.cart_acceleration == "input":
+        Acc[:, 0] = savgol_filter(u, win, s.polyorder)
+    stride = max(1, win // 30) if s.stride is None else s.stride
+    idx = np.arange(win, N - win, stride)
+    rows = acceleration_rows(gen, Q[idx], V[idx], Acc[idx])
+    Phi = np.concatenate([rows, np.einsum("rj,jk->rjk", V[idx, 1:], np.eye(n))], axis=2)
+    return Phi, idx, int(math.ceil(win / stride))
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseFit:
+    """What a record determines: the base parameters up to one common factor (:func:`base_fit`).
+
+    The link rows are homogeneous in the base parameters, so the least-squares solution
+    scales exactly with the anchor's first moment; ``shape`` is the solution for a first
+    moment of 1 and :meth:`physical` applies a convention (masses and the anchor's ``a``).
 
     Raises
     ------
     ArgumentError
-        ``robot`` is not a robot, or a wrong kind of setting.
-    ParameterError
-        A bad setting (masses, anchor, window).
-    IdentificationError
-        A wrong column count, NaN or inf, non-monotone time, a record too short for the
-        filter window, a rank-deficient regressor (unexciting data), or estimates that are
-        not physically consistent (``a`` outside ``[0, l]``, ``J <= 0`` or ``d < 0`` beyond
-        their intervals).
+        ``robot`` not a robot, ``settings`` not an IdentificationSettings.
+
+    Attributes
+    ----------
+    robot : CartPendulum
+        The nominal robot of the fit (lengths, coordinates, defaults).
+    settings : IdentificationSettings
+        The settings of the fit (anchor link, confidence).
+    shape : ndarray, shape (3 n,)
+        ``[h, I, d]`` for an anchor first moment ``h_anchor = 1`` [m, m^2, s/rad].
+    shape_cov : ndarray, shape (3 n, 3 n)
+        Its covariance (zero row and column for the anchor).
+    residual : float
+        RMS of the link-row residuals relative to the RMS of the link-row terms.
+    condition : float
+        Condition number of the column-scaled regressor.
+    samples : int
+        Samples used in the regression.
+    """
+
+    robot: CartPendulum
+    settings: IdentificationSettings
+    shape: np.ndarray
+    shape_cov: np.ndarray
+    residual: float
+    condition: float
+    samples: int
+
+    def __post_init__(self) -> None:
+        check_robot(self.robot)
+        if not isinstance(self.settings, IdentificationSettings):
+            raise ArgumentError(f"settings must be an IdentificationSettings, got {type(self.settings).__name__}")
+
+    def physical(self, masses: Any = None, anchor_com: float | None = None) -> Identification:
+        """The physical parameters under a convention: given masses and the anchor's ``a``.
+
+        Parameters
+        ----------
+        masses : array_like, shape (n,), optional
+            Link masses [kg]; default the settings' (or the robot's).
+        anchor_com : float, optional
+            The anchor link's ``a`` [m]; default the settings' (or the robot's).
+
+        Returns
+        -------
+        Identification
+
+        Raises
+        ------
+        ParameterError, IdentificationError
+            As :meth:`IdentificationSettings.resolve`; estimates that are not physically
+            consistent under this convention.
+        """
+        s = self.settings
+        if masses is not None:
+            s = dataclasses.replace(s, masses=tuple(np.asarray(masses, float).ravel()))
+        if anchor_com is not None:
+            s = dataclasses.replace(s, anchor_com=anchor_com)
+        m, anchor, a_anchor = s.resolve(self.robot)
+        h_anchor = _first_moments(self.robot, m, anchor, a_anchor)
+        stats = dict(residual=self.residual, condition=self.condition, samples=self.samples)
+        return _physical(self.robot, self.shape * h_anchor, self.shape_cov * h_anchor**2, m, anchor, a_anchor,
+                         s.confidence, stats)
+
+    def nearest_consistent(self, masses: Any = None, anchor_com: float | None = None, *,
+                           margin: float = 0.02) -> Identification:
+        """The physically consistent convention nearest to the given masses and anchor (masses not weighed).
+
+        Minimises ``sum log(m_j / m0_j)^2 + log(a / a0)^2`` over the masses and the anchor's
+        ``a`` such that every ``a_j`` lies in ``[margin l_j, (1 - margin) l_j]`` and every
+        ``J_j >= margin`` times the robot's ``J_j`` (SLSQP).  The link
+        accelerations do not depend on the choice (module docstring of
+        :mod:`tripend_pin.identification`), so this is for a rig whose masses are guesses.
+
+        Parameters
+        ----------
+        masses : array_like, shape (n,), optional
+            The guessed masses [kg] (default the settings' or the robot's).
+        anchor_com : float, optional
+            The guessed anchor ``a`` [m] (default the settings' or the robot's).
+        margin : float
+            Relative distance kept from the bounds (0 < margin < 0.5).
+
+        Returns
+        -------
+        Identification
+            With ``parameters.m`` and the anchor's ``a`` the ones found.
+
+        Raises
+        ------
+        ParameterError
+            A bad guess or margin.
+        IdentificationError
+            No consistent convention found (e.g. a friction estimate below 0).
+        """
+        s = self.settings
+        if masses is not None:
+            s = dataclasses.replace(s, masses=tuple(np.asarray(masses, float).ravel()))
+        if anchor_com is not None:
+            s = dataclasses.replace(s, anchor_com=anchor_com)
+        m0, anchor, a0 = s.resolve(self.robot)
+        margin = positive("margin", margin)
+        if not margin < 0.5:
+            raise ParameterError(f"margin must be < 0.5, got {margin}")
+        robot, n = self.robot, self.robot.n_links
+        l = np.asarray(robot.parameters.l)
+        a0 = min(max(a0, 2 * margin * l[anchor]), (1 - 2 * margin) * l[anchor])
+        shape = self.shape
+
+        def split(z: np.ndarray) -> tuple[np.ndarray, float]:
+            return m0 * np.exp(z[:n]), a0 * math.exp(z[n])
+
+        def physical(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            m, a_k = split(z)
+            M_up = np.concatenate([np.cumsum(m[::-1])[::-1][1:], [0.0]])
+            base = shape * _first_moments(robot, m, anchor, a_k)
+            a = (base[:n] - l * M_up) / m
+            a[anchor] = a_k
+            return a, base[n:2 * n] - l * l * M_up - m * a * a
+
+        J_ref = np.asarray(robot.parameters.J, float)
+
+        def constraints(z: np.ndarray) -> np.ndarray:
+            a, J = physical(z)
+            return np.concatenate([a / l - margin, 1 - margin - a / l, J / J_ref - margin])
+
+        from scipy.optimize import minimize
+
+        res = minimize(lambda z: float(z @ z), np.zeros(n + 1), jac=lambda z: 2 * z, method="SLSQP",
+                       constraints=[{"type": "ineq", "fun": constraints}], options={"maxiter": 200})
+        if not res.success or np.min(constraints(res.x)) < -1e-6:
+            raise IdentificationError(f"physically impossible estimate: no masses and anchor near the given ones "
+                                      f"make a, J consistent ({res.message})")
+        m, a_k = split(res.x)
+        return self.physical(m, a_k)
+
+
+def _first_moments(robot: CartPendulum, masses: np.ndarray, anchor: int, a_anchor: float) -> float:
+    """The anchor link's first moment ``m a + l M_above`` [kg m]."""
+    M_above = float(np.sum(masses[anchor + 1:]))
+    return float(masses[anchor] * a_anchor + robot.parameters.l[anchor] * M_above)
+
+
+def base_fit(robot: CartPendulum, t: Any, y: Any, u: Any, settings: IdentificationSettings | None = None) -> BaseFit:
+    """Least squares of the record's base parameters up to scale (the first half of :func:`identification`).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The nominal robot (lengths, joint coordinates of ``y``).
+    t : array_like, shape (N,)
+        Sample times [s], strictly increasing (resampled when not uniform).
+    y : array_like, shape (N, nq)
+        Measured ``[x_c, phi_1..phi_n]`` [m, rad] (relative joint angles; unwrapped here).
+    u : array_like, shape (N,)
+        Applied cart acceleration [m/s^2].
+    settings : IdentificationSettings, optional
+        Form and filters; the convention is checked here and applied by :meth:`BaseFit.physical`.
+
+    Returns
+    -------
+    BaseFit
+
+    Raises
+    ------
+    ArgumentError, ParameterError, IdentificationError
+        As :func:`identification`, except the physical consistency (checked by :meth:`BaseFit.physical`).
     """
     check_robot(robot)
     s = IdentificationSettings() if settings is None else settings
-    masses, anchor, a_anchor = _settings(robot, s)
+    if not isinstance(s, IdentificationSettings):
+        raise ArgumentError(f"settings must be an IdentificationSettings, got {type(s).__name__}")
+    _, anchor, _ = s.resolve(robot)
     t, y, u = check_record(robot, t, y, u)
     t, cols = _uniform(t, np.column_stack([y, u]))
     n, nq, prm = robot.n_links, robot.nq, robot.parameters
     h = float(t[1] - t[0])
-    win = max(int(round(s.window / h)) | 1, s.polyorder + 2 | 1)
-    if len(t) < 3 * win:
-        raise IdentificationError(f"record too short: {len(t)} samples, the filter window of {win} samples "
-                                  f"needs at least {3 * win}")
     # the record in the generated model's joint coordinates (through the absolute angles)
     gen = CartPendulum.from_parameters(prm)
     yr = cols[:, :nq].copy()
     yr[:, 1:] = np.unwrap(yr[:, 1:], axis=0)
     q_abs = yr @ robot.maps.T.T + robot.maps.phi
     qr = (q_abs - gen.maps.phi) @ gen.maps.Tinv.T
-    Q, V, Acc = (savgol_filter(qr, win, s.polyorder, deriv=k, delta=h, axis=0) for k in (0, 1, 2))
-    if s.cart_acceleration == "input":
-        Acc[:, 0] = savgol_filter(cols[:, nq], win, s.polyorder)
-    stride = max(1, win // 30) if s.stride is None else s.stride
-    idx = np.arange(win, len(t) - win, stride)
-    model, data = gen.model, gen.model.createData()
-    # link rows of the regressor, regrouped to the base parameters [h, I] (module docstring)
-    rows_h = np.empty((len(idx), n, n))
-    rows_I = np.empty((len(idx), n, n))
-    jh, jI = 10 * np.arange(1, n + 1) + 3, 10 * np.arange(1, n + 1) + 6
-    for r, i in enumerate(idx):
-        Y = pin.computeJointTorqueRegressor(model, data, Q[i], V[i], Acc[i])[1:]
-        rows_h[r], rows_I[r] = Y[:, jh], Y[:, jI]
-    Vl = V[idx, 1:]
-    Phi = np.concatenate([rows_h, rows_I, np.einsum("rj,jk->rjk", Vl, np.eye(n))], axis=2)  # (R, n, 3n)
-    l = np.asarray(prm.l)
-    M_up = np.concatenate([np.cumsum(masses[::-1])[::-1][1:], [0.0]])  # mass above each link
-    h_anchor = masses[anchor] * a_anchor + l[anchor] * M_up[anchor]
+    rows_of = _momentum_rows if s.method == "momentum" else _acceleration_rows
+    Phi, idx, correlated = rows_of(gen, qr, cols[:, nq], h, s)
     free = [c for c in range(3 * n) if c != anchor]
     A_all = Phi.reshape(-1, 3 * n)
-    rhs = -A_all[:, anchor] * h_anchor
+    rhs = -A_all[:, anchor]  # the anchor's first moment set to 1
     A = A_all[:, free]
     col = np.linalg.norm(A, axis=0)
     if np.any(col == 0) or not np.isfinite(col).all():
@@ -244,15 +350,67 @@ def identification(robot: CartPendulum, t: Any, y: Any, u: Any,
     Aw, bw = A * w[:, None], rhs * w
     theta = np.linalg.lstsq(Aw / col, bw, rcond=None)[0] / col
     r = Aw @ theta - bw
-    dof = max(len(bw) - len(free), 1)
-    cov = float(r @ r) / dof * np.linalg.inv(Aw.T @ Aw) * max(1.0, (win // 2) / stride)
-    base = np.insert(theta, anchor, h_anchor)
     cov_full = np.zeros((3 * n, 3 * n))
-    cov_full[np.ix_(free, free)] = cov
+    cov_full[np.ix_(free, free)] = _long_run_covariance(Aw, r, n, correlated)
     torque_scale = math.sqrt(float(np.mean(rhs**2)) + float(np.mean((A * theta) ** 2)))
     residual = float(np.sqrt(np.mean((A @ theta - rhs) ** 2)) / torque_scale)
-    return _physical(robot, base, cov_full, masses, anchor, a_anchor, s.confidence,
-                     dict(residual=residual, condition=cond, samples=len(idx)))
+    return BaseFit(robot, s, np.insert(theta, anchor, 1.0), cov_full, residual, cond, len(idx))
+
+
+def identification(robot: CartPendulum, t: Any, y: Any, u: Any,
+                   settings: IdentificationSettings | None = None) -> Identification:
+    """Identify the link parameters from a measured record (the full result; :func:`identify` returns the set).
+
+    :func:`base_fit` then :meth:`BaseFit.physical` under the settings' convention.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The nominal robot: lengths, joint coordinates of ``y``, cart values, limits, and
+        the masses and anchor of the scale convention unless ``settings`` gives them.
+    t : array_like, shape (N,)
+        Sample times [s], strictly increasing (resampled when not uniform).
+    y : array_like, shape (N, nq)
+        Measured ``[x_c, phi_1..phi_n]``: cart position [m] and the robot's URDF joint
+        angles [rad] (relative; unwrapped here).
+    u : array_like, shape (N,)
+        Applied cart acceleration [m/s^2].
+    settings : IdentificationSettings, optional
+        Scale convention, form and filters (defaults: :class:`IdentificationSettings`).
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` is not a robot, or a wrong kind of setting.
+    ParameterError
+        A bad setting (masses, anchor link or value, widths).
+    IdentificationError
+        An anchor that fixes no scale (the top link's ``a = 0``), a wrong column count,
+        NaN or inf, non-monotone time, a record too short for the filters, a rank-deficient
+        regressor (unexciting data), or estimates that are not physically consistent
+        (``a`` outside ``[0, l]``, ``J <= 0`` or ``d < 0`` beyond their intervals).
+    """
+    return base_fit(robot, t, y, u, settings).physical()
+
+
+def _long_run_covariance(Aw: np.ndarray, r: np.ndarray, n: int, lags: int) -> np.ndarray:
+    """Newey-West covariance of the least-squares estimate with residuals correlated over ``lags`` samples.
+
+    ``(A^T A)^-1 Omega (A^T A)^-1``, ``Omega`` the Bartlett-weighted sum of the lagged products of
+    the per-sample scores ``sum_links a_i r_i`` (the filtered rows' errors are correlated over the
+    filter's support, with negative lobes that a plain inflation factor cannot represent).
+    """
+    S = (Aw * r[:, None]).reshape(-1, n, Aw.shape[1]).sum(axis=1)
+    omega = S.T @ S
+    for k in range(1, min(lags, len(S) - 1) + 1):
+        g = S[k:].T @ S[:-k]
+        omega += (1.0 - k / (lags + 1.0)) * (g + g.T)
+    H = np.linalg.inv(Aw.T @ Aw)
+    return H @ omega @ H * (len(r) / max(len(r) - Aw.shape[1], 1))
 
 
 def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, masses: np.ndarray, anchor: int,
