@@ -237,6 +237,11 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.regressors.acceleration_rows(bad, None, None, None)),
     "tripend_pin.identification.regressors.momentum_signals": (
         "robot", lambda bad, c: identification.regressors.momentum_signals(bad, None, None)),
+    "tripend_pin.identification.solver.base_fit": (
+        "robot", lambda bad, c: identification.solver.base_fit(bad, None, None, None)),
+    "tripend_pin.identification.solver.BaseFit": (
+        "robot", lambda bad, c: identification.solver.BaseFit(bad, identification.IdentificationSettings(), np.zeros(3),
+                                                              np.zeros((3, 3)), 0.0, 1.0, 3)),
     "tripend_pin.identification.settings.IdentificationSettings.resolve": (
         "robot", lambda bad, c: identification.settings.IdentificationSettings().resolve(bad)),
     "tripend_pin.trajio.SimulationRecord": (
