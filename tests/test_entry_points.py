@@ -94,6 +94,9 @@ from tripend_pin.design.search import (
     stretch_search,
 )
 from tripend_pin.design.sequence import auto_phases
+from tripend_pin.design.spare import limit_rows, shooting_segment, spare_design, spare_durations
+from tripend_pin.design.spare_scan import SpareOutcome, spare_find, spare_phases, spare_search
+from tripend_pin.design.spare_solver import FreeBoundary, rotor_guess, rotor_rate
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import mirror_symmetric, transition
 from tripend_pin.estimation import EKF, LinearKF
@@ -157,6 +160,21 @@ ROBOT_ENTRY_POINTS = {
                                                                                           False, 0.0)),
     "tripend_pin.design.search.cached_candidate": ("robot", lambda bad, c: cached_candidate(bad, None, False, False)),
     "tripend_pin.design.reversal.reversed_design": ("robot", lambda bad, c: reversed_design(bad, None)),
+    "tripend_pin.design.spare.spare_design": ("robot", lambda bad, c: spare_design(bad, "swing_up", 2.1)),
+    "tripend_pin.design.spare.limit_rows": ("robot", lambda bad, c: limit_rows(bad, CartSeries("sine", 1.0, 6))),
+    "tripend_pin.design.spare.shooting_segment": ("robot", lambda bad, c: shooting_segment(bad)),
+    "tripend_pin.design.spare.spare_durations": ("robot", lambda bad, c: spare_durations(bad, "swing_up")),
+    "tripend_pin.design.spare_scan.SpareOutcome.maneuver": (
+        "robot", lambda bad, c: SpareOutcome("swing_up", [], [], 0.0).maneuver(bad)),
+    "tripend_pin.design.spare_scan.spare_search": ("robot", lambda bad, c: spare_search(bad, "periodic", [1.0])),
+    "tripend_pin.design.spare_scan.spare_phases": ("robot", lambda bad, c: spare_phases(bad)),
+    "tripend_pin.design.spare_scan.spare_find": ("robot", lambda bad, c: spare_find(bad, "periodic", [1.0])),
+    "tripend_pin.design.spare_solver.FreeBoundary": (
+        "robot", lambda bad, c: FreeBoundary(bad, CartSeries("sine", 1.0, 6), np.linspace(0, 1, 3), np.zeros(6),
+                                             np.zeros(6))),
+    "tripend_pin.design.spare_solver.rotor_rate": ("robot", lambda bad, c: rotor_rate(bad, 2, 1.0)),
+    "tripend_pin.design.spare_solver.rotor_guess": ("robot", lambda bad, c: rotor_guess(bad, 2, 1.0,
+                                                                                       np.linspace(0, 1, 3))),
     "tripend_pin.design.search.design_candidate": (
         "robot", lambda bad, c: design_candidate(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),
     "tripend_pin.design.cache.cache_key": ("robot", lambda bad, c: cache_key(bad, "swing_up", {})),

@@ -119,6 +119,16 @@ class AutoOptions:
     wave : int
         Grid points per wave, >= 1 (default 4: one duration's turning directions of a
         triple pendulum's swing, or an orbit duration's rates and one more).
+    spare_links : int
+        Chains of this many links or more are designed with ``2 n + 6`` series terms by
+        least-norm multiple shooting from the start
+        (:func:`~tripend_pin.design.spare_scan.spare_find`), not on the square grid, >= 1
+        (default 4: on the benchmarks' quadruple 2 of 64 square swing-ups and 0 of 24 square
+        orbits converge).
+    spare : bool
+        Shorter chains: when neither the square grid, the stretch, the homotopy nor the
+        re-design under the limits gives a feasible design, scan with spare terms too
+        (default True).
 
     Raises
     ------
@@ -138,6 +148,8 @@ class AutoOptions:
     rescue: int = 2
     enough: float | None = 1.0
     wave: int = 4
+    spare_links: int = 4
+    spare: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "duration_factors", _floats("duration_factors", self.duration_factors))
@@ -155,6 +167,8 @@ class AutoOptions:
         if self.enough is not None:
             object.__setattr__(self, "enough", positive("enough", self.enough))
         object.__setattr__(self, "wave", as_count("wave", self.wave, 1))
+        object.__setattr__(self, "spare_links", as_count("spare_links", self.spare_links, 1))
+        object.__setattr__(self, "spare", bool(self.spare))
 
 
 def time_scale(robot: CartPendulum) -> float:
@@ -342,6 +356,24 @@ def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> 
     return None
 
 
+def _spare(robot: CartPendulum, kind: str, duration: Any, dirs: list[tuple[float, ...]], rates_arg: Any,
+           orbit: Maneuver | None, opts: AutoOptions) -> AutoResult | DesignError:
+    """:func:`~tripend_pin.design.spare_scan.spare_find` with this search's arguments, else its error."""
+    from .spare_scan import spare_find  # builds on this module
+
+    rate = None if rates_arg is None or is_auto(rates_arg) else float(np.asarray(rates_arg, float)[-1])
+    Ts = None if is_auto(duration) and opts.durations is None else (
+        opts.durations if is_auto(duration) else (positive("duration", duration),))
+    swing = kind in ("swing_up", "swing_down")
+    try:
+        return spare_find(robot, kind, Ts, directions=dirs if swing else None,
+                          rate=rate if kind == "periodic" else None,
+                          orbit=orbit if kind in ("entry", "defuse") else None, options=opts)
+    except DesignError as exc:
+        return DesignError(f"automatic design of {kind!r} with {2 * robot.n_links + 6} series terms: {exc}",
+                           result=exc.result)
+
+
 def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
               opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:
     """The bundled robot's default design of ``kind`` continued to ``robot`` (:mod:`.homotopy`), if it applies."""
@@ -438,6 +470,11 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
                 raise ArgumentError("the automatic design searches orbits where only the top link turns: "
                                     f"theta_dot0 must be (0, ..., 0, rate), got {r.tolist()}")
             rates = (float(r[-1]),)
+    if n >= opts.spare_links or (orbit is not None and orbit.p.size != 2 * n):  # spare terms from the start
+        spared = _spare(robot, kind, duration, dirs if is_auto(directions) else [dirs[0]], rates_arg, orbit, opts)
+        if isinstance(spared, AutoResult):
+            return spared
+        raise spared
     outcome = search(robot, kind, durations, guesses, dirs, rates=rates, orbit=orbit, executor=opts.executor,
                      progress=opts.progress, verify=opts.verify, cache=opts.cache, enough=opts.enough, wave=opts.wave)
     if outcome.best is None and outcome.ranked:  # some converged, none feasible: reach the others from them
@@ -453,4 +490,11 @@ def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: Auto
     rescued = _rescue(robot, outcome.ranked[: opts.rescue], opts)  # converged, beyond a limit: spare terms
     if rescued is not None:
         return AutoResult(rescued[0], rescued[1], outcome)
-    raise find_error(robot, kind, outcome)
+    error = find_error(robot, kind, outcome)
+    if opts.spare:  # the last resort: the scan with spare terms
+        spared = _spare(robot, kind, duration, dirs if is_auto(directions) else [dirs[0]], rates_arg, orbit, opts)
+        if isinstance(spared, AutoResult):
+            return AutoResult(spared.maneuver, spared.candidate,
+                              SearchOutcome([*outcome.results, *spared.outcome.results], outcome.seconds,
+                                            outcome.skipped))
+    raise error

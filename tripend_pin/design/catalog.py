@@ -299,15 +299,18 @@ def _optimised(m: Maneuver, objective: Objective | None, optimal: OptimalOptions
     return m if objective is None else optimize(m, objective, optimal)
 
 
-def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray) -> Maneuver:
-    """The periodic orbit to continue from: ``orbit`` (checked) or a new :func:`periodic_orbit`."""
+def _check_orbit(robot: CartPendulum, orbit: Maneuver | None, rates: np.ndarray, square: bool = True) -> Maneuver:
+    """The periodic orbit to continue from: ``orbit`` (checked) or a new :func:`periodic_orbit`.
+
+    ``square=False`` (the automatic design) also takes an orbit with spare terms.
+    """
     if orbit is None:
         return periodic_orbit(robot, theta_dot0=rates)
     if not isinstance(orbit, Maneuver):
         raise ArgumentError(f"orbit must be a Maneuver from periodic_orbit, got {type(orbit).__name__}")
     if orbit.robot.urdf_hash != robot.urdf_hash or not orbit.periodic or not orbit.success:
         raise ArgumentError("orbit must be a converged periodic manoeuvre designed for this robot")
-    if orbit.series.basis != "sine" or orbit.series.n_params != 2 * robot.n_links:
+    if orbit.series.basis != "sine" or (square and orbit.series.n_params != 2 * robot.n_links):
         raise ArgumentError("orbit must be the square orbit (periodic_orbit with objective=None): entry and defuse "
                             "are continued from its series; pass objective= to entry/defuse to optimise them")
     n = robot.n_links
@@ -349,8 +352,10 @@ def _from_orbit(robot: CartPendulum, duration: float | str, theta_dot0: Sequence
     if is_auto(duration) or is_auto(theta_dot0):
         if orbit is not None and is_auto(theta_dot0):
             raise ArgumentError("theta_dot0='auto' searches the orbit's rate: pass no orbit with it")
-        if orbit is not None:
-            orbit = _check_orbit(robot, orbit, _rates(robot, theta_dot0))
+        if orbit is not None:  # the orbit's own rates unless given
+            rates = (np.asarray(orbit.state(0.0)[robot.nq + 1:], float) if theta_dot0 is None
+                     and isinstance(orbit, Maneuver) else _rates(robot, theta_dot0))
+            orbit = _check_orbit(robot, orbit, rates, square=False)
         return _auto(robot, kind, {"duration": duration, "theta_dot0": theta_dot0, "orbit": orbit}, auto)
     T = positive("duration", duration)
     found = sweep_from_orbit(robot, kind, _check_orbit(robot, orbit, _rates(robot, theta_dot0)), [T], bvp)[0]
@@ -438,7 +443,8 @@ def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defus
         (without ``orbit``): the orbit's top-link rate is searched.
     orbit : Maneuver, optional
         A converged :func:`periodic_orbit` of this robot with the rates
-        ``theta_dot0``; default: designed here.
+        ``theta_dot0``; default: designed here.  With ``duration="auto"`` also an orbit with
+        spare terms (:func:`~tripend_pin.design.spare.spare_design`), whose rates are taken.
 
     objective : {"effort", "peak"} or callable, optional
         None (default): the square design of the report.  Otherwise the design is
@@ -498,7 +504,8 @@ def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"
         (without ``orbit``): the orbit's top-link rate is searched.
     orbit : Maneuver, optional
         A converged :func:`periodic_orbit` of this robot with the rates
-        ``theta_dot0``; default: designed here.
+        ``theta_dot0``; default: designed here.  With ``duration="auto"`` also an orbit with
+        spare terms (:func:`~tripend_pin.design.spare.spare_design`), whose rates are taken.
 
     objective : {"effort", "peak"} or callable, optional
         None (default): the square design of the report.  Otherwise the design is

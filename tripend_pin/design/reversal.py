@@ -158,7 +158,7 @@ def reversed_design(robot: CartPendulum, source: AutoResult, options: AutoOption
                 found = MANEUVERS[kind].design(robot, seed.duration, initial=reversed_mesh(seed, mirror=mirror),
                                                bvp=SEARCH_BVP, **args)
             else:
-                found = reversed_spare(seed, kind, mirror)
+                found = reversed_spare(seed, kind, mirror, min(0.25, float(seed.settings.get("segment", 0.25))))
         except DesignError as exc:
             found = exc
         known = record_candidate(robot, c, found, opts.verify, opts.cache, time.perf_counter() - t0, extra)

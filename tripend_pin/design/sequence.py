@@ -312,6 +312,10 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
                 progress: Callable[[str, float], None] | None = None) -> PhaseSearch:
     """Search every phase of the complete sequence; the ranked orbits in turn until entry and defuse are feasible.
 
+    Chains of :attr:`~tripend_pin.design.auto.AutoOptions.spare_links` links or more get one
+    orbit with spare terms (:func:`~tripend_pin.design.spare_scan.spare_find`, the top link's
+    rate chosen by the solver) and entry and defuse continued from it.
+
     Parameters
     ----------
     robot : CartPendulum
@@ -348,10 +352,23 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
     grid = functools.partial(search, rates=rate_grid(robot, opts), executor=opts.executor, progress=opts.progress,
                              verify=opts.verify, cache=opts.cache, wave=opts.wave)
     durations = duration_grid(robot, "periodic", opts)
-    orbits = timed("search periodic", functools.partial(grid, enough=opts.enough), robot, "periodic", durations)
     feasible: list[Candidate] = []
     tried: dict[str, AutoResult | DesignError] = {}
-    while True:  # the ranked orbits in turn; the rest of the orbit grid when the first waves' are used up
+    if robot.n_links >= opts.spare_links:  # long chains: one orbit with spare terms, its rate found by the solver
+        try:
+            orbit = timed("periodic", find, robot, "periodic", {"duration": AUTO, "theta_dot0": AUTO}, opts)
+        except DesignError as exc:
+            errors["periodic"] = exc
+            orbits = SearchOutcome([])
+        else:
+            found["periodic"], orbits = orbit, orbit.outcome
+            feasible.append(orbit.candidate)
+            tried = _pair(robot, ("entry", "defuse"), {"duration": AUTO, "orbit": orbit.maneuver}, opts, timed,
+                          stop=True)
+    else:
+        orbits = timed("search periodic", functools.partial(grid, enough=opts.enough), robot, "periodic", durations)
+    # the ranked orbits in turn; the rest of the orbit grid when the first waves' are used up
+    while robot.n_links < opts.spare_links:
         seen = {(c.duration, c.rate, c.guess) for c in feasible}
         fresh = [c for c in orbits.ranked if c.feasible and (c.duration, c.rate, c.guess) not in seen]
         fresh = fresh[: opts.orbits_tried - len(feasible)]
@@ -366,7 +383,7 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
         if done or not orbits.skipped or len(feasible) >= opts.orbits_tried:
             break
         orbits = timed("search periodic", functools.partial(grid, enough=None), robot, "periodic", durations)
-    if not feasible:
+    if not feasible and "periodic" not in errors:
         errors["periodic"] = find_error(robot, "periodic", orbits)
     for kind, r in tried.items():
         if isinstance(r, AutoResult):

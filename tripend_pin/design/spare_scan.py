@@ -1,0 +1,364 @@
+"""Scans of :func:`~tripend_pin.design.spare.spare_design`: durations, directions, rates; the five phases.
+
+:func:`spare_search` designs each candidate, verifies it by forward integration and ranks
+the candidates as the automatic design does (:func:`~tripend_pin.design.search.assess`:
+feasible within the limits with a boundary error <= 1e-6 first, then by utilisation, then by
+duration); :func:`spare_phases` designs the five phases of the complete sequence, each
+seeded by the phase it mirrors (the defuse by the mirrored time reversal of the entry, the
+swing-down by the time reversal of the swing-up).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from .._validate import as_vector, positive
+from ..errors import ArgumentError, DesignError
+from ..model import CartPendulum, check_robot
+from .auto import AutoOptions, AutoResult, direction_grid, find_error
+from .cache import cache_dir, read_design, write_entry
+from .catalog import default_rates
+from .maneuver import Maneuver
+from .search import Candidate, SearchOutcome, assess, cached_candidate, candidate_key, orbit_spec
+from .spare import SPARE_KINDS, SpareSettings, into_limits, spare_design, spare_durations
+
+__all__ = ["SpareOutcome", "spare_search", "spare_phases", "spare_find"]
+
+
+@dataclass(frozen=True)
+class SpareOutcome:
+    """What :func:`spare_search` tried and found.
+
+    Attributes
+    ----------
+    kind : str
+        The manoeuvre.
+    candidates : list of Candidate
+        Each design tried, assessed by :func:`~tripend_pin.design.search.assess` with forward
+        integration (feasible = within the limits and boundary error <= 1e-6); ``rate`` is the
+        orbit's top-link rate, ``message`` starts with ``"spare"``.
+    maneuvers : list of Maneuver or None
+        The design of each candidate (None when it did not converge).
+    seconds : float
+        Wall time [s].
+    """
+
+    kind: str
+    candidates: list[Candidate]
+    maneuvers: list[Maneuver | None]
+    seconds: float
+
+    @property
+    def outcome(self) -> SearchOutcome:
+        """The candidates as a :class:`~tripend_pin.design.search.SearchOutcome` (ranked as the automatic design's)."""
+        return SearchOutcome(list(self.candidates), self.seconds)
+
+    def ranked(self) -> list[int]:
+        """Indices of the converged candidates in rank order (:attr:`~tripend_pin.design.search.Candidate.rank_key`).
+
+        Returns
+        -------
+        list of int
+            Into :attr:`candidates` and :attr:`maneuvers`.
+        """
+        done = [i for i, c in enumerate(self.candidates) if c.success and self.maneuvers[i] is not None]
+        return sorted(done, key=lambda i: self.candidates[i].rank_key)
+
+    @property
+    def best(self) -> Maneuver | None:
+        """The feasible, verified design of the least utilisation (then duration), or None."""
+        ranked = self.ranked()
+        return self.maneuvers[ranked[0]] if ranked and self.candidates[ranked[0]].feasible else None
+
+    @property
+    def best_candidate(self) -> Candidate | None:
+        """The :class:`~tripend_pin.design.search.Candidate` of :attr:`best`, or None."""
+        ranked = self.ranked()
+        return self.candidates[ranked[0]] if ranked and self.candidates[ranked[0]].feasible else None
+
+    def maneuver(self, robot: CartPendulum) -> Maneuver:
+        """:attr:`best`, or a DesignError naming the binding limit and the best design found.
+
+        Parameters
+        ----------
+        robot : CartPendulum
+            The robot searched.
+
+        Returns
+        -------
+        Maneuver
+            The best feasible, verified design.
+
+        Raises
+        ------
+        DesignError
+            None feasible (:func:`~tripend_pin.design.auto.find_error`'s message; ``.result`` is
+            the best converged design, or None when none converged).
+        """
+        if self.best is not None:
+            return self.best
+        ranked = self.ranked()
+        err = find_error(robot, self.kind, self.outcome)
+        raise DesignError(f"spare search: {err}", result=self.maneuvers[ranked[0]] if ranked else None)
+
+
+def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, directions: Any = None,
+                 rates: Any = None, orbit: Maneuver | None = None, reverse: Maneuver | None = None,
+                 settings: SpareSettings | None = None, stop_at_feasible: bool = True) -> SpareOutcome:
+    """Scan :func:`spare_design` over durations (and turning directions, or the orbit's rate); verify each.
+
+    Candidates in order: durations outer; swings: the directions inner (default
+    :func:`~tripend_pin.design.auto.direction_grid`, all -1 first); orbit: the rates inner
+    (default: one design per period with the rate free).  A candidate starts from the last
+    converged design of the same directions (or rate) stretched to its duration (``guess=``),
+    else from scratch.  Each converged design is assessed
+    (:func:`~tripend_pin.design.search.assess`, forward integration included).  When none is
+    feasible and ``settings.into_limits``, the converged one of the least utilisation is
+    re-designed within the limits (:func:`~tripend_pin.design.optimal.optimize`) and assessed too.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    kind : {"swing_up", "swing_down", "periodic", "entry", "defuse"}
+        The manoeuvre.
+    durations : sequence of float, optional
+        Durations [s]; default :func:`spare_durations`.
+    directions : sequence of array_like, optional
+        Swings: the direction patterns to try (each +-1 per link).
+    rates : sequence of float, optional
+        Orbit: top-link rates at the upright to try [rad/s] (each > 0); default: free.
+    orbit : Maneuver, optional
+        Entry and defuse: the orbit they join (rates and initial guess).
+    reverse : Maneuver, optional
+        As in :func:`spare_design` (its duration is tried first, then ``durations``).
+    settings : SpareSettings, optional
+        Solver settings.
+    stop_at_feasible : bool, optional
+        Stop at the first feasible, verified design (default True).
+
+    Returns
+    -------
+    SpareOutcome
+        Every candidate; :meth:`SpareOutcome.maneuver` gives the best or the error.
+
+    Raises
+    ------
+    ArgumentError, ParameterError, ShapeError, NonFiniteError
+        Bad arguments (as :func:`spare_design`).
+    """
+    check_robot(robot)
+    if kind not in SPARE_KINDS:
+        raise ArgumentError(f"kind must be one of {SPARE_KINDS}, got {kind!r}")
+    opts = SpareSettings() if settings is None else settings
+    if not isinstance(opts, SpareSettings):
+        raise ArgumentError(f"settings must be a SpareSettings, got {type(opts).__name__}")
+    Ts = [positive("durations", d) for d in (spare_durations(robot, kind, orbit) if durations is None
+                                              else durations)]
+    if reverse is not None and isinstance(reverse, Maneuver):
+        Ts = [reverse.duration] + [T for T in Ts if abs(T - reverse.duration) > 1e-9]
+    n = robot.n_links
+    if kind in ("swing_up", "swing_down"):
+        dirs = [tuple(float(v) for v in as_vector("directions", d, n)) for d in
+                (direction_grid(n) if directions is None else directions)]
+        options: list[dict[str, Any]] = [{"directions": d} for d in dirs]
+    elif kind == "periodic":
+        options = [{}] if rates is None else [{"theta_dot0": default_rates(n, positive("rates", r))} for r in rates]
+    else:
+        options = [{}]
+    single = dataclasses.replace(opts, into_limits=False)
+    started = time.perf_counter()
+    candidates: list[Candidate] = []
+    maneuvers: list[Maneuver | None] = []
+    last: dict[int, Maneuver] = {}  # the last converged design of each option: stretched to the next duration
+    for T in Ts:
+        for j, extra in enumerate(options):
+            t0 = time.perf_counter()
+            d = extra.get("directions")
+            base = Candidate(kind, T, None, d, False, False)
+            m: Maneuver | None = None
+            try:
+                try:
+                    if j not in last:
+                        raise DesignError("no design to stretch")
+                    m = spare_design(robot, kind, T, orbit=orbit, guess=last[j], settings=single, **extra)
+                except DesignError:
+                    m = spare_design(robot, kind, T, orbit=orbit, reverse=reverse, settings=single, **extra)
+                last[j] = m
+                c = _assessed(base, m, orbit, time.perf_counter() - t0)
+            except DesignError as exc:
+                m, c = None, assess(base, exc, True, time.perf_counter() - t0)
+            candidates.append(c)
+            maneuvers.append(m)
+            if c.feasible and stop_at_feasible:
+                return SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
+    out = SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
+    ranked = out.ranked()
+    m0 = maneuvers[ranked[0]] if ranked else None
+    if out.best is None and m0 is not None and opts.into_limits and not m0.feasibility().ok:
+        i = ranked[0]
+        t0 = time.perf_counter()
+        m = into_limits(m0, opts)
+        if m is not m0:
+            candidates.append(_assessed(candidates[i], m, orbit, time.perf_counter() - t0))
+            maneuvers.append(m)
+        out = SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
+    return out
+
+
+def _assessed(base: Candidate, m: Maneuver, orbit: Maneuver | None, seconds: float) -> Candidate:
+    """:func:`assess` with verification; the orbit's rate and the method recorded."""
+    c = assess(base, m, True, seconds)
+    rate = float(m.settings["eta_dot0"][-1]) if m.periodic else (
+        float(orbit.state(0.0)[-1]) if orbit is not None else None)
+    return dataclasses.replace(c, rate=rate, message=f"{m.settings.get('method', 'spare')}: {c.message}")
+
+
+def spare_phases(robot: CartPendulum, settings: SpareSettings | None = None, *,
+                 durations: dict[str, Any] | None = None) -> dict[str, SpareOutcome]:
+    """The five phases of the complete sequence by :func:`spare_search`, each seeded by the phase it mirrors.
+
+    Order: the orbit (rate free); the entry from the orbit; the defuse first from the mirrored
+    time reversal of the best converged entry, else by its own scan from the orbit; the
+    swing-up; the swing-down first from the time reversal of the best converged swing-up
+    (same directions), else by its own scan.  Without an orbit, entry and defuse are not
+    searched (their outcomes have no candidate).
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    settings : SpareSettings, optional
+        Solver settings.
+    durations : dict of str to sequence of float, optional
+        Durations per kind (default :func:`spare_durations`).
+
+    Returns
+    -------
+    dict of str to SpareOutcome
+        Keys ``periodic, entry, defuse, swing_up, swing_down``; ``outcome.maneuver(robot)``
+        gives each design or the error naming the binding limit.
+
+    Raises
+    ------
+    ArgumentError
+        ``robot`` not a CartPendulum, bad ``settings``.
+    """
+    check_robot(robot)
+    grids = durations or {}
+    out: dict[str, SpareOutcome] = {}
+
+    def run(kind: str, **kw: Any) -> SpareOutcome:
+        out[kind] = spare_search(robot, kind, grids.get(kind), settings=settings, **kw)
+        return out[kind]
+
+    def converged(outcome: SpareOutcome) -> Maneuver | None:
+        ranked = outcome.ranked()
+        return outcome.maneuvers[ranked[0]] if ranked else None
+
+    def mirrored(kind: str, source: Maneuver | None, **kw: Any) -> None:
+        """``kind`` first from the reversal of ``source`` (the best converged opposite), then by its own scan."""
+        first = (spare_search(robot, kind, [source.duration], reverse=source, settings=settings, **kw)
+                 if source is not None else SpareOutcome(kind, [], [], 0.0))
+        if first.best is not None:
+            out[kind] = first
+            return
+        rest = spare_search(robot, kind, grids.get(kind), settings=settings, **kw)
+        out[kind] = SpareOutcome(kind, first.candidates + rest.candidates, first.maneuvers + rest.maneuvers,
+                                 first.seconds + rest.seconds)
+
+    orbit = run("periodic").best
+    if orbit is None:
+        out["entry"], out["defuse"] = SpareOutcome("entry", [], [], 0.0), SpareOutcome("defuse", [], [], 0.0)
+    else:
+        mirrored("defuse", converged(run("entry", orbit=orbit)), orbit=orbit)
+    up = converged(run("swing_up"))
+    mirrored("swing_down", up, **({} if up is None else {"directions": [up.settings["directions"]]}))
+    return out
+
+
+def spare_find(robot: CartPendulum, kind: str, durations: Any = None, *, directions: Any = None,
+               rate: float | None = None, orbit: Maneuver | None = None,
+               options: AutoOptions | None = None, settings: SpareSettings | None = None) -> AutoResult:
+    """The automatic design's search with spare terms: :func:`spare_search`, its best design cached.
+
+    :func:`~tripend_pin.design.auto.find` calls it for chains of
+    :attr:`~tripend_pin.design.auto.AutoOptions.spare_links` links or more (instead of the
+    square grid), and for shorter ones when no square design is feasible.  The scan's result
+    (its best feasible, verified design, or that there was none) is one cache entry keyed by
+    the robot, the kind, the grids, the orbit and the solver settings: a second call reads it.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The robot.
+    kind : {"swing_up", "swing_down", "periodic", "entry", "defuse"}
+        The manoeuvre.
+    durations : sequence of float, optional
+        Durations [s] (default :func:`~tripend_pin.design.spare.spare_durations`).
+    directions : sequence of array_like, optional
+        Swings: the direction patterns (default all of
+        :func:`~tripend_pin.design.auto.direction_grid`).
+    rate : float, optional
+        Orbit: the top link's rate at the upright [rad/s] (default: an unknown of the design).
+    orbit : Maneuver, optional
+        Entry and defuse: the orbit they join.
+    options : AutoOptions, optional
+        Cache, verification and progress.
+    settings : SpareSettings, optional
+        Solver settings.
+
+    Returns
+    -------
+    AutoResult
+        The best feasible, verified design (``outcome`` holds every candidate tried, or just the
+        cached one).
+
+    Raises
+    ------
+    ArgumentError, ParameterError, ShapeError, NonFiniteError
+        Bad arguments (as :func:`spare_search`).
+    DesignError
+        No candidate feasible and verified: the message names the binding limit and the best
+        design (:func:`~tripend_pin.design.auto.find_error`); ``.result`` is the best converged
+        design (None when read from the cache or none converged).
+    """
+    check_robot(robot)
+    opts = AutoOptions() if options is None else options
+    if not isinstance(opts, AutoOptions):
+        raise ArgumentError(f"options must be an AutoOptions, got {type(opts).__name__}")
+    sets = SpareSettings() if settings is None else settings
+    if not isinstance(sets, SpareSettings):
+        raise ArgumentError(f"settings must be a SpareSettings, got {type(sets).__name__}")
+    Ts = tuple(positive("durations", d) for d in (spare_durations(robot, kind, orbit) if durations is None
+                                                   else durations))
+    dirs = None if directions is None else [tuple(float(v) for v in as_vector("directions", d, robot.n_links))
+                                            for d in directions]
+    rates = None if rate is None else [positive("rate", rate)]
+    spec = orbit_spec(orbit) if orbit is not None else None
+    key_point = Candidate(kind, Ts[0], None, None, False, False, orbit=spec)
+    extra = {"spare_scan": dataclasses.asdict(sets), "durations": list(Ts), "directions_tried": dirs,
+             "rates": rates}
+    folder = cache_dir(opts.cache)
+    key = candidate_key(robot, key_point, extra)
+    known = cached_candidate(robot, key_point, opts.verify, opts.cache, extra)
+    if known is not None:
+        m = read_design(folder, key, robot) if known.feasible else None
+        if not known.feasible:
+            raise DesignError(f"spare search (cached): {known.message}")
+        if m is not None:
+            return AutoResult(m, known, SearchOutcome([known]))
+    out = spare_search(robot, kind, Ts, directions=dirs, rates=rates, orbit=orbit, settings=sets)
+    best, c = out.best, out.best_candidate
+    if best is None or c is None:
+        ranked = out.ranked()
+        err = find_error(robot, kind, out.outcome)
+        record = dataclasses.replace(key_point, message=str(err).splitlines()[0][:300])
+        write_entry(folder, key, {**dataclasses.asdict(record), "verified": True}, None)
+        raise DesignError(f"spare search: {err}", result=out.maneuvers[ranked[0]] if ranked else None)
+    c = dataclasses.replace(c, orbit=spec)
+    write_entry(folder, key, {**dataclasses.asdict(c), "verified": True}, best)
+    return AutoResult(best, c, out.outcome)
