@@ -11,7 +11,8 @@ one process measures, with a cold design cache (a fresh temporary folder):
 * the closed loop of the sequence (switched TV-LQR, 1 kHz, cart-force input) from the
   hanging rest: the end error against the hanging rest, at the end of the swing-down and
   after one more second held at the hanging rest (``full_sequence(..., settle=1.0)``, balancing LQR);
-* for the quadruple pendulum: swing-up and orbit only (target < 5 min);
+* for the quadruple pendulum (``quadruple``): swing-up and orbit (target < 5 min), each phase's
+  design time and the warm time; ``"quadruple sequence"``: its complete sequence as for the others;
 * the bundled robot's report sequence (``durations=None``) for the demo's time budget;
 * beside it, when ``pydrake`` is importable, the design time of the bundled swing-up by
   ``DirectCollocation`` + SNOPT (``optimal_peer.py``; warm-started from the package's own
@@ -100,14 +101,23 @@ def quadruple_case(params: Parameters, cache: Path) -> dict[str, Any]:
     robot = CartPendulum.from_parameters(params)
     opts = AutoOptions(cache=cache, progress=False)
     out: dict[str, Any] = {"robot": "quadruple (swing-up + orbit)", "n": 4, "phases": []}
-    t0 = time.perf_counter()
+    total = 0.0
     for kind, make in (("swing_up", lambda: swing_up(robot, AUTO, AUTO, auto=opts)),
                        ("periodic", lambda: periodic_orbit(robot, AUTO, AUTO, auto=opts))):
+        t0 = time.perf_counter()
         try:
-            out["phases"].append(phase_row(kind, make()))
+            m = make()
+            seconds = time.perf_counter() - t0
+            out["phases"].append({**phase_row(kind, m), "design_s": seconds})
         except DesignError as exc:
-            out["phases"].append({"phase": kind, "error": str(exc)})
-    out["cold_s"] = time.perf_counter() - t0
+            seconds = time.perf_counter() - t0
+            out["phases"].append({"phase": kind, "error": str(exc), "design_s": seconds})
+        total += seconds
+    out["cold_s"] = total  # the designs' time, without the forward integrations of the report
+    t0 = time.perf_counter()
+    swing_up(robot, AUTO, AUTO, auto=opts)
+    periodic_orbit(robot, AUTO, AUTO, auto=opts)
+    out["warm_s"] = time.perf_counter() - t0
     return out
 
 
@@ -143,7 +153,8 @@ def drake_case() -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", choices=[*ROBOTS, "bundled", "drake"], help="run only these cases")
+    ap.add_argument("--only", nargs="+", choices=[*ROBOTS, "quadruple sequence", "bundled", "drake"],
+                    help="run only these cases")
     ap.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args(argv)
@@ -158,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
                 r = drake_case()
             elif name == "quadruple":
                 r = quadruple_case(ROBOTS[name], cache)
+            elif name == "quadruple sequence":
+                r = sequence_case(name, ROBOTS["quadruple"], cache, closed_loop=not args.no_closed_loop)
             else:
                 r = sequence_case(name, ROBOTS[name], cache, closed_loop=not args.no_closed_loop)
             results.append(r)

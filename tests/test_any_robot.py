@@ -83,3 +83,16 @@ def test_cli_design_with_duration_auto_on_a_parameter_file(capsys, tmp_path, dou
     m = trajio.load(out)
     assert m.robot.urdf_hash == double.urdf_hash and m.feasibility().ok
     assert m.verify().boundary_error <= 1e-6
+
+
+def test_perturbed_bundled_robot_whole_default_search_and_closed_loop(tmp_path):
+    """The bundled set with a, m, J, d drawn within +-5 % (seed 1, benchmarks/any_robot.py's): default AutoOptions."""
+    rng = np.random.default_rng(1)
+    p = Parameters.preset("adjusted")
+    p = p.replace(**{f: tuple(float(v) * (1 + rng.uniform(-0.05, 0.05)) for v in getattr(p, f))
+                     for f in ("a", "m", "J", "d")})
+    robot = CartPendulum.from_parameters(p)
+    seq = full_sequence(robot, cycles=1, durations=AUTO, auto=AutoOptions(progress=False, cache=tmp_path), settle=1.0)
+    assert [ph.name for ph in seq.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down", "settle"]
+    check_sequence(robot, seq)
+    assert run_sequence(robot, seq).final_error <= 1e-3

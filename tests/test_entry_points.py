@@ -95,7 +95,7 @@ from tripend_pin.design.search import (
 )
 from tripend_pin.design.sequence import auto_phases
 from tripend_pin.design.spare import limit_rows, shooting_segment, spare_design, spare_durations
-from tripend_pin.design.spare_scan import SpareOutcome, spare_find, spare_phases, spare_search
+from tripend_pin.design.spare_scan import SpareOutcome, spare_find, spare_search
 from tripend_pin.design.spare_solver import FreeBoundary, rotor_guess, rotor_rate
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import mirror_symmetric, transition
@@ -167,7 +167,6 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.spare_scan.SpareOutcome.maneuver": (
         "robot", lambda bad, c: SpareOutcome("swing_up", [], [], 0.0).maneuver(bad)),
     "tripend_pin.design.spare_scan.spare_search": ("robot", lambda bad, c: spare_search(bad, "periodic", [1.0])),
-    "tripend_pin.design.spare_scan.spare_phases": ("robot", lambda bad, c: spare_phases(bad)),
     "tripend_pin.design.spare_scan.spare_find": ("robot", lambda bad, c: spare_find(bad, "periodic", [1.0])),
     "tripend_pin.design.spare_solver.FreeBoundary": (
         "robot", lambda bad, c: FreeBoundary(bad, CartSeries("sine", 1.0, 6), np.linspace(0, 1, 3), np.zeros(6),

@@ -197,7 +197,9 @@ def test_the_automatic_design_of_a_long_chain_uses_spare_terms_and_the_cache(dou
 def test_a_quadruple_orbit_with_spare_terms_verifies_and_is_stabilised():
     """n = 4 (the benchmarks' quadruple, not in the package): the orbit with the top link's rate found."""
     quad = CartPendulum.from_parameters(QUADRUPLE)
-    orbit = _checked(spare_design(quad, "periodic", 0.962))
+    # the automatic design's path (benchmarks/any_robot.py): 0.962 s stretched from 1.019 s verifies to 7.5e-8
+    found = spare_search(quad, "periodic", [1.019, 0.962], stop_at_feasible=False)
+    orbit = _checked(found.maneuvers[1])
     shift = np.zeros(quad.nx)
     shift[4] = TWO_PI
     np.testing.assert_allclose(orbit.state(orbit.duration), orbit.state(0.0) + shift, atol=1e-9)

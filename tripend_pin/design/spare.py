@@ -192,8 +192,11 @@ def spare_durations(robot: CartPendulum, kind: str, orbit: Maneuver | None = Non
     """The durations :func:`~tripend_pin.design.spare_scan.spare_search` tries by default [s], in order.
 
     Swings: ``DEFAULT_DURATIONS[kind]`` times :func:`~tripend_pin.design.auto.time_scale` times
-    1.0, 1.05, 1.15, 1.3.  Orbit: the scaled default period times 1.0, 0.95, 0.9, 0.85, 0.8
-    (longest first: least effort first, shorter ones verify better).  Entry and defuse: the
+    1.0, 1.015, 1.05, 1.1, 1.2, 1.3 (finely near the default: on the benchmarks' quadruple the
+    continuation from the hanging rest stalls at 2.17 s and converges at 2.2 s, where the design
+    needs 97 % of the cart acceleration; 2.28 s converges on a branch 1.6 x beyond the track).
+    Orbit: the scaled default period times 1.0, 0.95, 0.9, 0.85, 0.8 (longest first: least
+    effort first, shorter ones verify better).  Entry and defuse: the
     orbit's period (else the scaled default period) times 1.0, 1.15, 1.3, 1.45.
 
     Parameters
@@ -220,7 +223,7 @@ def spare_durations(robot: CartPendulum, kind: str, orbit: Maneuver | None = Non
     s = time_scale(robot)
     factors: tuple[float, ...]
     if kind in ("swing_up", "swing_down"):
-        base, factors = DEFAULT_DURATIONS[kind] * s, (1.0, 1.05, 1.15, 1.3)
+        base, factors = DEFAULT_DURATIONS[kind] * s, (1.0, 1.015, 1.05, 1.1, 1.2, 1.3)
     elif kind == "periodic":
         base, factors = DEFAULT_DURATIONS["periodic"] * s, (1.0, 0.95, 0.9, 0.85, 0.8)
     else:

@@ -1,11 +1,13 @@
-"""Scans of :func:`~tripend_pin.design.spare.spare_design`: durations, directions, rates; the five phases.
+"""Scans of :func:`~tripend_pin.design.spare.spare_design` over durations, directions and rates; the cached scan.
 
 :func:`spare_search` designs each candidate, verifies it by forward integration and ranks
 the candidates as the automatic design does (:func:`~tripend_pin.design.search.assess`:
 feasible within the limits with a boundary error <= 1e-6 first, then by utilisation, then by
-duration); :func:`spare_phases` designs the five phases of the complete sequence, each
-seeded by the phase it mirrors (the defuse by the mirrored time reversal of the entry, the
-swing-down by the time reversal of the swing-up).
+duration); :func:`spare_find` is the automatic design's scan with spare terms
+(:func:`~tripend_pin.design.auto.find`), its result kept in the disk cache.  The complete
+sequence of a long chain is :func:`~tripend_pin.design.sequence.auto_phases` (the defuse and
+the swing-down from the time reversals of the entry and the swing-up,
+:func:`~tripend_pin.design.reversal.reversed_design`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from .maneuver import Maneuver
 from .search import Candidate, SearchOutcome, assess, cached_candidate, candidate_key, orbit_spec
 from .spare import SPARE_KINDS, SpareSettings, into_limits, spare_design, spare_durations
 
-__all__ = ["SpareOutcome", "spare_search", "spare_phases", "spare_find"]
+__all__ = ["SpareOutcome", "spare_search", "spare_find"]
 
 
 @dataclass(frozen=True)
@@ -110,11 +112,13 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
                  settings: SpareSettings | None = None, stop_at_feasible: bool = True) -> SpareOutcome:
     """Scan :func:`spare_design` over durations (and turning directions, or the orbit's rate); verify each.
 
-    Candidates in order: durations outer; swings: the directions inner (default
-    :func:`~tripend_pin.design.auto.direction_grid`, all -1 first); orbit: the rates inner
-    (default: one design per period with the rate free).  A candidate starts from the last
-    converged design of the same directions (or rate) stretched to its duration (``guess=``),
-    else from scratch.  Each converged design is assessed
+    Candidates in order: swings: the directions outer (default
+    :func:`~tripend_pin.design.auto.direction_grid`, all -1 first), the durations inner, so that
+    the designs after the first converged one of a direction set start from it stretched (a
+    continuation in the duration, 3-4 x cheaper on the quadruple than the continuation from the
+    hanging rest); orbit: the durations outer, the rates inner (default: one design per period
+    with the rate free).  A candidate starts from the last converged design of the same
+    directions (or rate) stretched to its duration (``guess=``), else from scratch.  Each converged design is assessed
     (:func:`~tripend_pin.design.search.assess`, forward integration included).  When none is
     feasible and ``settings.into_limits``, the converged one of the least utilisation is
     re-designed within the limits (:func:`~tripend_pin.design.optimal.optimize`) and assessed too.
@@ -174,27 +178,30 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
     candidates: list[Candidate] = []
     maneuvers: list[Maneuver | None] = []
     last: dict[int, Maneuver] = {}  # the last converged design of each option: stretched to the next duration
-    for T in Ts:
-        for j, extra in enumerate(options):
-            t0 = time.perf_counter()
-            d = extra.get("directions")
-            base = Candidate(kind, T, None, d, False, False)
-            m: Maneuver | None = None
+    swing = kind in ("swing_up", "swing_down")
+    order = ([(T, j) for j in range(len(options)) for T in Ts] if swing
+             else [(T, j) for T in Ts for j in range(len(options))])
+    for T, j in order:
+        extra = options[j]
+        t0 = time.perf_counter()
+        d = extra.get("directions")
+        base = Candidate(kind, T, None, d, False, False)
+        m: Maneuver | None = None
+        try:
             try:
-                try:
-                    if j not in last:
-                        raise DesignError("no design to stretch")
-                    m = spare_design(robot, kind, T, orbit=orbit, guess=last[j], settings=single, **extra)
-                except DesignError:
-                    m = spare_design(robot, kind, T, orbit=orbit, reverse=reverse, settings=single, **extra)
-                last[j] = m
-                c = _assessed(base, m, orbit, time.perf_counter() - t0)
-            except DesignError as exc:
-                m, c = None, assess(base, exc, True, time.perf_counter() - t0)
-            candidates.append(c)
-            maneuvers.append(m)
-            if c.feasible and stop_at_feasible:
-                return SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
+                if j not in last:
+                    raise DesignError("no design to stretch")
+                m = spare_design(robot, kind, T, orbit=orbit, guess=last[j], settings=single, **extra)
+            except DesignError:
+                m = spare_design(robot, kind, T, orbit=orbit, reverse=reverse, settings=single, **extra)
+            last[j] = m
+            c = _assessed(base, m, orbit, time.perf_counter() - t0)
+        except DesignError as exc:
+            m, c = None, assess(base, exc, True, time.perf_counter() - t0)
+        candidates.append(c)
+        maneuvers.append(m)
+        if c.feasible and stop_at_feasible:
+            return SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
     out = SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
     ranked = out.ranked()
     m0 = maneuvers[ranked[0]] if ranked else None
@@ -215,69 +222,6 @@ def _assessed(base: Candidate, m: Maneuver, orbit: Maneuver | None, seconds: flo
     rate = float(m.settings["eta_dot0"][-1]) if m.periodic else (
         float(orbit.state(0.0)[-1]) if orbit is not None else None)
     return dataclasses.replace(c, rate=rate, message=f"{m.settings.get('method', 'spare')}: {c.message}")
-
-
-def spare_phases(robot: CartPendulum, settings: SpareSettings | None = None, *,
-                 durations: dict[str, Any] | None = None) -> dict[str, SpareOutcome]:
-    """The five phases of the complete sequence by :func:`spare_search`, each seeded by the phase it mirrors.
-
-    Order: the orbit (rate free); the entry from the orbit; the defuse first from the mirrored
-    time reversal of the best converged entry, else by its own scan from the orbit; the
-    swing-up; the swing-down first from the time reversal of the best converged swing-up
-    (same directions), else by its own scan.  Without an orbit, entry and defuse are not
-    searched (their outcomes have no candidate).
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        The robot.
-    settings : SpareSettings, optional
-        Solver settings.
-    durations : dict of str to sequence of float, optional
-        Durations per kind (default :func:`spare_durations`).
-
-    Returns
-    -------
-    dict of str to SpareOutcome
-        Keys ``periodic, entry, defuse, swing_up, swing_down``; ``outcome.maneuver(robot)``
-        gives each design or the error naming the binding limit.
-
-    Raises
-    ------
-    ArgumentError
-        ``robot`` not a CartPendulum, bad ``settings``.
-    """
-    check_robot(robot)
-    grids = durations or {}
-    out: dict[str, SpareOutcome] = {}
-
-    def run(kind: str, **kw: Any) -> SpareOutcome:
-        out[kind] = spare_search(robot, kind, grids.get(kind), settings=settings, **kw)
-        return out[kind]
-
-    def converged(outcome: SpareOutcome) -> Maneuver | None:
-        ranked = outcome.ranked()
-        return outcome.maneuvers[ranked[0]] if ranked else None
-
-    def mirrored(kind: str, source: Maneuver | None, **kw: Any) -> None:
-        """``kind`` first from the reversal of ``source`` (the best converged opposite), then by its own scan."""
-        first = (spare_search(robot, kind, [source.duration], reverse=source, settings=settings, **kw)
-                 if source is not None else SpareOutcome(kind, [], [], 0.0))
-        if first.best is not None:
-            out[kind] = first
-            return
-        rest = spare_search(robot, kind, grids.get(kind), settings=settings, **kw)
-        out[kind] = SpareOutcome(kind, first.candidates + rest.candidates, first.maneuvers + rest.maneuvers,
-                                 first.seconds + rest.seconds)
-
-    orbit = run("periodic").best
-    if orbit is None:
-        out["entry"], out["defuse"] = SpareOutcome("entry", [], [], 0.0), SpareOutcome("defuse", [], [], 0.0)
-    else:
-        mirrored("defuse", converged(run("entry", orbit=orbit)), orbit=orbit)
-    up = converged(run("swing_up"))
-    mirrored("swing_down", up, **({} if up is None else {"directions": [up.settings["directions"]]}))
-    return out
 
 
 def spare_find(robot: CartPendulum, kind: str, durations: Any = None, *, directions: Any = None,
