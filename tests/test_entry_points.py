@@ -95,8 +95,9 @@ from tripend_pin.design.search import (
 )
 from tripend_pin.design.sequence import auto_phases
 from tripend_pin.design.spare import limit_rows, shooting_segment, spare_design, spare_durations
+from tripend_pin.design.spare_guess import rotor_guess, rotor_rate
 from tripend_pin.design.spare_scan import SpareOutcome, spare_find, spare_search
-from tripend_pin.design.spare_solver import FreeBoundary, rotor_guess, rotor_rate
+from tripend_pin.design.spare_solver import FreeBoundary
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import mirror_symmetric, transition
 from tripend_pin.estimation import EKF, LinearKF
@@ -171,8 +172,8 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.design.spare_solver.FreeBoundary": (
         "robot", lambda bad, c: FreeBoundary(bad, CartSeries("sine", 1.0, 6), np.linspace(0, 1, 3), np.zeros(6),
                                              np.zeros(6))),
-    "tripend_pin.design.spare_solver.rotor_rate": ("robot", lambda bad, c: rotor_rate(bad, 2, 1.0)),
-    "tripend_pin.design.spare_solver.rotor_guess": ("robot", lambda bad, c: rotor_guess(bad, 2, 1.0,
+    "tripend_pin.design.spare_guess.rotor_rate": ("robot", lambda bad, c: rotor_rate(bad, 2, 1.0)),
+    "tripend_pin.design.spare_guess.rotor_guess": ("robot", lambda bad, c: rotor_guess(bad, 2, 1.0,
                                                                                        np.linspace(0, 1, 3))),
     "tripend_pin.design.search.design_candidate": (
         "robot", lambda bad, c: design_candidate(bad, Candidate("swing_up", 2.1, 0.01, None, True, True))),

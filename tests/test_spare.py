@@ -21,8 +21,9 @@ from tripend_pin.design.catalog import entry, periodic_orbit
 from tripend_pin.design.optimal import effort
 from tripend_pin.design.series import CartSeries
 from tripend_pin.design.spare import SPARE_KINDS, SpareSettings, shooting_segment, spare_design, spare_durations
+from tripend_pin.design.spare_guess import hermite_guess
 from tripend_pin.design.spare_scan import spare_find, spare_search
-from tripend_pin.design.spare_solver import FreeBoundary, free_least_norm, hermite_guess, least_effort
+from tripend_pin.design.spare_solver import FreeBoundary, free_least_norm, least_effort
 from tripend_pin.errors import ArgumentError
 from tripend_pin.trajio import load, save
 

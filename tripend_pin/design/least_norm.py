@@ -20,14 +20,16 @@ is the same iteration returning the plain triple ``(z, residual, steps)``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from ..errors import DesignError
 from .bvp import BVPProblem, shooting_residual
 
-__all__ = ["least_norm_shooting", "least_norm_solve", "LeastNormResult", "amplification"]
+__all__ = ["least_norm_shooting", "least_norm_solve", "LeastNormResult", "amplification", "damped_step", "SCHEDULE"]
 
 
 @dataclasses.dataclass
@@ -105,6 +107,67 @@ def amplification(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, jacobian: 
     return out
 
 
+#: Levenberg-Marquardt schedule of :func:`damped_step`: (mu relative to the mean of diag(J_s J_s^T), step lengths).
+SCHEDULE = ((1e-12, (1.0, 0.5, 0.25, 0.125)), (1e-4, (1.0,)), (1e-2, (1.0,)), (1.0, (1.0,)), (1e2, (1.0,)))
+
+
+def _norm(R: np.ndarray) -> float:
+    return float(np.linalg.norm(R)) if np.all(np.isfinite(R)) else math.inf
+
+
+def damped_step(z: np.ndarray, R: np.ndarray, J: np.ndarray, scale: np.ndarray,
+                residual: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The first weighted least-norm step of :data:`SCHEDULE` that lowers ``|R|``: ``(z_new, R_new)``, or None.
+
+    ``dz = -D J_s^T (J_s J_s^T + mu I)^-1 R`` with ``J_s = J D``, ``D = diag(scale)``; the
+    Gauss-Newton step (``mu`` tiny) with a backtracking line search first, then
+    Levenberg-Marquardt steps of growing ``mu``.  A step is accepted when
+    ``|R_new| < (1 - 1e-4 alpha) |R|`` (2-norm; a non-finite residual never is).
+
+    Parameters
+    ----------
+    z : numpy.ndarray, shape (N,)
+        The iterate.
+    R : numpy.ndarray, shape (M,)
+        Its residual.
+    J : numpy.ndarray, shape (M, N)
+        Its Jacobian.
+    scale : numpy.ndarray, shape (N,)
+        The weights ``D``.
+    residual : callable
+        ``residual(z) -> R`` of a trial iterate.
+
+    Returns
+    -------
+    tuple of numpy.ndarray or None
+        The accepted iterate and its residual, or None when no step of the schedule lowers ``|R|``.
+
+    Notes
+    -----
+    Unchecked, like the other kernels.
+    """
+    Js = J * scale
+    M = Js @ Js.T
+    level = max(float(np.trace(M)) / M.shape[0], 1e-12)
+    r0 = _norm(R)
+    for mu, alphas in SCHEDULE:
+        try:
+            dz = -scale * (Js.T @ np.linalg.solve(M + mu * level * np.eye(M.shape[0]), R))
+        except np.linalg.LinAlgError:
+            continue
+        for alpha in alphas:
+            z_new = z + alpha * dz
+            R_new = residual(z_new)
+            if _norm(R_new) < (1.0 - 1e-4 * alpha) * r0:
+                return z_new, R_new
+    return None
+
+
+def _residual_only(residual: Callable[..., tuple[np.ndarray, np.ndarray | None]], z: np.ndarray, *,
+                   tol_: float) -> np.ndarray:
+    return residual(z, False, tol_)[0]
+
+
 def least_norm_solve(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, scale: np.ndarray, *,
                      tol: float = 1e-10, max_iter: int = 40, stall_iter: int = 20, rtol: float = 1e-9,
                      coarse_rtol: float | None = None, polish_rtol: float | None = None,
@@ -176,9 +239,6 @@ def least_norm_solve(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, scale: 
         with np.errstate(all="ignore"):
             return shooting_residual(prob, nodes, S, z[o:], rtol=tol_, jacobian=jac)
 
-    def norm(R: np.ndarray) -> float:
-        return float(np.linalg.norm(R)) if np.all(np.isfinite(R)) else math.inf
-
     def tolerance(res: float) -> float:
         return rtol if coarse_rtol is None else min(max(coarse_rtol, rtol), max(rtol, 1e-4 * res))
 
@@ -188,25 +248,7 @@ def least_norm_solve(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, scale: 
     it = 0
     while history[-1] > tol and it < max_iter:
         assert J is not None
-        Js = J * scale
-        M = Js @ Js.T
-        level = max(float(np.trace(M)) / M.shape[0], 1e-12)
-        r0 = norm(R)
-        accepted = None
-        for mu, alphas in ((1e-12, (1.0, 0.5, 0.25, 0.125)), (1e-4, (1.0,)), (1e-2, (1.0,)), (1.0, (1.0,)),
-                           (1e2, (1.0,))):
-            try:
-                dz = -scale * (Js.T @ np.linalg.solve(M + mu * level * np.eye(M.shape[0]), R))
-            except np.linalg.LinAlgError:
-                continue
-            for alpha in alphas:
-                z_new = z + alpha * dz
-                R_new, _ = residual(z_new, False, step_tol)
-                if norm(R_new) < (1.0 - 1e-4 * alpha) * r0:
-                    accepted = z_new, R_new
-                    break
-            if accepted is not None:
-                break
+        accepted = damped_step(z, R, J, scale, functools.partial(_residual_only, residual, tol_=step_tol))
         if accepted is None:
             break
         z = accepted[0]

@@ -57,18 +57,8 @@ from .catalog import DEFAULT_DURATIONS, default_rates, default_turns
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, effort, optimize
 from .series import CartSeries
-from .spare_solver import (
-    FreeBoundary,
-    boundary_continuation,
-    effort_rows,
-    fit_series,
-    free_least_norm,
-    hermite_guess,
-    least_effort,
-    path_guess,
-    rotor_guess,
-    rotor_rate,
-)
+from .spare_guess import fit_series, hermite_guess, path_guess, rotor_guess, rotor_rate
+from .spare_solver import FreeBoundary, boundary_continuation, effort_rows, free_least_norm, least_effort
 
 __all__ = ["SpareSettings", "spare_design", "into_limits", "limit_rows", "shooting_segment", "spare_durations",
            "SPARE_KINDS"]

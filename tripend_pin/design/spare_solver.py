@@ -12,10 +12,7 @@
   (a Gauss-Newton method for ``min sum (omega_k^2 p_k)^2`` subject to the shooting
   equations): the least-norm solution of a smooth initial guess can need several times the
   cart acceleration of the nearest low-effort one;
-* initial guesses: :func:`hermite_guess` (cubic Hermite blend of the boundary states),
-  :func:`rotor_guess` (the turning link as a free compound pendulum about a fixed joint, time
-  stretched to the period), :func:`path_guess` (a designed manoeuvre stretched, time reversed
-  and mirrored) and :func:`fit_series` (its cart motion in another series).
+* the initial guesses are in :mod:`~tripend_pin.design.spare_guess`.
 
 The unknowns are ``z = [S_1, ..., S_{m-1}, p, beta]``: the link states at the interior
 shooting nodes (``2 n`` each), the ``k`` free series coefficients, the ``nb`` free parameters.
@@ -27,21 +24,15 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from ..errors import DesignError
 from ..model import CartPendulum, check_robot
 from .bvp import BVPProblem, shooting_residual
-from .least_norm import least_norm_shooting
-from .maneuver import Maneuver
+from .least_norm import damped_step, least_norm_shooting
 from .series import CartSeries
 
-__all__ = ["FreeBoundary", "free_least_norm", "least_effort", "effort_rows", "boundary_continuation", "hermite_guess",
-           "rotor_rate", "rotor_guess", "path_guess", "fit_series"]
+__all__ = ["FreeBoundary", "free_least_norm", "least_effort", "effort_rows", "boundary_continuation"]
 
-#: Levenberg-Marquardt schedule of the iteration with free parameters: (mu, step lengths), as the kernel's.
-_SCHEDULE = ((1e-12, (1.0, 0.5, 0.25, 0.125)), (1e-4, (1.0,)), (1e-2, (1.0,)), (1.0, (1.0,)), (1e2, (1.0,)))
 
 
 class FreeBoundary:
@@ -156,10 +147,6 @@ class FreeBoundary:
         return R, np.hstack([J, Jb])
 
 
-def _norm(R: np.ndarray) -> float:
-    return float(np.linalg.norm(R)) if np.all(np.isfinite(R)) else math.inf
-
-
 def _iterate(fb: FreeBoundary, z: np.ndarray, scale: np.ndarray, tol: float, max_iter: int, stall_iter: int,
              rtol: float) -> tuple[np.ndarray, float, int]:
     """One call of the damped least-norm iteration (the kernel's, with the free parameters' columns)."""
@@ -173,23 +160,8 @@ def _iterate(fb: FreeBoundary, z: np.ndarray, scale: np.ndarray, tol: float, max
     history = [float(np.max(np.abs(R)))] if np.all(np.isfinite(R)) else [math.inf]
     it = 0
     while history[-1] > tol and it < max_iter and J is not None:
-        Js = J * scale
-        M = Js @ Js.T
-        level = max(float(np.trace(M)) / M.shape[0], 1e-12)
-        r0, accepted = _norm(R), None
-        for mu, alphas in _SCHEDULE:
-            try:
-                dz = -scale * (Js.T @ np.linalg.solve(M + mu * level * np.eye(M.shape[0]), R))
-            except np.linalg.LinAlgError:
-                continue
-            for alpha in alphas:
-                trial = z + alpha * dz
-                R_new, _ = fb.residual(trial, False, rtol)
-                if _norm(R_new) < (1.0 - 1e-4 * alpha) * r0:
-                    accepted = trial
-                    break
-            if accepted is not None:
-                break
+        step = damped_step(z, R, J, scale, lambda trial: fb.residual(trial, False, rtol)[0])
+        accepted = None if step is None else step[0]
         if accepted is None:
             break
         try:
@@ -455,170 +427,3 @@ def boundary_continuation(fb: FreeBoundary, z: np.ndarray, ya_start: np.ndarray,
         else:
             h /= 2.0
     return z, lam, steps
-
-
-def hermite_guess(ya: np.ndarray, yb: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:
-    """Link states at the interior nodes: each angle the cubic Hermite curve between its boundary angles and rates.
-
-    With zero end rates this is the smooth blend ``3 s^2 - 2 s^3`` of the transitions.
-
-    Parameters
-    ----------
-    ya, yb : numpy.ndarray, shape (2n,)
-        Boundary link states ``[eta, eta_dot]``.
-    nodes : numpy.ndarray, shape (m + 1,)
-        Shooting nodes [s].
-
-    Returns
-    -------
-    list of numpy.ndarray, shape (2n,)
-        The ``m - 1`` interior node states.
-    """
-    n, T = ya.size // 2, float(nodes[-1])
-    out = []
-    for t in nodes[1:-1]:
-        s = t / T
-        h = np.array([2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2])
-        dh = np.array([6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]) / T
-        terms = np.array([ya[:n], T * ya[n:], yb[:n], T * yb[n:]])
-        out.append(np.r_[h @ terms, dh @ terms])
-    return out
-
-
-def _rotor_constant(robot: CartPendulum, link: int) -> float:
-    """``omega_0^2 = m g a / (J + m a^2)`` of ``link`` swinging about its joint held fixed [1/s^2]."""
-    check_robot(robot)
-    p = robot.parameters
-    return p.m[link] * p.g * p.a[link] / (p.J[link] + p.m[link] * p.a[link] ** 2)
-
-
-def _rotor(w0sq: float, rate: float):
-    """A full turn of ``theta'' = w0sq sin(theta)`` from upright at ``rate`` > 0 (dense solution, its duration)."""
-    def turned(t: float, y: np.ndarray) -> float:
-        return y[0] - 2.0 * np.pi
-
-    turned.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's attributes
-    sol = solve_ivp(lambda t, y: [y[1], w0sq * np.sin(y[0])], (0.0, 1e3), [0.0, rate], events=turned,
-                    rtol=1e-10, atol=1e-10, dense_output=True)
-    return sol, float(sol.t_events[0][0])
-
-
-def rotor_rate(robot: CartPendulum, link: int, period: float) -> float:
-    """The rate at the upright of ``link`` as a free compound pendulum (joint fixed) that turns once in ``period``.
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        The robot.
-    link : int
-        Link index (0 = base link).
-    period : float
-        Time of one turn [s], > 0.
-
-    Returns
-    -------
-    float
-        Rate at the upright [rad/s], > 0.
-    """
-    check_robot(robot)
-    w0sq = _rotor_constant(robot, link)
-    return float(brentq(lambda w: _rotor(w0sq, w)[1] - period, 1e-3, 1e3, xtol=1e-8))
-
-
-def rotor_guess(robot: CartPendulum, link: int, rate: float, nodes: np.ndarray) -> np.ndarray:
-    """Angle and rate of ``link`` at the interior nodes: one turn of the free compound pendulum, stretched to the nodes.
-
-    The pendulum starts upright at ``|rate|`` and turns once (``theta'' = omega_0^2 sin theta``,
-    joint held fixed); its time is stretched to ``[0, nodes[-1]]`` (rates scaled alike) and its
-    sense is that of ``rate``.
-
-    Parameters
-    ----------
-    robot : CartPendulum
-        The robot.
-    link : int
-        Link index (0 = base link).
-    rate : float
-        Rate at the upright [rad/s], non-zero (its magnitude at least 1e-3).
-    nodes : numpy.ndarray, shape (m + 1,)
-        Shooting nodes [s].
-
-    Returns
-    -------
-    numpy.ndarray, shape (m - 1, 2)
-        Angle [rad] and rate [rad/s] at each interior node.
-    """
-    sign = 1.0 if rate >= 0 else -1.0
-    sol, T0 = _rotor(_rotor_constant(robot, link), max(abs(rate), 1e-3))
-    T = float(nodes[-1])
-    y = np.asarray(sol.sol(np.asarray(nodes[1:-1]) * T0 / T), float)
-    return sign * np.column_stack([y[0], y[1] * T0 / T])
-
-
-def path_guess(source: Maneuver, nodes: np.ndarray, start: np.ndarray, *, reverse: bool = False,
-               mirror: bool = False) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-    """Link states at the interior nodes and the cart path of a designed manoeuvre mapped onto ``[0, nodes[-1]]``.
-
-    The source's time is stretched to the nodes' duration (rates scaled alike), optionally
-    run backwards (``reverse``: rates negated) and mirrored (``mirror``: angles, rates and
-    cart negated); the angles are then shifted by the multiple of ``2 pi`` per link that brings
-    the mapped start closest to ``start``.  Without friction the time reversal of a swing-up
-    is a swing-down with the same directions, and the mirrored reversal of an entry is a
-    defuse of the same orbit.
-
-    Parameters
-    ----------
-    source : Maneuver
-        The design to map.
-    nodes : numpy.ndarray, shape (m + 1,)
-        Shooting nodes [s].
-    start : numpy.ndarray, shape (n,)
-        The target's start angles [rad].
-    reverse, mirror : bool, optional
-        Run backwards, mirror (default False).
-
-    Returns
-    -------
-    states : list of numpy.ndarray, shape (2n,)
-        The ``m - 1`` interior node states.
-    t : numpy.ndarray, shape (M,)
-        Times on ``[0, nodes[-1]]`` [s] (M = 201).
-    x : numpy.ndarray, shape (M,)
-        The mapped cart position there [m] (offset removed), for :func:`fit_series`.
-    """
-    n, T, Ts = source.robot.n_links, float(nodes[-1]), source.duration
-
-    def mapped(t: np.ndarray) -> np.ndarray:
-        tau = (T - t) * Ts / T if reverse else t * Ts / T
-        X = source.states(tau)
-        X[:, 0] -= source.offset[0]
-        X[:, n + 1:] *= (-1.0 if reverse else 1.0) * Ts / T
-        return -X if mirror else X
-
-    shift = 2.0 * np.pi * np.round((np.asarray(start, float) - mapped(np.zeros(1))[0, 1:n + 1]) / (2.0 * np.pi))
-    X = mapped(np.asarray(nodes[1:-1], float))
-    states = [np.r_[row[1:n + 1] + shift, row[n + 2:]] for row in X]
-    t = np.linspace(0.0, T, 201)
-    return states, t, mapped(t)[:, 0]
-
-
-def fit_series(series: CartSeries, t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Free coefficients of ``series`` whose cart position fits ``x`` at ``t`` in least squares.
-
-    Parameters
-    ----------
-    series : CartSeries
-        The series (its fixed coefficients and boundary conditions honoured).
-    t : numpy.ndarray, shape (M,)
-        Times [s].
-    x : numpy.ndarray, shape (M,)
-        Cart positions [m].
-
-    Returns
-    -------
-    numpy.ndarray, shape (series.n_params,)
-        The coefficients [m].
-    """
-    base = series.evaluate(t, np.zeros(series.n_params))
-    A = np.column_stack([series.evaluate(t, e) - base for e in np.eye(series.n_params)])
-    return np.linalg.lstsq(A, x - base, rcond=None)[0]
