@@ -207,3 +207,21 @@ def test_a_quadruple_orbit_with_spare_terms_verifies_and_is_stabilised():
     assert orbit.p.size == 2 * 4 + 6 and orbit.settings["eta_dot0"][:3] == [0.0, 0.0, 0.0]
     ctl = tvlqr(quad, orbit)
     assert ctl.riccati_converged and np.max(np.abs(ctl.floquet_multipliers())) < 1.0
+
+
+def test_spare_terms_are_the_last_resort_of_a_three_link_search(tmp_path):
+    """The "experimental" preset's entry at 1.7 s: the square design is too fast for the cart, the spare one is not."""
+    robot = CartPendulum.from_parameters(Parameters.preset("experimental"))
+    opts = AutoOptions(cache=tmp_path, progress=False)
+    orbit = periodic_orbit(robot, AUTO, AUTO, auto=opts)
+    res = find(robot, "entry", {"duration": AUTO, "orbit": orbit},
+               AutoOptions(durations=(1.7,), rescue=0, cache=tmp_path, progress=False))
+    square, spare = res.outcome.results
+    assert square.success and not square.feasible and square.binding == "v_max" and len(square.p) == 6
+    assert spare.feasible and res.candidate.message.startswith("spare")
+    m = _checked(res.maneuver)
+    assert m.p.size == 2 * 3 + 6 and m.duration == 1.7
+    np.testing.assert_allclose(m.state(m.duration)[1:], orbit.state(0.0)[1:], atol=1e-9)
+    without = AutoOptions(durations=(1.7,), rescue=0, spare=False, cache=tmp_path, progress=False)
+    with pytest.raises(DesignError, match="v_max"):
+        find(robot, "entry", {"duration": AUTO, "orbit": orbit}, without)
