@@ -49,3 +49,19 @@ def test_early_stop_runs_waves_in_grid_order_and_a_warm_run_repeats_it(robot, tm
         full = search(robot, "swing_up", [2.1, 1.8], executor=pool, enough=1e-3, wave=2, **grid)
     assert full.skipped == 0 and len(full.results) == 6
     assert [c.duration for c in full.results] == [2.1, 2.1, 2.1, 1.8, 1.8, 1.8]
+
+
+def test_the_error_says_when_forward_integration_not_a_limit_failed(robot):
+    """A design within the limits whose forward integration misses the goal: no limit is blamed."""
+    from tripend_pin.design.auto import find_error
+    from tripend_pin.design.search import Candidate, SearchOutcome
+
+    unverified = Candidate("entry", 1.395, None, None, True, False, peak_acceleration=60.2, utilisation=0.752,
+                           binding="u_max", boundary_error=0.036)
+    beyond = Candidate("entry", 1.1, None, None, True, False, peak_acceleration=100.0, utilisation=1.25,
+                       binding="u_max", boundary_error=float("nan"))
+    err = find_error(robot, "entry", SearchOutcome([unverified, beyond]))
+    assert "not confirmed by forward integration (boundary error 0.036 > 1e-6)" in str(err)
+    assert "binds" not in str(err) and err.result is unverified
+    only_beyond = find_error(robot, "entry", SearchOutcome([beyond]))
+    assert "u_max = 80 binds (best design reaches 100)" in str(only_beyond)

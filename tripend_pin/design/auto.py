@@ -289,6 +289,9 @@ class AutoResult:
 def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> DesignError:
     """The error of a search without a feasible design: it names the binding limit and the best design.
 
+    When the best converged design is within the limits, its forward integration failed the
+    check (boundary error above 1e-6), and the message says so instead.
+
     Parameters
     ----------
     robot : CartPendulum
@@ -321,6 +324,9 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
     limit = getattr(lim, c.binding) if c.binding else float("nan")
     what = (f"{c.binding} = {limit:g} binds (best design reaches {value:.3g})" if value is not None
             else f"{c.binding} = {limit:g} binds ({c.utilisation:.3g} x the limit)")
+    if c.utilisation <= 1.0 and c.boundary_error > 1e-6:  # within the limits: the forward integration failed
+        what = (f"the best design within the limits is not confirmed by forward integration (boundary error "
+                f"{c.boundary_error:.2g} > 1e-6)")
     return DesignError(f"automatic design of {kind!r}: no feasible design among {n} grid points "
                        f"({len(ranked)} converged); {what}; best: duration {c.duration:g} s, "
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
