@@ -19,6 +19,7 @@ from tripend_pin.design.auto import AutoOptions, find
 from tripend_pin.design.bvp import shooting_nodes
 from tripend_pin.design.catalog import entry, periodic_orbit
 from tripend_pin.design.optimal import effort
+from tripend_pin.design.reversal import reversed_spare
 from tripend_pin.design.series import CartSeries
 from tripend_pin.design.spare import SPARE_KINDS, SpareSettings, shooting_segment, spare_design, spare_durations
 from tripend_pin.design.spare_guess import hermite_guess
@@ -68,8 +69,9 @@ def test_swing_up_has_the_catalogue_conventions_and_verifies(double, up):
 
 
 def test_swing_down_from_the_time_reversed_swing_up(double, up):
-    down = _checked(spare_design(double, "swing_down", up.duration, reverse=up))
-    assert down.settings["seed"] == "reversed swing_up"
+    down = _checked(reversed_spare(up, "swing_down", False, up.settings["segment"]))
+    assert down.settings["reversed_from"] == "swing_up" and not down.settings["mirror"]
+    assert down.p.size == up.p.size and down.series.basis == "cosine"
     np.testing.assert_allclose(down.state(0.0), double.upright_state(), atol=1e-12)
     np.testing.assert_allclose(down.state(down.duration), up.state(0.0), atol=1e-9)
     # without friction the reversal would be exact: with it the design stays close to the reversed swing-up
@@ -94,12 +96,12 @@ def test_orbit_with_a_free_rate_is_periodic_and_stabilised_by_the_periodic_tvlqr
 def test_entry_and_defuse_join_the_orbit_and_the_sequence_is_continuous(double, up, orbit):
     T = round(1.3 * orbit.duration, 3)
     entry = _checked(spare_design(double, "entry", T, orbit=orbit))
-    defuse = _checked(spare_design(double, "defuse", T, orbit=orbit, reverse=entry))
-    assert defuse.settings["seed"] == "reversed entry"
+    defuse = _checked(reversed_spare(entry, "defuse", True, entry.settings["segment"]))
+    assert defuse.settings["reversed_from"] == "entry" and defuse.settings["mirror"]
     np.testing.assert_allclose(entry.state(T)[1:], orbit.state(0.0)[1:], atol=1e-9)
     np.testing.assert_allclose(defuse.state(0.0)[1:], orbit.state(orbit.duration)[1:] - [0, TWO_PI, 0, 0, 0],
                                atol=1e-9)
-    down = spare_design(double, "swing_down", up.duration, reverse=up)
+    down = reversed_spare(up, "swing_down", False, up.settings["segment"])
     seq = ManeuverSequence([up, entry, orbit, orbit, defuse, down])
     assert np.max(seq.junction_errors()) < 1e-8
 

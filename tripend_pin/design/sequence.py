@@ -354,32 +354,36 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
     durations = duration_grid(robot, "periodic", opts)
     feasible: list[Candidate] = []
     tried: dict[str, AutoResult | DesignError] = {}
-    if robot.n_links >= opts.spare_links:  # long chains: one orbit with spare terms, its rate found by the solver
+
+    def joined(orbit: AutoResult) -> bool:
+        """Entry and defuse of ``orbit`` (now the sequence's orbit): whether both are feasible."""
+        nonlocal tried
+        feasible.append(orbit.candidate)
+        found["periodic"] = orbit
+        tried = _pair(robot, ("entry", "defuse"), {"duration": AUTO, "orbit": orbit.maneuver}, opts, timed,
+                      stop=True)
+        return len(tried) == 2 and all(isinstance(r, AutoResult) for r in tried.values())
+
+    long_chain = robot.n_links >= opts.spare_links
+    if long_chain:  # one orbit with spare terms, its rate found by the solver
         try:
-            orbit = timed("periodic", find, robot, "periodic", {"duration": AUTO, "theta_dot0": AUTO}, opts)
+            spare_orbit = timed("periodic", find, robot, "periodic", {"duration": AUTO, "theta_dot0": AUTO}, opts)
         except DesignError as exc:
             errors["periodic"] = exc
             orbits = SearchOutcome([])
         else:
-            found["periodic"], orbits = orbit, orbit.outcome
-            feasible.append(orbit.candidate)
-            tried = _pair(robot, ("entry", "defuse"), {"duration": AUTO, "orbit": orbit.maneuver}, opts, timed,
-                          stop=True)
+            orbits = spare_orbit.outcome
+            joined(spare_orbit)
     else:
         orbits = timed("search periodic", functools.partial(grid, enough=opts.enough), robot, "periodic", durations)
-    # the ranked orbits in turn; the rest of the orbit grid when the first waves' are used up
-    while robot.n_links < opts.spare_links:
+    done = False
+    while not long_chain:  # the ranked orbits in turn; the rest of the orbit grid when the first waves' are used up
         seen = {(c.duration, c.rate, c.guess) for c in feasible}
         fresh = [c for c in orbits.ranked if c.feasible and (c.duration, c.rate, c.guess) not in seen]
-        fresh = fresh[: opts.orbits_tried - len(feasible)]
-        for c in fresh:
-            feasible.append(c)
-            square = design_candidate(robot, c, opts.cache)
-            tried = _pair(robot, ("entry", "defuse"), {"duration": AUTO, "orbit": square}, opts, timed, stop=True)
-            found["periodic"] = AutoResult(square, c, orbits)
-            if all(isinstance(r, AutoResult) for r in tried.values()) and len(tried) == 2:
+        for c in fresh[: opts.orbits_tried - len(feasible)]:
+            done = joined(AutoResult(design_candidate(robot, c, opts.cache), c, orbits))
+            if done:
                 break
-        done = len(tried) == 2 and all(isinstance(r, AutoResult) for r in tried.values())
         if done or not orbits.skipped or len(feasible) >= opts.orbits_tried:
             break
         orbits = timed("search periodic", functools.partial(grid, enough=None), robot, "periodic", durations)

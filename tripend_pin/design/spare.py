@@ -11,9 +11,9 @@ states, bases and names) with ``2 n + spare`` coefficients by multiple shooting
    states or a continuation from the hanging rest (:attr:`SpareSettings.swing_seed`); the
    orbit the turning link as a free compound pendulum stretched to the period; entry and
    defuse a continuation from the orbit (the rates at the rest end lowered), else the
-   Hermite blend; or the (mirrored) time reversal of the opposite manoeuvre (``reverse=``:
-   swing-up for swing-down, entry for defuse; exact without friction); or a design of another
-   duration stretched (``guess=``);
+   Hermite blend; or a design of another duration stretched (``guess=``).  The opposite
+   manoeuvre of a design (swing-down of a swing-up, defuse of an entry) is
+   :func:`~tripend_pin.design.reversal.reversed_spare`, from its (mirrored) time reversal;
 2. damped least-norm Gauss-Newton steps (:func:`~tripend_pin.design.spare_solver.free_least_norm`),
    the orbit's top-link rate a free unknown unless ``theta_dot0`` is given: the solver picks
    the rate that suits the period;
@@ -66,9 +66,6 @@ __all__ = ["SpareSettings", "spare_design", "into_limits", "limit_rows", "shooti
 #: The manoeuvres :func:`spare_design` designs (the catalogue's names).
 SPARE_KINDS = ("swing_up", "swing_down", "periodic", "entry", "defuse")
 
-#: The manoeuvre whose (mirrored) time reversal seeds each kind: (kind, mirrored).
-_OPPOSITE = {"swing_up": ("swing_down", False), "swing_down": ("swing_up", False),
-             "entry": ("defuse", True), "defuse": ("entry", True)}
 TWO_PI = 2.0 * np.pi
 
 
@@ -103,7 +100,7 @@ class SpareSettings:
         Orbit with a free rate: the initial guess is the free compound pendulum that turns
         once in ``period / rate_ratio`` (default 0.9; the solver then sets the rate), > 0.
     swing_seed : {"auto", "hermite", "continuation"}
-        Swings without ``reverse``: start from the cubic Hermite blend of the boundary states
+        Swings without ``guess``: start from the cubic Hermite blend of the boundary states
         (quick), or continue from the hanging rest to the upright
         (:func:`~tripend_pin.design.spare_solver.boundary_continuation`, slower, but its designs
         do not linger near the upright, so that forward integration confirms them);
@@ -279,21 +276,21 @@ def _boundaries(robot: CartPendulum, kind: str, directions: Any, theta_dot0: Any
     return np.r_[zero, rates], np.r_[turn, zero], None, {}
 
 
-def _continued(robot: CartPendulum, kind: str, reverse: Any, guess: Any, settings: SpareSettings) -> bool:
+def _continued(robot: CartPendulum, kind: str, guess: Any, settings: SpareSettings) -> bool:
     """Whether a swing starts from the continuation from the hanging rest (:attr:`SpareSettings.swing_seed`)."""
-    if kind not in ("swing_up", "swing_down") or reverse is not None or guess is not None:
+    if kind not in ("swing_up", "swing_down") or guess is not None:
         return False
     seed = settings.swing_seed
     return seed == "continuation" or (seed == "auto" and _growth(robot) >= 15.0)
 
 
-def _initial(robot: CartPendulum, kind: str, fb: FreeBoundary, reverse: Maneuver | None, orbit: Maneuver | None,
+def _initial(robot: CartPendulum, kind: str, fb: FreeBoundary, orbit: Maneuver | None,
              settings: SpareSettings, scale: np.ndarray, guess: Maneuver | None) -> tuple[np.ndarray, str]:
     """The initial iterate ``z`` and a label of where it came from."""
     n, series, nodes = robot.n_links, fb.series, fb.nodes
     ya, yb = fb.ya0, fb.yb0
     beta = np.zeros(fb.nb)
-    source, mirrored, label = None, False, "hermite"
+    label = "hermite"
     if guess is not None:
         if not (isinstance(guess, Maneuver) and guess.success and guess.name == kind
                 and guess.robot.urdf_hash == robot.urdf_hash):
@@ -302,22 +299,11 @@ def _initial(robot: CartPendulum, kind: str, fb: FreeBoundary, reverse: Maneuver
         if fb.nb:
             beta = np.array([float(guess.settings["eta_dot0"][-1]) * guess.duration / series.duration])
         return np.concatenate(states + [fit_series(series, t, x), beta]), f"stretched {guess.duration:g} s"
-    if reverse is not None:
-        opposite, mirrored = _OPPOSITE.get(kind, ("", False))
-        if not (isinstance(reverse, Maneuver) and reverse.success and reverse.name.startswith(opposite)
-                and reverse.robot.urdf_hash == robot.urdf_hash and opposite):
-            raise ArgumentError(f"reverse must be a converged {opposite or 'opposite'} design of this robot "
-                                f"(for {kind})")
-        source, label = reverse, f"reversed {reverse.name}"
-    elif kind in ("entry", "defuse") and orbit is not None:
-        source, label = orbit, "orbit"
-    if source is not None:
-        states, t, x = path_guess(source, nodes, ya[:n], reverse=reverse is not None, mirror=mirrored)
+    if kind in ("entry", "defuse") and orbit is not None:
+        states, t, x = path_guess(orbit, nodes, ya[:n])
         z = np.concatenate(states + [fit_series(series, t, x), beta])
-        if label != "orbit":
-            return z, label
         # the orbit solves the boundary states with its rates at both ends: lower those at the rest end
-        rates = np.asarray(source.state(0.0)[robot.nq + 1:], float)
+        rates = np.asarray(orbit.state(0.0)[robot.nq + 1:], float)
         ya_s, yb_s = np.r_[ya[:n], rates], np.r_[yb[:n], rates]
         z, lam, steps = boundary_continuation(fb, z, ya_s, yb_s, scale, max_steps=30)
         if lam >= 1.0:
@@ -335,7 +321,7 @@ def _initial(robot: CartPendulum, kind: str, fb: FreeBoundary, reverse: Maneuver
         for s, (angle, rate) in zip(states, top):
             s[n - 1], s[-1] = angle, rate
         return np.concatenate(states + [np.zeros(series.n_params), beta]), "rotor"
-    if _continued(robot, kind, reverse, guess, settings):
+    if _continued(robot, kind, guess, settings):
         base = ya if kind == "swing_up" else yb
         rest = np.concatenate([base] * (nodes.size - 2) + [np.zeros(fb.k)])
         z, lam, steps = boundary_continuation(fb, rest, base, base, scale)
@@ -430,7 +416,7 @@ def _maneuver(robot: CartPendulum, kind: str, fb: FreeBoundary, z: np.ndarray, s
 
 
 def spare_design(robot: CartPendulum, kind: str, duration: float, *, directions: Any = None,
-                 theta_dot0: Any = None, orbit: Maneuver | None = None, reverse: Maneuver | None = None,
+                 theta_dot0: Any = None, orbit: Maneuver | None = None,
                  guess: Maneuver | None = None, settings: SpareSettings | None = None) -> Maneuver:
     """Design one manoeuvre of the catalogue with spare series terms (least-norm multiple shooting).
 
@@ -458,9 +444,6 @@ def spare_design(robot: CartPendulum, kind: str, duration: float, *, directions:
     orbit : Maneuver, optional
         Entry and defuse: the periodic orbit they join (square or spare); it gives the rates and
         the initial guess (stretched to ``duration``).
-    reverse : Maneuver, optional
-        A converged design of the opposite manoeuvre (swing_down for swing_up and back, defuse
-        for entry and back): its (mirrored) time reversal is the initial guess.
     guess : Maneuver, optional
         A converged design of the same manoeuvre (same boundary states, another duration): it
         is stretched to ``duration`` as the initial guess (a continuation in the duration).
@@ -478,8 +461,8 @@ def spare_design(robot: CartPendulum, kind: str, duration: float, *, directions:
     ------
     ArgumentError
         ``robot`` not a CartPendulum, an unknown ``kind``, arguments the kind does not take,
-        bad directions, ``orbit`` not a converged orbit of this robot, ``reverse`` not a design
-        of the opposite manoeuvre, ``settings`` not a SpareSettings.
+        bad directions, ``orbit`` not a converged orbit of this robot, ``guess`` not a design of
+        the same manoeuvre, ``settings`` not a SpareSettings.
     ParameterError
         ``duration`` not > 0.
     ShapeError, NonFiniteError
@@ -496,13 +479,13 @@ def spare_design(robot: CartPendulum, kind: str, duration: float, *, directions:
     started = time.perf_counter()
     n = robot.n_links
     ya, yb, free, recorded = _boundaries(robot, kind, directions, theta_dot0, orbit)
-    continued = _continued(robot, kind, reverse, guess, opts)
+    continued = _continued(robot, kind, guess, opts)
     segment = shooting_segment(robot, 3.2 if continued else 2.2) if opts.segment is None else opts.segment
     series = CartSeries("cosine" if kind in ("swing_up", "swing_down") else "sine", T, 2 * n + opts.spare)
     nodes = shooting_nodes(T, segment)
     fb = FreeBoundary(robot, series, nodes, ya, yb, free, free)
     scale = np.r_[np.ones(fb.offset), 1.0 / series.omegas[2:] ** 2, np.ones(fb.nb)]
-    z, seed = _initial(robot, kind, fb, reverse, orbit, opts, scale, guess)
+    z, seed = _initial(robot, kind, fb, orbit, opts, scale, guess)
     clock = {"seed_time": time.perf_counter() - started}
     z, err, steps = free_least_norm(fb, z, scale, tol=opts.tol, max_iter=opts.max_iter, stall_iter=opts.max_iter,
                                     rtol=opts.rtol, restarts=opts.restarts)

@@ -3,7 +3,7 @@
 * :func:`hermite_guess`: the cubic Hermite blend of the boundary states;
 * :func:`rotor_rate`, :func:`rotor_guess`: the turning link as a free compound pendulum about a
   fixed joint, time stretched to the period;
-* :func:`path_guess`: a designed manoeuvre stretched, time reversed and mirrored;
+* :func:`path_guess`: a designed manoeuvre stretched to another duration;
 * :func:`fit_series`: its cart motion in another series.
 """
 
@@ -118,16 +118,13 @@ def rotor_guess(robot: CartPendulum, link: int, rate: float, nodes: np.ndarray) 
     return sign * np.column_stack([y[0], y[1] * T0 / T])
 
 
-def path_guess(source: Maneuver, nodes: np.ndarray, start: np.ndarray, *, reverse: bool = False,
-               mirror: bool = False) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
-    """Link states at the interior nodes and the cart path of a designed manoeuvre mapped onto ``[0, nodes[-1]]``.
+def path_guess(source: Maneuver, nodes: np.ndarray, start: np.ndarray) -> tuple[list[np.ndarray], np.ndarray,
+                                                                                 np.ndarray]:
+    """Link states at the interior nodes and the cart path of a designed manoeuvre stretched onto ``[0, nodes[-1]]``.
 
-    The source's time is stretched to the nodes' duration (rates scaled alike), optionally
-    run backwards (``reverse``: rates negated) and mirrored (``mirror``: angles, rates and
-    cart negated); the angles are then shifted by the multiple of ``2 pi`` per link that brings
-    the mapped start closest to ``start``.  Without friction the time reversal of a swing-up
-    is a swing-down with the same directions, and the mirrored reversal of an entry is a
-    defuse of the same orbit.
+    The source's time is stretched to the nodes' duration (rates scaled alike); the angles are
+    then shifted by the multiple of ``2 pi`` per link that brings the mapped start closest to
+    ``start``.  (Time reversal and mirror: :func:`~tripend_pin.design.continuation.reversed_mesh`.)
 
     Parameters
     ----------
@@ -137,8 +134,6 @@ def path_guess(source: Maneuver, nodes: np.ndarray, start: np.ndarray, *, revers
         Shooting nodes [s].
     start : numpy.ndarray, shape (n,)
         The target's start angles [rad].
-    reverse, mirror : bool, optional
-        Run backwards, mirror (default False).
 
     Returns
     -------
@@ -152,11 +147,10 @@ def path_guess(source: Maneuver, nodes: np.ndarray, start: np.ndarray, *, revers
     n, T, Ts = source.robot.n_links, float(nodes[-1]), source.duration
 
     def mapped(t: np.ndarray) -> np.ndarray:
-        tau = (T - t) * Ts / T if reverse else t * Ts / T
-        X = source.states(tau)
+        X = source.states(t * Ts / T)
         X[:, 0] -= source.offset[0]
-        X[:, n + 1:] *= (-1.0 if reverse else 1.0) * Ts / T
-        return -X if mirror else X
+        X[:, n + 1:] *= Ts / T
+        return X
 
     shift = 2.0 * np.pi * np.round((np.asarray(start, float) - mapped(np.zeros(1))[0, 1:n + 1]) / (2.0 * np.pi))
     X = mapped(np.asarray(nodes[1:-1], float))

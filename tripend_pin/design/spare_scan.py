@@ -108,7 +108,7 @@ class SpareOutcome:
 
 
 def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, directions: Any = None,
-                 rates: Any = None, orbit: Maneuver | None = None, reverse: Maneuver | None = None,
+                 rates: Any = None, orbit: Maneuver | None = None,
                  settings: SpareSettings | None = None, stop_at_feasible: bool = True) -> SpareOutcome:
     """Scan :func:`spare_design` over durations (and turning directions, or the orbit's rate); verify each.
 
@@ -137,8 +137,6 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
         Orbit: top-link rates at the upright to try [rad/s] (each > 0); default: free.
     orbit : Maneuver, optional
         Entry and defuse: the orbit they join (rates and initial guess).
-    reverse : Maneuver, optional
-        As in :func:`spare_design` (its duration is tried first, then ``durations``).
     settings : SpareSettings, optional
         Solver settings.
     stop_at_feasible : bool, optional
@@ -162,8 +160,6 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
         raise ArgumentError(f"settings must be a SpareSettings, got {type(opts).__name__}")
     Ts = [positive("durations", d) for d in (spare_durations(robot, kind, orbit) if durations is None
                                               else durations)]
-    if reverse is not None and isinstance(reverse, Maneuver):
-        Ts = [reverse.duration] + [T for T in Ts if abs(T - reverse.duration) > 1e-9]
     n = robot.n_links
     if kind in ("swing_up", "swing_down"):
         dirs = [tuple(float(v) for v in as_vector("directions", d, n)) for d in
@@ -193,7 +189,7 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
                     raise DesignError("no design to stretch")
                 m = spare_design(robot, kind, T, orbit=orbit, guess=last[j], settings=single, **extra)
             except DesignError:
-                m = spare_design(robot, kind, T, orbit=orbit, reverse=reverse, settings=single, **extra)
+                m = spare_design(robot, kind, T, orbit=orbit, settings=single, **extra)
             last[j] = m
             c = _assessed(base, m, orbit, time.perf_counter() - t0)
         except DesignError as exc:
