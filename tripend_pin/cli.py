@@ -558,8 +558,7 @@ def cmd_commission(args: argparse.Namespace) -> int:
         plant = CartPendulum.from_parameters(_read_params(args.plant_params))
     else:
         plant = robot.with_parameters(**study_plants(robot, args.plant_spread, args.plant_seed + 1, seed=0)[-1])
-    ids = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses), anchor_com=args.anchor_com,
-                                 window=0.3)
+    ids = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses), anchor_com=args.anchor_com)
     settings = RigSettings(duration=args.duration, identification=ids, auto=args.auto, periods=args.periods)
     t0 = time.perf_counter()
     _say(f"commissioning {plant.parameters.name!r} against the model {robot!r} ...")

@@ -317,6 +317,11 @@ def record_on(plant: CartPendulum, exc: Excitation, settings: RigSettings | None
     return Record(t=res.t.copy(), u=res.u.copy(), y=y)
 
 
+def _identification(s: RigSettings) -> IdentificationSettings:
+    """``s.identification``, its default (the momentum form) when None."""
+    return IdentificationSettings() if s.identification is None else s.identification
+
+
 def identify_plant(robot: CartPendulum, record: Record,
                    settings: RigSettings | None = None) -> tuple[Identification, float]:
     """Identify the plant from a record; rescale the anchor, then move the masses, while the estimate is impossible.
@@ -355,7 +360,7 @@ def identify_plant(robot: CartPendulum, record: Record,
     """
     check_robot(robot)
     s = RigSettings() if settings is None else settings
-    ids = IdentificationSettings() if s.identification is None else s.identification
+    ids = _identification(s)
     _, k, a0 = ids.resolve(robot)
     fit = base_fit(robot, record.t, record.y, record.u, ids)
     first: IdentificationError | None = None
@@ -578,7 +583,7 @@ def commission(plant: CartPendulum, robot: CartPendulum, settings: RigSettings |
         raise ArgumentError(f"settings must be a RigSettings, got {type(s).__name__}")
     if plant.n_links != robot.n_links:
         raise ArgumentError(f"plant has {plant.n_links} links, the robot {robot.n_links}")
-    (IdentificationSettings() if s.identification is None else s.identification).resolve(robot)  # before exciting
+    _identification(s).resolve(robot)  # before exciting
     if exc is None:
         exc = excitation(robot, s.duration, s.excitation)
     record = record_on(plant, exc, s)

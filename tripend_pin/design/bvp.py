@@ -13,6 +13,7 @@ precision (eq. 2.11, :meth:`Maneuver.verify`).  docs/design.md has the details.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -28,7 +29,7 @@ from .maneuver import Maneuver
 from .series import BASES, CartSeries
 
 __all__ = ["design", "BVPOptions", "continuation_step", "BVPProblem", "initial_mesh", "shooting_nodes",
-           "shooting_residual", "shooting_newton", "two_sided_reference", "segment_path"]
+           "shooting_residual", "shooting_newton", "two_sided_reference", "segment_path", "dense_reference"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
@@ -479,6 +480,43 @@ def two_sided_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray,
     s = t_grid / T
     w = s * s * (3.0 - 2.0 * s)
     return (1.0 - w) * yf + w * yb, float(np.max(np.abs(yf - yb)))
+
+
+def dense_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray, success: bool,
+                    nodes: np.ndarray | None = None, S: Sequence[np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+    """Dense link states of a design: :func:`two_sided_reference` when it converged, else :func:`segment_path`.
+
+    The segment-by-segment states (from the shooting node states ``S``) are integrated only
+    when they are returned: the design did not converge, or an integration of the two-sided
+    reference failed; without ``S`` they are zeros then.
+
+    Parameters
+    ----------
+    prob : BVPProblem
+    p : ndarray, shape (k,)
+        Series coefficients.
+    t_grid : ndarray, shape (M,)
+        Times on ``[0, T]`` [s].
+    success : bool
+        Whether the design converged.
+    nodes : ndarray, shape (m + 1,), optional
+        Shooting node times [s].
+    S : sequence of ndarray, shape (2n,), optional
+        The state at the start of each segment.
+
+    Returns
+    -------
+    y : ndarray, shape (2n, M)
+    gap : float
+        Largest difference between the two integrations (NaN when not converged or one failed).
+    """
+    y = np.zeros((2 * prob.n, t_grid.size))
+    gap = float("nan")
+    if success:
+        y, gap = two_sided_reference(prob, p, t_grid, y)
+    if not math.isfinite(gap) and S is not None and nodes is not None:
+        y = segment_path(prob, nodes, S, p, t_grid)
+    return y, gap
 
 
 def segment_path(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray], p: np.ndarray,

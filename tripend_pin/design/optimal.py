@@ -44,7 +44,7 @@ from scipy import optimize as sopt
 
 from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError
-from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, shooting_residual, two_sided_reference
+from .bvp import BVPProblem, dense_reference, shooting_newton, shooting_nodes, shooting_residual
 from .maneuver import Maneuver
 from .series import CartSeries
 
@@ -400,8 +400,7 @@ def optimize(square: Maneuver, objective: Objective = "effort", options: Optimal
     }
     success = bool(res.success) and residual < 1e-9 and bool(np.all(np.isfinite(p)))
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
-    fallback = segment_path(prob, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)], p, t_grid)
-    y_grid, gap = two_sided_reference(prob, p, t_grid, fallback) if success else (fallback, math.nan)
+    y_grid, gap = dense_reference(prob, p, t_grid, success, nodes, [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)])
     stats["two_sided_gap"] = gap
     stats["optimize_time"] = time.perf_counter() - started
     name = objective if isinstance(objective, str) else "callable"

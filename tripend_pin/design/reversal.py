@@ -14,7 +14,6 @@ tries it before the opposite manoeuvre's own grid.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from typing import Any
 
@@ -23,7 +22,7 @@ import numpy as np
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import AutoOptions, AutoResult
-from .bvp import BVPProblem, segment_path, shooting_newton, shooting_nodes, two_sided_reference
+from .bvp import BVPProblem, dense_reference, shooting_newton, shooting_nodes
 from .cache import cache_dir, read_design
 from .continuation import reversed_mesh
 from .least_norm import least_norm_shooting
@@ -89,9 +88,8 @@ def reversed_spare(seed: Maneuver, kind: str, mirror: bool, segment: float = 0.2
     p_new = np.asarray(z[o:], float)
     success = bool(residual < 1e-9 and np.all(np.isfinite(p_new)))
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
-    fallback = segment_path(prob, nodes, [ya] + [z[i * 2 * n:(i + 1) * 2 * n] for i in range(nodes.size - 2)],
-                            p_new, t_grid)
-    y_grid, gap = two_sided_reference(prob, p_new, t_grid, fallback) if success else (fallback, math.nan)
+    y_grid, gap = dense_reference(prob, p_new, t_grid, success, nodes,
+                                  [ya] + [z[i * 2 * n:(i + 1) * 2 * n] for i in range(nodes.size - 2)])
     settings = {"duration": T, "eta0": ya[:n].tolist(), "eta_dot0": ya[n:].tolist(), "eta_T": yb[:n].tolist(),
                 "eta_dot_T": yb[n:].tolist(), "cart": [0.0, 0.0, 0.0, 0.0], "basis": series.basis,
                 "n_params": series.n_params, "method": "reversal", "reversed_from": seed.name, "mirror": mirror}

@@ -52,7 +52,7 @@ from .._validate import as_count, as_vector, positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import time_scale
-from .bvp import segment_path, shooting_newton, shooting_nodes, two_sided_reference
+from .bvp import dense_reference, shooting_newton, shooting_nodes
 from .catalog import DEFAULT_DURATIONS, default_rates, default_turns
 from .maneuver import Maneuver
 from .optimal import OptimalOptions, effort, optimize
@@ -402,10 +402,7 @@ def _maneuver(robot: CartPendulum, kind: str, fb: FreeBoundary, z: np.ndarray, s
     p = np.asarray(z[fb.offset:fb.offset + fb.k], float)
     T = fb.series.duration
     t_grid = np.linspace(0.0, T, max(int(np.ceil(T / 1e-3)) + 1, 3))
-    y_grid = segment_path(prob, fb.nodes, fb.nodes_of(z, prob), p, t_grid)
-    gap = math.nan
-    if success:
-        y_grid, gap = two_sided_reference(prob, p, t_grid, y_grid)
+    y_grid, gap = dense_reference(prob, p, t_grid, success, fb.nodes, fb.nodes_of(z, prob))
     n = robot.n_links
     settings = {"duration": T, "eta0": prob.ya[:n].tolist(), "eta_dot0": prob.ya[n:].tolist(),
                 "eta_T": prob.yb[:n].tolist(), "eta_dot_T": prob.yb[n:].tolist(), "cart": [0.0, 0.0, 0.0, 0.0],

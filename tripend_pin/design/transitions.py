@@ -49,11 +49,12 @@ from .._validate import as_count, positive
 from ..errors import ArgumentError, DesignError
 from ..model import CartPendulum, check_robot
 from .auto import time_scale
-from .bvp import BVPProblem, segment_path, shooting_nodes, two_sided_reference
+from .bvp import BVPProblem, dense_reference, shooting_nodes
 from .least_norm import least_norm_solve
 from .maneuver import Maneuver
 from .optimal import optimize
 from .series import CartSeries
+from .spare_guess import fit_series
 from .transition_scan import Seeded, TransitionOptions, boundary_error, scan as run_scan
 
 __all__ = ["transition", "equilibria", "transition_names", "boundary_angles", "direction_candidates",
@@ -304,15 +305,12 @@ def _reversed_guess(reverse: Maneuver, series: CartSeries, ta: np.ndarray, nodes
     """
     T = series.duration
     n = ta.size
-    X = reverse.states(T - nodes[:-1] * reverse.duration / T)  # reverse may have another duration: stretched
-    scale = reverse.duration / T
+    scale = reverse.duration / T  # reverse may have another duration: stretched
+    X = reverse.states(reverse.duration - nodes[:-1] * scale)
     shift = ta - X[0, 1:n + 1]
     S = [np.r_[X[i, 1:n + 1] + shift, -X[i, n + 2:] * scale] for i in range(1, nodes.size - 1)]
     t = np.linspace(0.0, T, 200)
-    target = reverse.states(reverse.duration - t * scale)[:, 0]
-    base = series.evaluate(t, np.zeros(series.n_params))
-    A = np.column_stack([series.evaluate(t, e) - base for e in np.eye(series.n_params)])
-    return S + [np.linalg.lstsq(A, target - base, rcond=None)[0]]
+    return S + [fit_series(series, t, reverse.states(reverse.duration - t * scale)[:, 0])]
 
 
 def _design(robot: CartPendulum, start: str, goal: str, duration: float, directions: tuple[int, ...],
@@ -343,12 +341,8 @@ def _design(robot: CartPendulum, start: str, goal: str, duration: float, directi
     success = bool(err < 1e-9 and np.all(np.isfinite(p)))
     t_grid = np.linspace(0.0, duration, max(int(np.ceil(duration / 1e-3)) + 1, 3))
     S = [ya] + [z[i * N:(i + 1) * N] for i in range(m - 1)]
-    gap = math.nan
-    y_grid = np.zeros((N, t_grid.size))
-    if success:
-        y_grid, gap = two_sided_reference(prob, p, t_grid, y_grid)
-        if not math.isfinite(gap):  # an integration failed: the states segment by segment instead
-            y_grid = segment_path(prob, nodes, S, p, t_grid)
+    # a candidate that did not converge keeps zeros (the scan only ranks it): no segment-wise integration
+    y_grid, gap = dense_reference(prob, p, t_grid, success, nodes, S if success else None)
     name = f"{start}-{goal}"
     settings = {"duration": duration, "eta0": ta.tolist(), "eta_dot0": zero.tolist(), "eta_T": tb.tolist(),
                 "eta_dot_T": zero.tolist(), "cart": [0.0, 0.0, 0.0, 0.0], "basis": "cosine", "n_params": k,

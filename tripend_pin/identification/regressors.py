@@ -13,8 +13,9 @@ coordinates, joint torques = joint friction ``-d v``), both linear in the base p
       P pi = M(q) v  (the generalised momenta),   E pi = g(q) - dT/dq (q, v),
 
   with ``P`` the torque regressor of a gravity-free copy of the model at zero velocity
-  and acceleration ``v``, ``g`` the torque regressor at rest, and ``dT/dq`` central
-  differences of ``pin.computeKineticEnergyRegressor`` (exact to ~1e-10).  Convolving
+  and acceleration ``v``, ``g`` the torque regressor at rest, and ``dT/dq = (d/ds M(q + s v) v)
+  - C(q, v) v`` (a forward difference of ``P`` along ``v`` minus the velocity torque
+  regressor; relative error ~1e-7).  Convolving
   both sides with one smooth kernel ``F`` (:func:`smoothing_kernel`) moves the time
   derivative onto the kernel, ``(F' * P) pi + (F * E) pi + d (F' * q) = 0`` (the friction
   term is ``F * v = F' * q``): the equation holds exactly for any ``F``, so the kernel can
@@ -125,22 +126,23 @@ def momentum_signals(robot: CartPendulum, Q: np.ndarray, V: np.ndarray) -> tuple
     free = pin.Model(model)
     free.gravity = pin.Motion.Zero()
     free_data = free.createData()
-    N, width = len(Q), 10 * (model.njoints - 1)  # ten dynamic parameters per body (the universe has none)
-    P = np.empty((N, nq, width))
-    C = np.empty((N, nq, width))
-    D = np.empty((N, nq, width))
+    N = len(Q)
+    # only the link rows in the base columns are kept, sample by sample (the full regressor has
+    # ten columns per body and a cart row)
+    P = np.empty((N, n, cols.size))
+    C = np.empty((N, n, cols.size))
+    D = np.empty((N, n, cols.size))
     zero = np.zeros(nq)
     speed = np.maximum(np.abs(V).max(axis=1), 1e-3)
     eps = _FD_STEP / speed  # the step along v moves every angle by at most _FD_STEP
     regressor = pin.computeJointTorqueRegressor
     for i in range(N):
         q, v = Q[i], V[i]
-        P[i] = regressor(free, free_data, q, zero, v)
-        C[i] = regressor(model, data, q, v, zero)
-        D[i] = regressor(free, free_data, q + eps[i] * v, zero, v)
+        P[i] = regressor(free, free_data, q, zero, v)[1:, cols]
+        C[i] = regressor(model, data, q, v, zero)[1:, cols]
+        D[i] = regressor(free, free_data, q + eps[i] * v, zero, v)[1:, cols]
     # dT/dq = M'v - C v, with M'v the derivative of M(q) v along v (forward difference)
-    Mdot_v = (D[:, 1:, cols] - P[:, 1:, cols]) / eps[:, None, None]
-    return P[:, 1:, cols], C[:, 1:, cols] - Mdot_v
+    return P, C - (D - P) / eps[:, None, None]
 
 
 def smoothing_kernel(half_width: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

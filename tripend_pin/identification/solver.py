@@ -198,16 +198,21 @@ class BaseFit:
             As :meth:`IdentificationSettings.resolve`; estimates that are not physically
             consistent under this convention.
         """
+        s, (m, anchor, a_anchor) = self._convention(masses, anchor_com)
+        h_anchor = _first_moments(self.robot, m, anchor, a_anchor)
+        stats = dict(residual=self.residual, condition=self.condition, samples=self.samples)
+        return _physical(self.robot, self.shape * h_anchor, self.shape_cov * h_anchor**2, m, anchor, a_anchor,
+                         s.confidence, stats)
+
+    def _convention(self, masses: Any,
+                    anchor_com: float | None) -> tuple[IdentificationSettings, tuple[np.ndarray, int, float]]:
+        """The settings with the given masses and anchor centre of mass, and their resolved convention."""
         s = self.settings
         if masses is not None:
             s = dataclasses.replace(s, masses=tuple(np.asarray(masses, float).ravel()))
         if anchor_com is not None:
             s = dataclasses.replace(s, anchor_com=anchor_com)
-        m, anchor, a_anchor = s.resolve(self.robot)
-        h_anchor = _first_moments(self.robot, m, anchor, a_anchor)
-        stats = dict(residual=self.residual, condition=self.condition, samples=self.samples)
-        return _physical(self.robot, self.shape * h_anchor, self.shape_cov * h_anchor**2, m, anchor, a_anchor,
-                         s.confidence, stats)
+        return s, s.resolve(self.robot)
 
     def nearest_consistent(self, masses: Any = None, anchor_com: float | None = None, *,
                            margin: float = 0.02) -> Identification:
@@ -240,12 +245,7 @@ class BaseFit:
         IdentificationError
             No consistent convention found (e.g. a friction estimate below 0).
         """
-        s = self.settings
-        if masses is not None:
-            s = dataclasses.replace(s, masses=tuple(np.asarray(masses, float).ravel()))
-        if anchor_com is not None:
-            s = dataclasses.replace(s, anchor_com=anchor_com)
-        m0, anchor, a0 = s.resolve(self.robot)
+        s, (m0, anchor, a0) = self._convention(masses, anchor_com)
         margin = positive("margin", margin)
         if not margin < 0.5:
             raise ParameterError(f"margin must be < 0.5, got {margin}")
@@ -259,11 +259,7 @@ class BaseFit:
 
         def physical(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             m, a_k = split(z)
-            M_up = np.concatenate([np.cumsum(m[::-1])[::-1][1:], [0.0]])
-            base = shape * _first_moments(robot, m, anchor, a_k)
-            a = (base[:n] - l * M_up) / m
-            a[anchor] = a_k
-            return a, base[n:2 * n] - l * l * M_up - m * a * a
+            return _link_values(shape * _first_moments(robot, m, anchor, a_k), m, l, anchor, a_k)
 
         J_ref = np.asarray(robot.parameters.J, float)
 
@@ -413,17 +409,28 @@ def _long_run_covariance(Aw: np.ndarray, r: np.ndarray, n: int, lags: int) -> np
     return H @ omega @ H * (len(r) / max(len(r) - Aw.shape[1], 1))
 
 
+def _link_values(base: np.ndarray, masses: np.ndarray, l: np.ndarray, anchor: int,
+                 a_anchor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of mass ``a`` and inertias ``J`` of the links from the base parameters ``(h, I, ...)`` and the masses.
+
+    ``h_j = m_j a_j + l_j M_j``, ``I_j = J_j + m_j a_j^2 + l_j^2 M_j`` with ``M_j`` the mass above
+    link ``j``; the anchor link's centre of mass is the convention ``a_anchor``.
+    """
+    n = masses.size
+    M_up = np.concatenate([np.cumsum(masses[::-1])[::-1][1:], [0.0]])
+    a = (base[:n] - l * M_up) / masses
+    a[anchor] = a_anchor
+    return a, base[n:2 * n] - l * l * M_up - masses * a * a
+
+
 def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, masses: np.ndarray, anchor: int,
               a_anchor: float, confidence: float, stats: dict[str, Any]) -> Identification:
     """Masses, centres of mass, inertias and friction from the base parameters (with checks and intervals)."""
     prm = robot.parameters
     n = robot.n_links
     l = np.asarray(prm.l)
-    M_up = np.concatenate([np.cumsum(masses[::-1])[::-1][1:], [0.0]])
-    hb, Ib, d = base[:n], base[n:2 * n], base[2 * n:]
-    a = (hb - l * M_up) / masses
-    a[anchor] = a_anchor
-    J = Ib - l * l * M_up - masses * a * a
+    d = base[2 * n:]
+    a, J = _link_values(base, masses, l, anchor, a_anchor)
     # Jacobian of (a, J, d) in the base parameters
     G = np.zeros((3 * n, 3 * n))
     for j in range(n):
