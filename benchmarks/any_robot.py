@@ -6,7 +6,9 @@ one process measures, with a cold design cache (a fresh temporary folder):
 
 * the automatic design of the complete sequence (``full_sequence(robot, durations="auto")``),
   its wall time, each phase's duration, peak acceleration and force, utilisation and the
-  boundary error of its forward integration (``Maneuver.verify``, Radau rtol 1e-12);
+  boundary error of its forward integration (``Maneuver.verify``, Radau rtol 1e-12), its
+  amplification and, where that exceeds 1e9, the two-sided check's junction error
+  (``design.search.exactness``);
 * the same call again (warm cache);
 * the closed loop of the sequence (switched TV-LQR, 1 kHz, cart-force input) from the
   hanging rest: the end error against the hanging rest, at the end of the swing-down and
@@ -36,11 +38,14 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+from run import aba_yardstick  # noqa: E402  (benchmarks/run.py: one raw pin.aba call, timed now)
 from tripend_pin import CartPendulum, DesignError, Parameters  # noqa: E402
 from tripend_pin._io import atomic_write_text, to_jsonable  # noqa: E402
 from tripend_pin.closed_loop import run_sequence  # noqa: E402
 from tripend_pin.design import full_sequence, periodic_orbit, swing_up  # noqa: E402
 from tripend_pin.design.auto import AUTO, AutoOptions  # noqa: E402
+from tripend_pin.design.least_norm import maneuver_amplification  # noqa: E402
+from tripend_pin.design.search import exactness  # noqa: E402
 
 
 def perturbed(seed: int, spread: float = 0.05) -> Parameters:
@@ -66,7 +71,8 @@ def phase_row(name: str, m: Any) -> dict[str, Any]:
     ratio, binding = f.utilisation, f.binding
     return {"phase": name, "duration": m.duration, "n_params": int(m.p.size), "peak_acceleration":
             f.peak_acceleration, "peak_force": f.peak_force, "utilisation": ratio, "binding": binding,
-            "feasible": f.ok, "boundary_error": m.verify().boundary_error}
+            "feasible": f.ok, **dict(zip(("confirmed", "boundary_error", "junction_error"), exactness(m))),
+            "amplification": maneuver_amplification(m)}
 
 
 def sequence_case(name: str, params: Parameters, cache: Path, closed_loop: bool = True) -> dict[str, Any]:
@@ -163,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in todo:
             cache = Path(tmp) / name.replace(" ", "_")
+            before = aba_yardstick(CartPendulum.default())
             if name == "bundled":
                 r = bundled_case()
             elif name == "drake":
@@ -173,6 +180,12 @@ def main(argv: list[str] | None = None) -> int:
                 r = sequence_case(name, ROBOTS["quadruple"], cache, closed_loop=not args.no_closed_loop)
             else:
                 r = sequence_case(name, ROBOTS[name], cache, closed_loop=not args.no_closed_loop)
+            # the machine's speed drifts: the cold time also in raw pin.aba calls of the bundled robot,
+            # timed right before and after the case (the faster of the two)
+            aba_s = min(before, aba_yardstick(CartPendulum.default()))
+            if "cold_s" in r:
+                r["cold_in_raw_aba_calls"] = r["cold_s"] / aba_s
+            r["raw_aba_us"] = aba_s * 1e6
             results.append(r)
             print(json.dumps(to_jsonable(r, nonfinite_as_null=True)), flush=True)
     if args.json:

@@ -271,7 +271,7 @@ def sequence_design(robot: CartPendulum, repeat: int) -> tuple[dict[str, Any], A
 
 
 # ---------------------------------------------------------------------------- 4./5. closed loop
-def _aba_yardstick(robot: CartPendulum) -> float:
+def aba_yardstick(robot: CartPendulum) -> float:
     """Seconds per raw ``pin.aba`` call now (min of 5 blocks): the machine's speed at this moment.
 
     The shared machine's speed drifts by up to 50 % over tens of seconds; a step's cost
@@ -313,9 +313,9 @@ def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: boo
     rtf: dict[str, Any] = {}
     recorded: dict[str, Any] = {}
     for name, (fn, simulated) in runs.items():
-        aba_s = _aba_yardstick(robot)
+        aba_s = aba_yardstick(robot)
         times, res = repeated(fn, repeat)
-        aba_s = min(aba_s, _aba_yardstick(robot))
+        aba_s = min(aba_s, aba_yardstick(robot))
         recorded[name] = res
         step_s = statistics.median(times) / (res.t.size - 1)
         rtf[name] = {"simulated_s": simulated, "median_wall_s": statistics.median(times),
@@ -337,7 +337,7 @@ def closed_loop(robot: CartPendulum, seq: Any, ctl: Any, repeat: int, quick: boo
                 method(t, xk)
             per_step.append((time.perf_counter() - t0) / len(pairs))
         med = statistics.median(per_step)
-        aba_s = _aba_yardstick(robot)
+        aba_s = aba_yardstick(robot)
         latency[label] = {"median_us": med * 1e6, "min_us": min(per_step) * 1e6, "steps": len(pairs),
                           "share_of_1kHz_period": med / 1e-3, "in_raw_aba_calls": med / aba_s}
     return {"real_time_factor": rtf, "latency": latency}

@@ -134,3 +134,24 @@ def test_bad_design_inputs(robot):
         design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], basis="fourier")
     with pytest.raises(ArgumentError, match="initial must be a Maneuver or a tuple"):
         design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], initial="previous")
+
+
+def test_two_sided_verification_meets_itself_and_fails_a_wrong_feedforward(orbit):
+    """``verify_two_sided``: forward from the start and backward from the end meet on the report's orbit;
+    a feedforward off by 1e-6 relative (the same boundary states) misses them by far more."""
+    from tripend_pin.design.maneuver import Maneuver
+    from tripend_pin.design.search import exactness
+
+    two = orbit.verify_two_sided()
+    assert two.boundary_error < 1e-9 and two.max_deviation < 1e-6
+    assert orbit.verify_two_sided(at=0.3).boundary_error < 1e-9
+    nq, X = orbit.robot.nq, orbit.x
+    wrong = Maneuver(orbit.robot, orbit.series, orbit.p * (1 + 1e-6), orbit.t, np.c_[X[:, 1:nq], X[:, nq + 1:]],
+                     settings={}, stats={}, success=True, status=0, message="perturbed", periodic=True,
+                     name="periodic")
+    assert wrong.verify_two_sided().boundary_error > 1e-6  # measured 4.1e-6 (and 1e-2 one-sided)
+    assert wrong.verify().boundary_error > 1e-6
+    ok, err, junction = exactness(orbit)  # well conditioned: the forward integration alone decides
+    assert ok and err < 1e-6 and np.isnan(junction)
+    with pytest.raises(ParameterError, match="at must be in"):
+        orbit.verify_two_sided(at=1.0)

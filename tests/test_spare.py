@@ -13,24 +13,31 @@ import numpy as np
 import pytest
 
 from tripend_pin import CartPendulum, DesignError, Parameters
+from tripend_pin.closed_loop import run_sequence
 from tripend_pin.control.tvlqr import tvlqr
 from tripend_pin.design import AUTO, ManeuverSequence
 from tripend_pin.design.auto import AutoOptions, find
 from tripend_pin.design.bvp import shooting_nodes
 from tripend_pin.design.catalog import entry, periodic_orbit
+from tripend_pin.design.least_norm import maneuver_amplification
+from tripend_pin.design.maneuver import Maneuver
 from tripend_pin.design.optimal import effort
 from tripend_pin.design.reversal import reversed_spare
+from tripend_pin.design.search import exactness
 from tripend_pin.design.series import CartSeries
 from tripend_pin.design.spare import SPARE_KINDS, SpareSettings, shooting_segment, spare_design, spare_durations
 from tripend_pin.design.spare_guess import hermite_guess
 from tripend_pin.design.spare_scan import spare_find, spare_search
 from tripend_pin.design.spare_solver import FreeBoundary, free_least_norm, least_effort
+from tripend_pin.design.transition_table import hold
 from tripend_pin.errors import ArgumentError
 from tripend_pin.trajio import load, save
 
 DOUBLE = Parameters(l=(0.35, 0.45), a=(0.18, 0.21), m=(0.7, 0.5), J=(0.0071, 0.0084), d=(0.005, 0.003))
+# the benchmarks' quadruple on a 5 m track: its swing-up from scratch at 2.386 s travels 2.2 m (on the
+# benchmarks' 2 m track the automatic design reaches a feasible one only through a 5-minute duration scan)
 QUADRUPLE = Parameters(l=(0.25, 0.3, 0.35, 0.4), a=(0.13, 0.15, 0.17, 0.19), m=(0.5, 0.45, 0.4, 0.35),
-                       J=(0.0026, 0.0034, 0.0041, 0.0047), d=(0.002,) * 4)
+                       J=(0.0026, 0.0034, 0.0041, 0.0047), d=(0.002,) * 4, x_max=2.5)
 TWO_PI = 2.0 * np.pi
 
 
@@ -197,18 +204,70 @@ def test_the_automatic_design_of_a_long_chain_uses_spare_terms_and_the_cache(dou
             spare_find(weak, "periodic", [0.888], options=opts)
 
 
-def test_a_quadruple_orbit_with_spare_terms_verifies_and_is_stabilised():
-    """n = 4 (the benchmarks' quadruple, not in the package): the orbit with the top link's rate found."""
+@pytest.fixture(scope="module")
+def quad_orbit():
     quad = CartPendulum.from_parameters(QUADRUPLE)
-    # the automatic design's path (benchmarks/any_robot.py): 0.962 s stretched from 1.019 s verifies to 7.5e-8
-    found = spare_search(quad, "periodic", [1.019, 0.962], stop_at_feasible=False)
-    orbit = _checked(found.maneuvers[1])
+    # 0.962 s stretched from 1.019 s: forward integration alone confirms it (9.1e-7)
+    return spare_search(quad, "periodic", [1.019, 0.962], stop_at_feasible=False).maneuvers[1]
+
+
+def test_a_quadruple_orbit_with_spare_terms_verifies_and_is_stabilised(quad_orbit):
+    """n = 4 (the benchmarks' quadruple, not in the package): the orbit with the top link's rate found."""
+    quad = quad_orbit.robot
+    orbit = _checked(quad_orbit)
     shift = np.zeros(quad.nx)
     shift[4] = TWO_PI
     np.testing.assert_allclose(orbit.state(orbit.duration), orbit.state(0.0) + shift, atol=1e-9)
     assert orbit.p.size == 2 * 4 + 6 and orbit.settings["eta_dot0"][:3] == [0.0, 0.0, 0.0]
     ctl = tvlqr(quad, orbit)
     assert ctl.riccati_converged and np.max(np.abs(ctl.floquet_multipliers())) < 1.0
+
+
+@pytest.fixture(scope="module")
+def quad_entry(quad_orbit):
+    return spare_design(quad_orbit.robot, "entry", 1.3, orbit=quad_orbit)
+
+
+def test_a_quadruple_entry_too_unstable_for_one_sided_integration_is_confirmed_two_sided(quad_orbit, quad_entry):
+    """The quadruple's entry (1.3 s, its lower links upright throughout): an error at the start grows
+    2.4e12-fold by the end, so the forward integration misses the orbit by round-off times that
+    (measured 2.6e-3); integrated forward from the start and backward from the orbit's start it meets
+    itself to 1.5e-8, and the same check fails a feedforward off by 1e-6 relative."""
+    quad, m = quad_orbit.robot, quad_entry
+    assert m.success and m.feasibility().ok, m.feasibility().violations
+    np.testing.assert_allclose(m.state(m.duration)[1:], quad_orbit.state(0.0)[1:], atol=1e-9)
+    np.testing.assert_allclose(m.state(0.0)[1:], np.r_[0, 0, 0, -TWO_PI, np.zeros(5)], atol=1e-12)
+    amp = maneuver_amplification(m)
+    err = m.verify().boundary_error
+    assert amp > 1e11 and 1e-6 < err < 1e-14 * amp  # the miss is round-off grown by the amplification
+    ok, err2, junction = exactness(m)
+    assert ok and err2 == err and junction < 1e-7
+    nq, X = quad.nq, m.x
+    wrong = Maneuver(quad, m.series, m.p * (1 + 1e-6), m.t, np.c_[X[:, 1:nq], X[:, nq + 1:]], settings={}, stats={},
+                     success=True, status=0, message="perturbed", periodic=False, name="entry")
+    assert wrong.verify_two_sided().boundary_error > 1e-6
+
+
+def test_a_quadruple_is_designed_end_to_end_and_its_closed_loop_ends_at_the_hanging_rest(quad_orbit, quad_entry):
+    """n = 4: swing-up, entry, orbit, defuse (the entry reversed), swing-down (the swing-up reversed) join
+    into the complete sequence; its switched TV-LQR (cart force, 1 kHz, limits on) brings the robot
+    from the hanging rest through all of it back to the hanging rest."""
+    quad = quad_orbit.robot
+    up = spare_design(quad, "swing_up", 2.386)  # the automatic design's duration on the 2 m track
+    down = reversed_spare(up, "swing_down", False, up.settings["segment"])
+    defuse = reversed_spare(quad_entry, "defuse", True, quad_entry.settings["segment"])
+    for m in (up, down, defuse):
+        assert m.success and m.feasibility().ok, (m.name, m.feasibility().violations)
+        assert exactness(m)[0], m.name
+    np.testing.assert_allclose(up.state(0.0)[1:], np.r_[np.pi * np.ones(4), np.zeros(5)], atol=1e-12)
+    np.testing.assert_allclose(defuse.state(defuse.duration)[1:], np.r_[0, 0, 0, TWO_PI, np.zeros(5)], atol=1e-9)
+    seq = ManeuverSequence([up, quad_entry, quad_orbit, quad_orbit, defuse, down, hold(quad, "dddd", 1.0)])
+    assert np.max(seq.junction_errors()) < 1e-8
+    run = run_sequence(quad, seq)
+    by_name = {p.name: p for p in run.phases}
+    assert by_name["swing_down"].final_state_error < 2e-2  # measured 3.5e-3
+    assert max(p.max_tracking_error for p in run.phases) < 0.3  # measured 0.11 (in the swing-up)
+    assert run.final_error < 1e-3  # after one second held at the hanging rest (measured 3.6e-4)
 
 
 def test_spare_terms_are_the_last_resort_of_a_three_link_search(tmp_path):

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from tripend_pin import ArgumentError, CartPendulum, Parameters
 from tripend_pin.control import BalancingLQR, equilibrium_state
 from tripend_pin.design.bvp import BVPProblem, shooting_nodes, shooting_residual
-from tripend_pin.design.least_norm import amplification
+from tripend_pin.design.least_norm import amplification, maneuver_amplification
 from tripend_pin.design.transition_scan import TransitionOptions, boundary_error
 from tripend_pin.design.transition_table import TransitionTable, hold, tour_order, transitions
 from tripend_pin.design.transitions import (
@@ -131,6 +131,7 @@ def test_amplification_is_the_growth_of_an_error_from_a_node_to_the_end(triple, 
         norms.append(np.linalg.norm(Phi, 2))
     assert A == pytest.approx(max(norms), rel=1e-4)
     assert A == pytest.approx(swing.stats["amplification"], rel=1e-3)  # the design's own measure
+    assert maneuver_amplification(swing, segment=0.25) == pytest.approx(A, rel=1e-4)  # from the reference states
     assert 1e3 < A < 1e8  # the swing-up to udu is well conditioned: verify meets the goal to about 1e-9
 
 

@@ -199,7 +199,10 @@ def cmd_design(args: argparse.Namespace) -> int:
         f = obj.feasibility()
         _say(f"peak |u| {f.peak_acceleration:.2f} m/s^2, peak |F| {f.peak_force:.1f} N, cart travel "
              f"[{f.cart_travel[0]:.3f}, {f.cart_travel[1]:.3f}] m, feasible: {f.ok}")
-        _say(f"forward-simulation boundary error {obj.verify().boundary_error:.2e}")
+        from .design.search import exactness
+        ok, err, junction = exactness(obj)
+        two = "" if np.isnan(junction) else f"; too unstable for that alone, two-sided junction error {junction:.2e}"
+        _say(f"forward-simulation boundary error {err:.2e}{two}; confirmed: {ok}")
     _say(f"saved {out}")
     return 0
 

@@ -102,7 +102,8 @@ class AutoOptions:
     cache : path-like, bool or None
         Disk cache (:func:`~tripend_pin.design.cache.cache_dir`): None the default folder, False off.
     verify : bool
-        Accept only designs whose forward integration meets the end state to 1e-6.
+        Accept only designs that forward integration confirms (:func:`~tripend_pin.design.search.exactness`:
+        the end state met to 1e-6, or for manoeuvres too unstable for that the two-sided check).
     orbits_tried : int
         Sequences: ranked orbits tried in turn until entry and defuse are feasible, >= 1.
     rescue : int
@@ -290,7 +291,7 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
     """The error of a search without a feasible design: it names the binding limit and the best design.
 
     When the best converged design is within the limits, its forward integration failed the
-    check (boundary error above 1e-6), and the message says so instead.
+    check (:func:`~tripend_pin.design.search.exactness`), and the message says so instead.
 
     Parameters
     ----------
@@ -325,8 +326,9 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
     what = (f"{c.binding} = {limit:g} binds (best design reaches {value:.3g})" if value is not None
             else f"{c.binding} = {limit:g} binds ({c.utilisation:.3g} x the limit)")
     if c.utilisation <= 1.0 and c.boundary_error > 1e-6:  # within the limits: the forward integration failed
+        two = "" if np.isnan(c.junction_error) else f", two-sided junction error {c.junction_error:.2g} > 1e-6"
         what = (f"the best design within the limits is not confirmed by forward integration (boundary error "
-                f"{c.boundary_error:.2g} > 1e-6)")
+                f"{c.boundary_error:.2g} > 1e-6{two})")
     return DesignError(f"automatic design of {kind!r}: no feasible design among {n} grid points "
                        f"({len(ranked)} converged); {what}; best: duration {c.duration:g} s, "
                        f"utilisation {c.utilisation:.3g}, {c.message}", result=c)

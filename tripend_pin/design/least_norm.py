@@ -26,10 +26,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import DesignError
-from .bvp import BVPProblem, shooting_residual
+from .._validate import positive
+from ..errors import ArgumentError, DesignError
+from .bvp import BVPProblem, shooting_nodes, shooting_residual
+from .maneuver import Maneuver
 
-__all__ = ["least_norm_shooting", "least_norm_solve", "LeastNormResult", "amplification", "damped_step", "SCHEDULE"]
+__all__ = ["least_norm_shooting", "least_norm_solve", "LeastNormResult", "amplification", "maneuver_amplification",
+           "damped_step", "SCHEDULE"]
 
 
 @dataclasses.dataclass
@@ -97,14 +100,68 @@ def amplification(prob: BVPProblem, nodes: np.ndarray, z: np.ndarray, jacobian: 
         _, first, _ = prob.flow(nodes[0], nodes[1], prob.ya, z[o:], rtol=rtol)
     except DesignError:  # the integration failed: no finite amplification
         return math.inf
-    blocks = [first] + [jacobian[i * N:(i + 1) * N, (i - 1) * N:i * N] for i in range(1, m)]
-    P = np.eye(N)
+    return _largest_growth([first] + [jacobian[i * N:(i + 1) * N, (i - 1) * N:i * N] for i in range(1, m)])
+
+
+def _largest_growth(blocks: list[np.ndarray]) -> float:
+    """``max_i ||Phi_{m-1} ... Phi_i||_2`` of the segment transition matrices ``blocks`` (in time order)."""
+    P = np.eye(blocks[0].shape[0])
     out = 0.0
     with np.errstate(all="ignore"):
         for Phi in reversed(blocks):
             P = P @ Phi
             out = max(out, float(np.linalg.norm(P, 2)) if np.all(np.isfinite(P)) else math.inf)
     return out
+
+
+def maneuver_amplification(m: Maneuver, segment: float = 0.1, rtol: float = 1e-9) -> float:
+    """The amplification of a designed manoeuvre: ``max_t ||Phi(T, t)||_2`` of its links along the reference.
+
+    As :func:`amplification`, with the segment transition matrices integrated (variational
+    equations) from the reference states at nodes ``segment`` apart.  A forward integration of
+    the feedforward in double precision misses the end state by about 1e-16 to 1e-15 times
+    this (measured: 2.5e-16 on the benchmarks' quadruple orbit, 9e-16 on its 1.3 s entry), so
+    above about 1e9 no design can pass a 1e-6 check by :meth:`Maneuver.verify`
+    (:meth:`Maneuver.verify_two_sided` is the check there).
+
+    Parameters
+    ----------
+    m : Maneuver
+        A designed manoeuvre.
+    segment : float, optional
+        Largest segment [s] (default 0.1).
+    rtol : float, optional
+        Tolerance of the variational integrations (default 1e-9).
+
+    Returns
+    -------
+    float
+        The amplification [-] (inf when an integration fails or overflows).
+
+    Raises
+    ------
+    ArgumentError
+        ``m`` is not a Maneuver.
+    ParameterError
+        ``segment`` or ``rtol`` not > 0.
+    """
+    if not isinstance(m, Maneuver):
+        raise ArgumentError(f"m must be a Maneuver, got {type(m).__name__}")
+    nodes = shooting_nodes(m.duration, positive("segment", segment))
+    tol = positive("rtol", rtol)
+    nq = m.robot.nq
+
+    def links(t: float) -> np.ndarray:
+        x = m.state(t)
+        return np.r_[x[1:nq], x[nq + 1:]]
+
+    prob = BVPProblem(m.robot, m.series, links(0.0), links(m.duration))
+    p = np.asarray(m.p, float)
+    try:
+        blocks = [prob.flow(nodes[i], nodes[i + 1], links(nodes[i]), p, rtol=tol)[1] for i in range(nodes.size - 1)]
+    except DesignError:
+        return math.inf
+    return _largest_growth(blocks)
 
 
 #: Levenberg-Marquardt schedule of :func:`damped_step`: (mu relative to the mean of diag(J_s J_s^T), step lengths).

@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from .._validate import as_scalar, as_times, as_vector
+from ..errors import ParameterError
 from ..model import CartPendulum, check_robot
 from ..state import join_state
 from .series import CartSeries
@@ -105,6 +106,26 @@ class Verification:
     def boundary_error(self) -> float:
         """``max(angle_error, rate_error, cart_error)``."""
         return max(self.angle_error, self.rate_error, self.cart_error)
+
+    @classmethod
+    def of(cls, gap: np.ndarray, nq: int, max_deviation: float) -> Verification:
+        """The errors of a full-state difference.
+
+        Parameters
+        ----------
+        gap : numpy.ndarray, shape (2 nq,)
+            Integrated minus reference state ``[x_c, theta, x_c', theta']``.
+        nq : int
+            Positions (the cart and the links).
+        max_deviation : float
+            Largest deviation of the link angles over the run [rad].
+
+        Returns
+        -------
+        Verification
+        """
+        return cls(angle_error=float(np.max(np.abs(gap[1:nq]))), rate_error=float(np.max(np.abs(gap[nq + 1:]))),
+                   cart_error=float(max(abs(gap[0]), abs(gap[nq]))), max_deviation=max_deviation)
 
 
 class Maneuver:
@@ -406,6 +427,18 @@ class Maneuver:
             limits={"u_max": p.u_max, "f_max": p.f_max, "v_max": p.v_max, "x_max": p.x_max},
         )
 
+    def _feedforward_rhs(self) -> Any:
+        """``f(t, x)``: the full model (cart included) driven by u*(t), with the very operations of controls()."""
+        c, w = self.series.coefficients(self.p), self.series.omegas
+        w2, trig, T, dynamics = w ** 2, (np.sin if self.series.basis == "sine" else np.cos), self.duration, \
+            self.robot.dynamics
+
+        def rhs(t: float, x: np.ndarray) -> np.ndarray:
+            b = -trig(w * min(max(t, 0.0), T)) * w2
+            return dynamics(x, float((b[None, :] @ c)[0]))
+
+        return rhs
+
     def verify(self, rtol: float = 1e-12) -> Verification:
         """Inject u*(t) into the full model (cart included) and integrate from the start state (eq. 2.11).
 
@@ -422,26 +455,54 @@ class Maneuver:
         Verification
             End-state errors and the largest deviation of the link angles.
         """
-        x0 = self.state(0.0)
-        # u*(t) evaluated with the very operations of controls(), without its per-call overhead
-        c, w = self.series.coefficients(self.p), self.series.omegas
-        w2, trig, T, dynamics = w ** 2, (np.sin if self.series.basis == "sine" else np.cos), self.duration, \
-            self.robot.dynamics
-
-        def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            b = -trig(w * min(max(t, 0.0), T)) * w2
-            return dynamics(x, float((b[None, :] @ c)[0]))
-
-        sol = solve_ivp(rhs, (0.0, self.duration), x0, method="Radau", rtol=rtol, atol=rtol, t_eval=self._t)
+        sol = solve_ivp(self._feedforward_rhs(), (0.0, self.duration), self.state(0.0), method="Radau", rtol=rtol,
+                        atol=rtol, t_eval=self._t)
         X = sol.y.T
         ref = self.x
         nq = self.robot.nq
-        end = X[-1] - ref[-1]
-        return Verification(
-            angle_error=float(np.max(np.abs(end[1:nq]))), rate_error=float(np.max(np.abs(end[nq + 1:]))),
-            cart_error=float(max(abs(end[0]), abs(end[nq]))),
-            max_deviation=float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))),
-        )
+        return Verification.of(X[-1] - ref[-1], nq, float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))))
+
+    def verify_two_sided(self, rtol: float = 1e-12, at: float = 0.5) -> Verification:
+        """Integrate u*(t) forward from the start state and backward from the end state; compare where they meet.
+
+        The check for manoeuvres so unstable that no forward integration in double precision can
+        meet the end state to 1e-6 (the largest growth of a state error from a time to the end,
+        :func:`~tripend_pin.design.least_norm.maneuver_amplification`, above about 1e9): each
+        half grows its own round-off by about the square root of the whole, so a design whose
+        feedforward truly joins the two boundary states meets itself at ``at * T`` to far below
+        1e-6, and one that does not (a model mismatch, an unconverged design) misses.  Same
+        integrator and model as :meth:`verify`.
+
+        Parameters
+        ----------
+        rtol : float, optional
+            Relative and absolute tolerance of the integrator (default 1e-12).
+        at : float, optional
+            Where the two integrations meet, as a fraction of the duration, in (0, 1) (default 0.5).
+
+        Returns
+        -------
+        Verification
+            The errors are the two integrations' differences at the meeting time (not at the end);
+            ``max_deviation`` is over both halves against the reference.
+
+        Raises
+        ------
+        ParameterError
+            ``at`` not in (0, 1).
+        """
+        frac = as_scalar("at", at)
+        if not 0.0 < frac < 1.0:
+            raise ParameterError(f"at must be in (0, 1), got {frac}")
+        rhs, T, nq = self._feedforward_rhs(), self.duration, self.robot.nq
+        tm = frac * T
+        grid = self._t
+        fwd = solve_ivp(rhs, (0.0, tm), self.state(0.0), method="Radau", rtol=rtol, atol=rtol,
+                        t_eval=np.r_[grid[grid < tm], tm])
+        bwd = solve_ivp(rhs, (T, tm), self.state(T), method="Radau", rtol=rtol, atol=rtol,
+                        t_eval=np.r_[grid[grid > tm][::-1], tm])
+        dev = max(float(np.max(np.abs(s.y[1:nq].T - self.states(s.t)[:, 1:nq]))) for s in (fwd, bwd))
+        return Verification.of(fwd.y[:, -1] - bwd.y[:, -1], nq, dev)
 
     def with_offset(self, offset: np.ndarray) -> Maneuver:
         """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,)).

@@ -32,11 +32,12 @@ from ..model import CartPendulum, check_robot
 from .bvp import BVPOptions
 from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
 from .continuation import stretch_design
+from .least_norm import maneuver_amplification
 from .maneuver import Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
            "design_candidate", "stretch_search", "candidate_key", "assess",
-           "record_candidate", "cached_candidate"]
+           "record_candidate", "cached_candidate", "exactness", "TWO_SIDED_AMPLIFICATION"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -85,6 +86,9 @@ class Candidate:
     stretched_from : float or None
         Reached by stretching the converged design of this duration
         (:func:`stretch_search`), not designed from scratch.
+    junction_error : float
+        The two-sided check's error where the forward and the backward integration meet
+        (:func:`exactness`), NaN unless the design needed it.
     """
 
     kind: str
@@ -105,12 +109,18 @@ class Candidate:
     cached: bool = False
     orbit: tuple[Any, ...] | None = None
     stretched_from: float | None = None
+    junction_error: float = float("nan")
 
     @property
-    def rank_key(self) -> tuple[bool, bool, float, float]:
-        """Sort key: feasible first, then converged, then utilisation, then duration."""
+    def two_sided(self) -> bool:
+        """Feasible, but confirmed only by the two-sided check (:func:`exactness`)."""
+        return self.feasible and not np.isnan(self.junction_error)
+
+    @property
+    def rank_key(self) -> tuple[bool, bool, bool, float, float]:
+        """Sort key: feasible first (confirmed one-sided before two-sided), then converged, utilisation, duration."""
         u = self.utilisation if np.isfinite(self.utilisation) else np.inf
-        return (not self.feasible, not self.success, u, self.duration)
+        return (not self.feasible, not self.success, self.two_sided, u, self.duration)
 
 
 @dataclass(frozen=True)
@@ -273,6 +283,40 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
     return MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
 
 
+#: Above this amplification (:func:`~tripend_pin.design.least_norm.maneuver_amplification`) a forward
+#: integration in double precision misses the end state by more than 1e-6 (by 1e-16 .. 1e-15 times it)
+#: whatever the design: :func:`exactness` then decides by the two-sided integration.
+TWO_SIDED_AMPLIFICATION = 1e9
+
+
+def exactness(m: Maneuver) -> tuple[bool, float, float]:
+    """Whether forward integration confirms a design: the one exactness check of the automatic design.
+
+    Confirmed when :meth:`Maneuver.verify` meets the end state to 1e-6.  When it does not and the
+    manoeuvre's amplification exceeds :data:`TWO_SIDED_AMPLIFICATION` (no design could), the
+    forward integration from the start and the backward one from the end must meet at half the
+    duration to 1e-6 (:meth:`Maneuver.verify_two_sided`).
+
+    Parameters
+    ----------
+    m : Maneuver
+        A converged design.
+
+    Returns
+    -------
+    confirmed : bool
+    boundary_error : float
+        The forward integration's end-state error.
+    junction_error : float
+        The two-sided check's error at the meeting time (NaN when not needed).
+    """
+    err = m.verify().boundary_error
+    if err <= 1e-6 or maneuver_amplification(m) <= TWO_SIDED_AMPLIFICATION:
+        return bool(err <= 1e-6), err, float("nan")
+    junction = m.verify_two_sided().boundary_error
+    return bool(junction <= 1e-6), err, junction
+
+
 def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: float = float("nan")) -> Candidate:
     """The grid point ``c`` with what its design gave: converged, feasible, peaks, utilisation, boundary error.
 
@@ -283,8 +327,8 @@ def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: f
     found : Maneuver or DesignError
         Its design, or why it failed.
     verify : bool
-        Run :meth:`Maneuver.verify` on a design within the limits; it is then feasible only with a
-        boundary error <= 1e-6 (a design beyond a limit keeps a NaN boundary error).
+        Check a design within the limits by forward integration (:func:`exactness`); it is then
+        feasible only when confirmed (a design beyond a limit keeps a NaN boundary error).
     seconds : float, optional
         Design time [s].
 
@@ -299,13 +343,20 @@ def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: f
     feas = found.feasibility()
     # the forward integration only where it decides: a design beyond a limit is infeasible anyway (and
     # integrating its violent input at rtol 1e-12 can take longer than the design itself)
-    err = found.verify().boundary_error if verify and feas.ok else float("nan")
-    ok = feas.ok and (not verify or err <= 1e-6)
-    msg = "; ".join(feas.violations) or (f"boundary error {err:.2g} > 1e-6" if not ok else found.message)
+    exact, err, junction = exactness(found) if verify and feas.ok else (True, float("nan"), float("nan"))
+    ok = feas.ok and exact
+    if not feas.ok:
+        msg = "; ".join(feas.violations)
+    elif not exact:
+        msg = f"boundary error {err:.2g} > 1e-6" + ("" if np.isnan(junction) else
+                                                     f", two-sided junction error {junction:.2g} > 1e-6")
+    else:
+        msg = found.message + ("" if np.isnan(junction) else
+                               f"; confirmed two-sided (junction error {junction:.2g}; boundary error {err:.2g})")
     return Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in found.p),
                         "peak_acceleration": feas.peak_acceleration, "peak_force": feas.peak_force,
                         "boundary_error": err, "message": msg, "utilisation": feas.utilisation,
-                        "binding": feas.binding, "seconds": seconds})
+                        "binding": feas.binding, "seconds": seconds, "junction_error": junction})
 
 
 def record_candidate(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
@@ -477,7 +528,7 @@ def cached_candidate(robot: CartPendulum, c: Candidate, verify: bool, cache: Any
         fields[k] = tuple(fields[k]) if fields[k] is not None else None
     fields["p"] = fields["p"] or ()
     fields["orbit"] = c.orbit
-    for k in ("peak_acceleration", "peak_force", "boundary_error", "utilisation", "seconds"):
+    for k in ("peak_acceleration", "peak_force", "boundary_error", "utilisation", "seconds", "junction_error"):
         fields[k] = float("nan") if fields[k] is None else float(fields[k])
     return Candidate(**{**fields, "cached": True})
 
@@ -538,7 +589,7 @@ def search(robot: CartPendulum, kind: str, durations: Sequence[float], guesses: 
         Show a progress bar (tqdm); default True.
     verify : bool, optional
         Also run the forward-simulation check of each converged design (a design
-        then counts as feasible only with a boundary error <= 1e-6); default False.
+        then counts as feasible only when :func:`exactness` confirms it); default False.
     cache : path-like, bool or None, optional
         Disk cache (:func:`~tripend_pin.design.cache.cache_dir`): False (default here)
         off, None or True the default folder, or a folder.

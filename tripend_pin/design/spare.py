@@ -33,9 +33,13 @@ design does, and designs the five phases of the complete sequence.
 Limit of verification: near the upright a forward integration multiplies its error by about
 ``exp(lambda_max t)``; with ``lambda_max = 21.4`` 1/s an integration at rtol 1e-12
 (:meth:`Maneuver.verify`) confirms a manoeuvre whose links stay upright for more than about a
-second only to 1e-5 .. 1e-3, which bounds the quadruple's orbit, entry and defuse (their lower
-links are upright throughout) to about a second; the swings' smooth-guess designs linger
-near the upright and through the horizontal and fail the same way, the continuation's do not.
+second only to 1e-5 .. 1e-1 (the amplification
+:func:`~tripend_pin.design.least_norm.maneuver_amplification` times 1e-16 .. 1e-15), which is
+the case of the quadruple's orbits over 1 s, its entry and its defuse (their lower links are
+upright throughout).  The automatic design confirms those by the two-sided integration instead
+(:func:`~tripend_pin.design.search.exactness`); the swings' smooth-guess designs linger near
+the upright and through the horizontal and miss by more than round-off, the continuation's do
+not.
 """
 
 from __future__ import annotations

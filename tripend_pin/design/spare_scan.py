@@ -2,7 +2,8 @@
 
 :func:`spare_search` designs each candidate, verifies it by forward integration and ranks
 the candidates as the automatic design does (:func:`~tripend_pin.design.search.assess`:
-feasible within the limits with a boundary error <= 1e-6 first, then by utilisation, then by
+feasible within the limits and confirmed by forward integration first, one-sided before
+two-sided (:func:`~tripend_pin.design.search.exactness`), then by utilisation, then by
 duration); :func:`spare_find` is the automatic design's scan with spare terms
 (:func:`~tripend_pin.design.auto.find`), its result kept in the disk cache.  The complete
 sequence of a long chain is :func:`~tripend_pin.design.sequence.auto_phases` (the defuse and
@@ -40,7 +41,8 @@ class SpareOutcome:
         The manoeuvre.
     candidates : list of Candidate
         Each design tried, assessed by :func:`~tripend_pin.design.search.assess` with forward
-        integration (feasible = within the limits and boundary error <= 1e-6); ``rate`` is the
+        integration (feasible = within the limits and confirmed by
+        :func:`~tripend_pin.design.search.exactness`); ``rate`` is the
         orbit's top-link rate, ``message`` starts with ``"spare"``.
     maneuvers : list of Maneuver or None
         The design of each candidate (None when it did not converge).
@@ -140,7 +142,9 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
     settings : SpareSettings, optional
         Solver settings.
     stop_at_feasible : bool, optional
-        Stop at the first feasible, verified design (default True).
+        Stop at the first feasible design that the forward integration alone confirms (default
+        True; one confirmed only by the two-sided check, :func:`~tripend_pin.design.search.exactness`,
+        is kept and the scan goes on).
 
     Returns
     -------
@@ -196,7 +200,7 @@ def spare_search(robot: CartPendulum, kind: str, durations: Any = None, *, direc
             m, c = None, assess(base, exc, True, time.perf_counter() - t0)
         candidates.append(c)
         maneuvers.append(m)
-        if c.feasible and stop_at_feasible:
+        if c.feasible and not c.two_sided and stop_at_feasible:  # a two-sided one: a later one may do better
             return SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
     out = SpareOutcome(kind, candidates, maneuvers, time.perf_counter() - started)
     ranked = out.ranked()
