@@ -6,9 +6,9 @@ one process measures, with a cold design cache (a fresh temporary folder):
 
 * the automatic design of the complete sequence (``full_sequence(robot, durations="auto")``),
   its wall time, each phase's duration, peak acceleration and force, utilisation and the
-  boundary error of its forward integration (``Maneuver.verify``, Radau rtol 1e-12), its
-  amplification and, where that exceeds 1e9, the two-sided check's junction error
-  (``design.search.exactness``);
+  boundary error of its forward integration (the automatic design's check,
+  ``design.search.exactness``: Radau at rtol 1e-12), its amplification and, where that exceeds
+  1e9, the two-sided check's junction error;
 * the same call again (warm cache);
 * the closed loop of the sequence (switched TV-LQR, 1 kHz, cart-force input) from the
   hanging rest: the end error against the hanging rest, at the end of the swing-down and

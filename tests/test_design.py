@@ -155,3 +155,7 @@ def test_two_sided_verification_meets_itself_and_fails_a_wrong_feedforward(orbit
     assert ok and err < 1e-6 and np.isnan(junction)
     with pytest.raises(ParameterError, match="at must be in"):
         orbit.verify_two_sided(at=1.0)
+    # the explicit integrator at a tighter tolerance agrees with Radau's end state on this orbit
+    assert orbit.verify(rtol=1e-13, method="DOP853").boundary_error < 1e-8
+    with pytest.raises(ArgumentError, match="method must be"):
+        orbit.verify(method="RK45")

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from .._validate import as_scalar, as_times, as_vector
-from ..errors import ParameterError
+from ..errors import ArgumentError, ParameterError
 from ..model import CartPendulum, check_robot
 from ..state import join_state
 from .series import CartSeries
@@ -126,6 +126,12 @@ class Verification:
         """
         return cls(angle_error=float(np.max(np.abs(gap[1:nq]))), rate_error=float(np.max(np.abs(gap[nq + 1:]))),
                    cart_error=float(max(abs(gap[0]), abs(gap[nq]))), max_deviation=max_deviation)
+
+
+def _method(method: Any) -> str:
+    if method not in ("Radau", "DOP853"):
+        raise ArgumentError(f"method must be 'Radau' or 'DOP853', got {method!r}")
+    return str(method)
 
 
 class Maneuver:
@@ -439,30 +445,40 @@ class Maneuver:
 
         return rhs
 
-    def verify(self, rtol: float = 1e-12) -> Verification:
+    def verify(self, rtol: float = 1e-12, method: str = "Radau") -> Verification:
         """Inject u*(t) into the full model (cart included) and integrate from the start state (eq. 2.11).
 
-        Uses an implicit integrator (Radau) independent of the explicit one used
+        By default an implicit integrator (Radau) independent of the explicit one used
         in the design, on the full state with the cart-acceleration input.
 
         Parameters
         ----------
         rtol : float, optional
             Relative and absolute tolerance of the integrator (default 1e-12).
+        method : {"Radau", "DOP853"}, optional
+            The integrator (default "Radau", the automatic design's check,
+            :data:`~tripend_pin.design.search.CHECK`).  "DOP853", the design's own method, is 20-50
+            times faster; at rtol 1e-13 it agrees with Radau on the triples' designs but misses
+            by more on the quadruple's most unstable ones (2.2e-4 against 1.2e-6 on a 1.132 s orbit).
 
         Returns
         -------
         Verification
             End-state errors and the largest deviation of the link angles.
+
+        Raises
+        ------
+        ArgumentError
+            ``method`` not one of the two.
         """
-        sol = solve_ivp(self._feedforward_rhs(), (0.0, self.duration), self.state(0.0), method="Radau", rtol=rtol,
-                        atol=rtol, t_eval=self._t)
+        sol = solve_ivp(self._feedforward_rhs(), (0.0, self.duration), self.state(0.0), method=_method(method),
+                        rtol=rtol, atol=rtol, t_eval=self._t)
         X = sol.y.T
         ref = self.x
         nq = self.robot.nq
         return Verification.of(X[-1] - ref[-1], nq, float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))))
 
-    def verify_two_sided(self, rtol: float = 1e-12, at: float = 0.5) -> Verification:
+    def verify_two_sided(self, rtol: float = 1e-12, at: float = 0.5, method: str = "Radau") -> Verification:
         """Integrate u*(t) forward from the start state and backward from the end state; compare where they meet.
 
         The check for manoeuvres so unstable that no forward integration in double precision can
@@ -479,6 +495,8 @@ class Maneuver:
             Relative and absolute tolerance of the integrator (default 1e-12).
         at : float, optional
             Where the two integrations meet, as a fraction of the duration, in (0, 1) (default 0.5).
+        method : {"Radau", "DOP853"}, optional
+            The integrator, as in :meth:`verify`.
 
         Returns
         -------
@@ -490,16 +508,19 @@ class Maneuver:
         ------
         ParameterError
             ``at`` not in (0, 1).
+        ArgumentError
+            ``method`` not one of the two.
         """
         frac = as_scalar("at", at)
+        how = _method(method)
         if not 0.0 < frac < 1.0:
             raise ParameterError(f"at must be in (0, 1), got {frac}")
         rhs, T, nq = self._feedforward_rhs(), self.duration, self.robot.nq
         tm = frac * T
         grid = self._t
-        fwd = solve_ivp(rhs, (0.0, tm), self.state(0.0), method="Radau", rtol=rtol, atol=rtol,
+        fwd = solve_ivp(rhs, (0.0, tm), self.state(0.0), method=how, rtol=rtol, atol=rtol,
                         t_eval=np.r_[grid[grid < tm], tm])
-        bwd = solve_ivp(rhs, (T, tm), self.state(T), method="Radau", rtol=rtol, atol=rtol,
+        bwd = solve_ivp(rhs, (T, tm), self.state(T), method=how, rtol=rtol, atol=rtol,
                         t_eval=np.r_[grid[grid > tm][::-1], tm])
         dev = max(float(np.max(np.abs(s.y[1:nq].T - self.states(s.t)[:, 1:nq]))) for s in (fwd, bwd))
         return Verification.of(fwd.y[:, -1] - bwd.y[:, -1], nq, dev)

@@ -18,9 +18,10 @@ import functools
 import itertools
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ from .maneuver import Maneuver
 
 __all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
            "design_candidate", "stretch_search", "candidate_key", "assess",
-           "record_candidate", "cached_candidate", "exactness", "TWO_SIDED_AMPLIFICATION"]
+           "record_candidate", "cached_candidate", "exactness", "TWO_SIDED_AMPLIFICATION", "CHECK"]
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
 
@@ -288,11 +289,17 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
 #: whatever the design: :func:`exactness` then decides by the two-sided integration.
 TWO_SIDED_AMPLIFICATION = 1e9
 
+#: The integration of :func:`exactness` (:meth:`Maneuver.verify`): Radau at rtol 1e-12, an implicit
+#: method independent of the design's explicit DOP853.  DOP853 at rtol 1e-13 is 20-50 times faster and
+#: agrees on the triples' designs, but on the quadruple's 1.132 s orbit it misses by 2.2e-4 where
+#: Radau misses by 1.2e-6 (docs/design.md "Ranking"), so the check stays with Radau.
+CHECK: Mapping[str, Any] = MappingProxyType({"method": "Radau", "rtol": 1e-12})
+
 
 def exactness(m: Maneuver) -> tuple[bool, float, float]:
     """Whether forward integration confirms a design: the one exactness check of the automatic design.
 
-    Confirmed when :meth:`Maneuver.verify` meets the end state to 1e-6.  When it does not and the
+    Confirmed when :meth:`Maneuver.verify` (with :data:`CHECK`) meets the end state to 1e-6.  When it does not and the
     manoeuvre's amplification exceeds :data:`TWO_SIDED_AMPLIFICATION` (no design could), the
     forward integration from the start and the backward one from the end must meet at half the
     duration to 1e-6 (:meth:`Maneuver.verify_two_sided`).
@@ -310,10 +317,10 @@ def exactness(m: Maneuver) -> tuple[bool, float, float]:
     junction_error : float
         The two-sided check's error at the meeting time (NaN when not needed).
     """
-    err = m.verify().boundary_error
+    err = m.verify(**CHECK).boundary_error
     if err <= 1e-6 or maneuver_amplification(m) <= TWO_SIDED_AMPLIFICATION:
         return bool(err <= 1e-6), err, float("nan")
-    junction = m.verify_two_sided().boundary_error
+    junction = m.verify_two_sided(**CHECK).boundary_error
     return bool(junction <= 1e-6), err, junction
 
 
