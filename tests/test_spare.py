@@ -241,7 +241,7 @@ def test_a_quadruple_entry_too_unstable_for_one_sided_integration_is_confirmed_t
     err = m.verify().boundary_error
     assert amp > 1e11 and 1e-6 < err < 1e-14 * amp  # the miss is round-off grown by the amplification
     ok, err2, junction = exactness(m)
-    assert ok and 1e-6 < err2 < 1e-14 * amp and junction < 1e-7  # the check's DOP853 misses as Radau does
+    assert ok and err2 == err and junction < 1e-7  # the check integrates as verify() does (search.CHECK)
     nq, X = quad.nq, m.x
     wrong = Maneuver(quad, m.series, m.p * (1 + 1e-6), m.t, np.c_[X[:, 1:nq], X[:, nq + 1:]], settings={}, stats={},
                      success=True, status=0, message="perturbed", periodic=False, name="entry")
