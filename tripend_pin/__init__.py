@@ -10,6 +10,7 @@ from .errors import (
     ArgumentError,
     ControlError,
     DesignError,
+    ExportError,
     IdentificationError,
     MissingDependencyError,
     NonFiniteError,
@@ -46,5 +47,6 @@ __all__ = [
     "ArgumentError",
     "MissingDependencyError",
     "IdentificationError",
+    "ExportError",
     "__version__",
 ]

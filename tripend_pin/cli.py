@@ -1,7 +1,7 @@
 """Command line interface: ``tripend <subcommand> --help``.
 
 Subcommands: ``info``, ``demo``, ``design``, ``transitions``, ``simulate``, ``identify``, ``robustness``,
-``replay``, ``plot``.
+``replay``, ``plot``, ``export``, ``compare``.
 Errors are printed as one line on stderr with exit code 2 (no traceback).
 """
 
@@ -749,6 +749,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", type=Path)
     p.add_argument("-o", "--out", type=Path, default=Path("figures"), help="output folder (default: ./figures)")
     p.set_defaults(func=cmd_plot)
+
+    from .cli_export import add_parsers
+
+    add_parsers(sub)
     return parser
 
 

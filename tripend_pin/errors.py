@@ -40,6 +40,9 @@ class                      raised for                                   builtin 
                            robot (NaN, non-monotone time, wrong
                            columns, too short, unexciting data,
                            physically impossible estimates)
+``ExportError``            a controller that cannot be exported: a      ``ValueError``
+                           robot generated code cannot represent, an
+                           output folder holding other files
 =========================  ===========================================  ==================
 """
 
@@ -58,6 +61,7 @@ __all__ = [
     "ArgumentError",
     "MissingDependencyError",
     "IdentificationError",
+    "ExportError",
 ]
 
 
@@ -149,3 +153,7 @@ class IdentificationError(TripendError, ValueError):
     are not physically consistent (non-positive masses or inertias, a centre of
     mass outside its link).
     """
+
+
+class ExportError(TripendError, ValueError):
+    """A controller or sequence that cannot be exported as asked (see :mod:`tripend_pin.export`)."""

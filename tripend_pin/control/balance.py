@@ -20,8 +20,8 @@ import numpy as np
 from .._validate import as_scalar, as_vector
 from ..errors import ArgumentError, NonFiniteError
 from ..model import CartPendulum, check_robot
-from ..state import wrap_angle_error
 from .riccati import care, check_weights
+from .schedule import feedback
 from .tvlqr import default_weights
 
 __all__ = ["lqr", "LQRSolution", "BalancingLQR", "equilibrium_state"]
@@ -189,6 +189,8 @@ class BalancingLQR:
         The equilibrium state held (without the cart reference).
     Q, R : ndarray, shapes (nx, nx), (1, 1)
         The validated weights.
+    reference : callable or None
+        The cart reference (None: the equilibrium itself).
     """
 
     periodic = False
@@ -207,15 +209,15 @@ class BalancingLQR:
         sol = lqr(A, B, self.Q, self.R)
         self.A, self.B = A, B
         self.K, self.X, self.eigenvalues = sol.K, sol.X, sol.eigenvalues
-        self._k = sol.K[0].copy()
-        self._reference = reference
+        self._k_list = sol.K[0].tolist()
+        self.reference = reference
         self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
 
     def _ref(self, t: float) -> tuple[np.ndarray, float]:
         xs = self.equilibrium.copy()
-        if self._reference is None:
+        if self.reference is None:
             return xs, 0.0
-        ref = self._reference(t)
+        ref = self.reference(t)
         try:
             xd, vd, ad = (float(r) for r in ref)
         except (TypeError, ValueError) as exc:
@@ -311,7 +313,7 @@ class BalancingLQR:
         """
         x = as_vector("x", x, self.robot.nx)
         xs, us = self._ref(_time(t))
-        return float(us - self._k @ wrap_angle_error(x - xs, self.robot.n_links))
+        return feedback(us, self._k_list, x.tolist(), xs.tolist(), self.robot.n_links)
 
     def force(self, t: float, x: Any) -> float:
         """Cart force [N] realising :meth:`acceleration` on the controller's model.

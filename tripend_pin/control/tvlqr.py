@@ -19,13 +19,12 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .._validate import as_array, as_count, as_scalar, fast_vector as _vec, positive
 from ..errors import ArgumentError, NonFiniteError
 from ..model import CartPendulum, check_robot
-from ..state import wrap_angle
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
+from .schedule import CubicTable, GainSchedule
 
 __all__ = ["default_weights", "reference_weights", "TVLQR", "tvlqr", "equilibrium_of"]
 
@@ -97,30 +96,6 @@ def reference_weights(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     d[n] = 10.0
     d[n + 1] = 1.0
     return 0.1 * np.diag(d), np.eye(1)
-
-
-class _Cubic:
-    """Not-a-knot cubic spline on a uniform grid with O(1) scalar evaluation (clamped outside)."""
-
-    def __init__(self, h: float, Y: np.ndarray) -> None:
-        Y = np.asarray(Y, float)
-        cs = CubicSpline(np.arange(Y.shape[0]) * h, Y, axis=0)
-        self._c = np.ascontiguousarray(np.moveaxis(cs.c, 0, 1))  # (M-1, 4, ...)
-        self._h = h
-        self._last = Y.shape[0] - 2
-
-    def __call__(self, tau: float) -> np.ndarray:
-        i = int(tau / self._h)
-        i = 0 if i < 0 else (self._last if i > self._last else i)
-        s = tau - i * self._h
-        return np.dot((s * s * s, s * s, s, 1.0), self._c[i])  # Horner's terms in one product
-
-    def many(self, taus: np.ndarray) -> np.ndarray:
-        """Vectorised evaluation, shape (len(taus), ...)."""
-        i = np.clip((taus / self._h).astype(int), 0, self._last)
-        s = (taus - i * self._h)[:, None]
-        c = self._c[i]
-        return ((c[:, 0] * s + c[:, 1]) * s + c[:, 2]) * s + c[:, 3]
 
 
 def equilibrium_of(robot: CartPendulum, x: Any) -> np.ndarray:
@@ -232,6 +207,10 @@ class TVLQR:
         Whether the manoeuvre (and the gains) repeat with period ``T``.
     terminal : str
         ``"zero"``, ``"care"``, ``"equilibrium"``, ``"given"`` or (periodic) ``"periodic"``.
+    schedule : GainSchedule
+        The table the feedback law evaluates (reference, feedforward and gain as one
+        cubic spline on half the Riccati step) and its time rule; what a code
+        generator reproduces (:mod:`tripend_pin.export`).
     """
 
     def __init__(self, robot: CartPendulum, maneuver: Any, Q: np.ndarray, R: np.ndarray, periodic: bool,
@@ -274,15 +253,16 @@ class TVLQR:
         self.controls = us[::2].copy()
         self.gains = K
         self.riccati = X
-        self._gain_spline = _Cubic(h, K)
-        K_half = self._gain_spline.many(tj)
+        K_half = CubicTable(h, K).many(tj)
         K_half[::2] = K
         # one table on the half grid: x* (nx), u* (1), K (nx); evaluated once per call
-        self._table = _Cubic(h / 2.0, np.column_stack([Xs, us, K_half]))
+        self._table = CubicTable(h / 2.0, np.column_stack([Xs, us, K_half]))
+        self.schedule = GainSchedule(self._table, robot.n_links, float(t_start), T, self.periodic,
+                                     self._offset.copy())
+        self._u = self.schedule.acceleration  # the feedback law, unchecked
         self._nx = nx
         self._floquet: dict[str, np.ndarray] = {}
         self._angles = slice(1, 1 + robot.n_links)
-        self._angle_idx = tuple(range(1, 1 + robot.n_links))
         self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
 
     def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -305,13 +285,6 @@ class TVLQR:
         return Xt
 
     # ------------------------------------------------------------------ evaluation
-    def _phase(self, t: float) -> tuple[float, float]:
-        tau = t - self.t_start
-        if self.periodic:
-            k = math.floor(tau / self.duration)
-            return tau - k * self.duration, float(k)
-        return min(max(tau, 0.0), self.duration), 0.0
-
     def reference_state(self, t: float) -> np.ndarray:
         """Reference state ``x*(t)``, shape (nx,).
 
@@ -331,7 +304,7 @@ class TVLQR:
         ShapeError, NonFiniteError
             ``t`` is not a finite number.
         """
-        tau, k = self._phase(_time(t))
+        tau, k = self.schedule.table_time(_time(t))
         return self._table(tau)[:self._nx] + k * self._offset
 
     def reference_states(self, ts: Any) -> np.ndarray:
@@ -373,7 +346,7 @@ class TVLQR:
         ShapeError, NonFiniteError
             ``t`` is not a finite number.
         """
-        return float(self._table(self._phase(_time(t))[0])[self._nx])
+        return float(self._table(self.schedule.table_time(_time(t))[0])[self._nx])
 
     def gain(self, t: float) -> np.ndarray:
         """Gain ``K(t)``, shape (1, nx) (state order of :mod:`tripend_pin.state`).
@@ -393,19 +366,7 @@ class TVLQR:
         ShapeError, NonFiniteError
             ``t`` is not a finite number.
         """
-        return self._table(self._phase(_time(t))[0])[self._nx + 1:].reshape(1, -1).copy()
-
-    def _u(self, t: float, x: np.ndarray) -> float:
-        tau, k = self._phase(t)
-        r = self._table(tau)
-        nx = self._nx
-        e = x - r[:nx]
-        if k:
-            e -= k * self._offset
-        el = e.tolist()
-        for i in self._angle_idx:
-            el[i] = wrap_angle(el[i])
-        return float(r[nx] - r[nx + 1:].dot(el))
+        return self._table(self.schedule.table_time(_time(t))[0])[self._nx + 1:].reshape(1, -1).copy()
 
     def acceleration(self, t: float, x: Any) -> float:
         """Cart acceleration ``u*(t) - K(t) (x - x*(t))`` [m/s^2], angle errors wrapped.

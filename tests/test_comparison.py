@@ -1,0 +1,81 @@
+"""A recorded run against its design: the simulation's own summaries are the reference."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tripend_pin import trajio
+from tripend_pin.closed_loop import run_sequence
+from tripend_pin.comparison import align_start, compare_run
+from tripend_pin.errors import ArgumentError, ShapeError
+from tripend_pin.state import wrap_angle_error
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def sequence():
+    return trajio.load(ROOT / "trajectories" / "sequence.npz")
+
+
+@pytest.fixture(scope="module")
+def noisy_run(sequence):
+    """The complete sequence under its TV-LQR with process noise (1 kHz, force input, limits on)."""
+    return run_sequence(sequence.robot, sequence, process_noise=0.02, seed=11)
+
+
+def _same_as_summaries(cmp, run):
+    assert [p.name for p in cmp.phases] == [p.name for p in run.phases]
+    for mine, theirs in zip(cmp.phases, run.phases):
+        assert mine.max_tracking_error == pytest.approx(theirs.max_tracking_error, abs=1e-9)
+        assert mine.end_error == pytest.approx(theirs.final_state_error, abs=1e-9)
+        assert mine.force_peak == pytest.approx(theirs.peak_force, abs=1e-9)
+
+
+def test_given_start_reports_the_simulations_own_errors(sequence, noisy_run):
+    r = noisy_run.result
+    cmp = compare_run(sequence, r.t, r.x, r.force, start=0.0)
+    _same_as_summaries(cmp, noisy_run)
+    # RMS figures straight from the arrays, phase by phase
+    n = sequence.robot.n_links
+    err = wrap_angle_error(r.x - sequence.states(r.t), n)
+    for ph in cmp.phases:
+        sel = (r.t >= ph.start - 1e-12) & (r.t <= ph.end + 1e-12)
+        assert ph.angle_rms == pytest.approx(np.sqrt(np.mean(err[sel, 1:1 + n] ** 2)), rel=1e-12)
+        assert ph.cart_rms == pytest.approx(np.sqrt(np.mean(err[sel, 0] ** 2)), rel=1e-12)
+        assert ph.design_force_peak == pytest.approx(np.max(np.abs(sequence.forces(r.t[sel]))), rel=1e-12)
+    assert cmp.end_error == pytest.approx(noisy_run.final_error, abs=1e-9)
+
+
+def _early_log(result, pre):
+    """The run as a logger that started ``pre`` samples before the controller would record it."""
+    t = np.arange(pre + result.t.size) * 1e-3 + 12.0
+    x = np.vstack([np.repeat(result.x[:1], pre, axis=0), result.x])
+    return t, x, np.r_[np.zeros(pre), result.force]
+
+
+def test_start_found_from_the_motion_of_a_log_that_begins_early(sequence, noisy_run):
+    quiet = run_sequence(sequence.robot, sequence)
+    t, x, f = _early_log(quiet.result, 737)
+    cmp = compare_run(sequence, t, x, f)
+    assert cmp.aligned_by == "motion" and cmp.start == t[737]
+    _same_as_summaries(cmp, quiet)
+    t, x, f = _early_log(noisy_run.result, 737)  # the noise moves the best fit by a sample or two
+    assert abs(align_start(sequence, t, x) - t[737]) <= 2.5e-3
+
+
+def test_bad_runs_are_refused(sequence, noisy_run):
+    r = noisy_run.result
+    with pytest.raises(ShapeError):
+        compare_run(sequence, r.t, r.x[:, :6], r.force, start=0.0)
+    with pytest.raises(ArgumentError, match="no run sample falls inside"):
+        compare_run(sequence, r.t, r.x, r.force, start=100.0)
+    t = r.t.copy()
+    t[100:] += 0.01  # a gap: not uniform
+    with pytest.raises(ArgumentError, match="uniformly sampled"):
+        compare_run(sequence, t, r.x, r.force)
+    with pytest.raises(ArgumentError, match="shorter than the first phase"):
+        compare_run(sequence, r.t[:100], r.x[:100])
+    with pytest.raises(ArgumentError, match="ManeuverSequence"):
+        compare_run(sequence.phases[0].maneuver, r.t, r.x, start=0.0)
