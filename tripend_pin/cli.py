@@ -87,7 +87,7 @@ def _sequence_durations(robot, args: argparse.Namespace) -> str | None:
 
 
 def _auto_options(args: argparse.Namespace):
-    from .design.auto import AutoOptions
+    from .design.search.options import AutoOptions
 
     cache = getattr(args, "cache", None)
     return AutoOptions(cache=False if getattr(args, "no_cache", False) else cache)
@@ -156,7 +156,7 @@ def _design(robot, name: str, args: argparse.Namespace):
             opts["theta_dot0"] = [0.0] * (robot.n_links - 1) + [args.rate]
         return MANEUVERS[name].design(robot, d, **opts)
     if name == "sequence":
-        from .design.sequence import full_sequence
+        from .design.assemblies.sequence import full_sequence
         return full_sequence(robot, cycles=args.cycles, objective=objective,
                              durations=_sequence_durations(robot, args), auto=_auto_options(args))
     missing = [k for k in ("eta0", "eta_dot0", "eta_T", "eta_dot_T") if getattr(args, k) is None]
@@ -199,7 +199,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         f = obj.feasibility()
         _say(f"peak |u| {f.peak_acceleration:.2f} m/s^2, peak |F| {f.peak_force:.1f} N, cart travel "
              f"[{f.cart_travel[0]:.3f}, {f.cart_travel[1]:.3f}] m, feasible: {f.ok}")
-        from .design.search import exactness
+        from .design.search.candidates import exactness
         ok, err, junction = exactness(obj)
         two = "" if np.isnan(junction) else f"; too unstable for that alone, two-sided junction error {junction:.2e}"
         _say(f"forward-simulation boundary error {err:.2e}{two}; confirmed: {ok}")
@@ -375,7 +375,7 @@ def plot_file(obj: Saveable, out: Path, name: str) -> list[Path]:
     list of Path
         The files written.
     """
-    from .design.sequence import ManeuverSequence
+    from .design.results.sequence import ManeuverSequence
     from .figures import trajectory as ft
     from .trajio import SimulationRecord
 

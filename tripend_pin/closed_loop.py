@@ -21,7 +21,7 @@ import numpy as np
 from ._validate import as_vector
 from .control.balance import BalancingLQR
 from .control.tvlqr import equilibrium_of, tvlqr
-from .design.sequence import ManeuverSequence
+from .design.results.sequence import ManeuverSequence
 from .errors import ArgumentError
 from .model import CartPendulum, check_robot
 from .simulate import SimulationResult, simulate

@@ -10,7 +10,7 @@ at 1 kHz with the cart force as input, and writes
 * ``replay.html`` (standalone meshcat animation of the closed loop).
 
 ``tripend demo --tour`` runs :func:`run_tour_demo` instead: the tour through every
-equilibrium (issue 14).
+equilibrium.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ import numpy as np
 from . import trajio
 from ._io import atomic_write_text, json_dumps, to_jsonable
 from .closed_loop import run_sequence, stabilize
-from .design.auto import AutoOptions
-from .design.sequence import full_sequence
+from .design.assemblies.sequence import full_sequence
+from .design.search.options import AutoOptions
 from .model import CartPendulum, check_robot
 
 __all__ = ["run_demo", "run_tour_demo"]
@@ -175,7 +175,7 @@ def run_tour_demo(robot: CartPendulum, out: Path, *, hold_time: float = 0.5, htm
     int
         0 when the closed loop ends within 1e-3 of hanging at rest, 1 otherwise.
     """
-    from .design.transition_table import tour
+    from .design.assemblies.transition_table import tour
 
     check_robot(robot)
     out = Path(out)

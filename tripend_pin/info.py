@@ -6,8 +6,8 @@ import itertools
 
 import numpy as np
 
-from .design.auto import AutoOptions
-from .design.sequence import auto_phases
+from .design.assemblies.sequence import auto_phases
+from .design.search.options import AutoOptions
 from .model import CartPendulum, check_robot
 
 __all__ = ["equilibria", "describe", "feasibility_report"]

@@ -13,20 +13,9 @@ user's own integrator).  It follows Pinocchio's Model/Data split:
   :class:`~tripend_pin.model.CartPendulum` itself is shareable between threads:
   its validated methods use a workspace per thread).
 
-Coordinates
------------
-With the constant matrix ``T = blockdiag(1, L)``, ``L[i, j] = s_j`` for ``j <= i``
-(``s_j = +-1`` the joint-axis signs) and the zero-configuration angles ``phi``
-(shape (nq,), ``phi[0] = 0``)::
-
-    q_abs = phi + T q_rel,   v_abs = T v_rel,   a_abs = T a_rel,
-    tau_abs = T^-T tau_rel,  M_abs = T^-T M_rel T^-1.
-
-Suffix-free names below are absolute (report) coordinates; ``qr, vr, ar, tr`` are
-relative (URDF, Pinocchio) positions, velocities, accelerations and generalised
-forces.  ``T`` leaves the cart coordinate alone, so the cart force is ``tr[0]``.
-URDF joint damping is viscous and diagonal in relative coordinates:
-``tr_damping = negd * vr`` (``pin.aba`` ignores URDF damping; every kernel adds it).
+The maps between the two sets of coordinates are :class:`~tripend_pin.coordinates.CoordinateMaps`
+(docstring of :mod:`tripend_pin.coordinates`); the linearisations are
+:class:`~tripend_pin.kernels_linearize.LinearizationKernels`, which :class:`Kernels` inherits.
 
 Contract
 --------
@@ -60,6 +49,8 @@ import numpy as np
 import pinocchio as pin
 
 from ._validate import mapped_vector
+from .coordinates import CoordinateMaps
+from .kernels_linearize import LinearizationKernels
 
 __all__ = ["CoordinateMaps", "Kernels"]
 
@@ -67,87 +58,7 @@ _WORLD = pin.Convention.WORLD  # the faster ABA convention (same accelerations)
 _isfinite = math.isfinite
 
 
-class CoordinateMaps:
-    """Constant maps between absolute and relative coordinates of one robot (read-only arrays).
-
-    Parameters
-    ----------
-    signs : ndarray, shape (n,)
-        Joint axis signs ``s_j``.
-    phi_links : ndarray, shape (n,)
-        Absolute link angles at zero URDF joint angles.
-    damping : ndarray, shape (nq,)
-        Viscous damping coefficients of the joints (relative coordinates, cart first).
-
-    Attributes
-    ----------
-    n_links, nq, nx : int
-    T, Tinv : ndarray, shape (nq, nq)
-        ``v_abs = T v_rel``; ``T^-1`` is lower bidiagonal.
-    TT, TinvT : ndarray, shape (nq, nq)
-        ``T^T`` and ``T^-T`` (C-contiguous).
-    L : ndarray, shape (n, n)
-        The link block of ``T``.
-    phi : ndarray, shape (nq,)
-        ``[0, phi_links]``.
-    phi_zero : bool
-        ``phi`` is all zeros (then position maps skip the offset).
-    damping : ndarray, shape (nq,)
-        Joint damping (relative coordinates); ``negd = -damping``.
-    D_abs : ndarray, shape (nq, nq)
-        Damping matrix in absolute coordinates, ``T^-T diag(damping) T^-1``.
-    """
-
-    def __init__(self, signs: np.ndarray, phi_links: np.ndarray, damping: np.ndarray) -> None:
-        n = len(signs)
-        nq = n + 1
-        self.n_links, self.nq, self.nx = n, nq, 2 * nq
-        T = np.eye(nq)
-        T[1:, 1:] = np.tril(np.ones((n, n))) * np.asarray(signs, float)[None, :]
-        self.T = T
-        self.Tinv = np.linalg.inv(T)
-        self.TT = np.ascontiguousarray(T.T)
-        self.TinvT = np.ascontiguousarray(self.Tinv.T)
-        self.L = np.ascontiguousarray(T[1:, 1:])
-        self.phi = np.concatenate([[0.0], np.asarray(phi_links, float)])
-        self.phi_zero = not np.any(self.phi)
-        self.damping = np.asarray(damping, float).copy()
-        self.negd = -self.damping
-        self.D_abs = self.TinvT @ np.diag(self.damping) @ self.Tinv
-        # templates of the kernels below
-        z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self.Tinv
-        negdTinv = np.diag(self.negd) @ Ti
-        #: ``[0 | L]``: absolute link accelerations from relative accelerations (drops the cart entry)
-        self.LP0 = np.hstack([np.zeros((n, 1)), self.L])
-        self.nLP0 = -self.LP0
-        #: ``vec_row(T^-T M T^-1) = vec_row(M) kron(T^-1, T^-1)``
-        self.Kmass = np.kron(Ti, Ti)
-        self.Ti_links = np.ascontiguousarray(Ti[:, 1:])
-        self.q_off = Ti.dot(self.phi)
-        Tinv2 = np.kron(np.eye(2), Ti)
-        links = np.r_[1:nq, nq + 1:self.nx]
-        # right factors of the ABA-derivative products [dq | dv | M^-1] (damping folded in)
-        self.right_all = np.vstack([Tinv2, np.diag(self.negd) @ Tinv2[nq:]])
-        tl = Tinv2[:, links]
-        self.right_links = np.vstack([tl, np.diag(self.negd) @ tl[nq:]])
-        # fused validating maps (last row all ones: the last output is the sum, i.e. the finiteness test)
-        self.Mq, self.Mv = np.vstack([Ti, ones]), np.vstack([Ti, negdTinv, ones])
-        self.Mx = np.block([[Ti, z], [z, Ti], [z, negdTinv], [ones, ones]])
-        Tl, ones_l = self.Ti_links, np.ones((1, n))
-        self.Meq, self.Mev = np.vstack([Tl, ones_l]), np.vstack([Tl, np.diag(self.negd) @ Tl, ones_l])
-        self.x_off = None if self.phi_zero else np.concatenate([self.phi, np.zeros(nq)])
-        # the images of the position offsets under the validating maps (None when phi = 0)
-        self.Mq_off = None if self.phi_zero else self.Mq @ self.phi
-        self.Mx_off = None if self.phi_zero else self.Mx @ self.x_off
-        self.Meq_off = None if self.phi_zero else self.Meq @ self.phi[1:]
-        # left factors of the linearisations: A = [[0, I], [T, 0]] [G; 0 I] (force input), B = [0; T] w
-        self.Af, self.Tpad = np.block([[z, eye], [T, z]]), np.vstack([z, T])
-        for value in vars(self).values():
-            if isinstance(value, np.ndarray):
-                value.flags.writeable = False
-
-
-class Kernels:
+class Kernels(LinearizationKernels):
     """One workspace of a robot's unchecked kernels (see the module docstring for the contract).
 
     Parameters
@@ -637,88 +548,3 @@ class Kernels:
         dq = Dq[:, 1:] - c[:, :, None] * Dq[:, :1]
         dv = Dv[:, 1:] - c[:, :, None] * Dv[:, :1]
         return acc, L @ dq @ mp.Tinv, L @ dv @ mp.Tinv, c.dot(L.T)
-
-    def linearize_batch(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Jacobians of the cart-acceleration dynamics at m points: ``X`` (m, nx), ``U`` (m,) ->
-        ``A`` (m, nx, nx), ``B`` (m, nx, 1).
-
-        Parameters
-        ----------
-        X : ndarray, shape (m, nx)
-            Absolute states.
-        U : ndarray, shape (m,)
-            Cart accelerations [m/s^2].
-
-        Returns
-        -------
-        A : ndarray, shape (m, nx, nx)
-        B : ndarray, shape (m, nx, 1)
-        """
-        nq, nx = self.nq, self.nx
-        m = X.shape[0]
-        _, dq, dv, du = self.link_accelerations(X[:, :nq], X[:, nq:], U, True)
-        A = np.zeros((m, nx, nx))
-        A[:, :nq, nq:] = np.eye(nq)
-        A[:, nq + 1:, :nq] = dq
-        A[:, nq + 1:, nq:] = dv
-        B = np.zeros((m, nx, 1))
-        B[:, nq, 0] = 1.0
-        B[:, nq + 1:, 0] = du
-        return A, B
-
-    # ------------------------------------------------------------------ linearisations of the validated API
-    def linearize_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray,
-                      u: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(A (nx, nx), B (nx, 1))`` of the cart-acceleration dynamics (absolute) at a relative state.
-
-        ``tr = negd * vr`` (overwritten).  With ``w = M^-1 e_0 / (M^-1)_00`` and ``G = d a_rel / d x`` at
-        the force realising ``a_0 = u``, the link rows of ``A`` are ``L (G - w G_0)[1:] = P G``,
-        ``P = [-L w[1:] | L]``, and ``B = [0; T w]``: ``A`` is one product of two work arrays.
-
-        Parameters
-        ----------
-        qr, vr : ndarray, shape (nq,)
-            Relative positions and velocities.
-        tr : ndarray, shape (nq,)
-            ``negd * vr`` (the damping forces); overwritten.
-        u : float
-            Cart acceleration [m/s^2].
-
-        Returns
-        -------
-        A : ndarray, shape (nx, nx)
-        B : ndarray, shape (nx, 1)
-        """
-        m = self.maps
-        _, m0, f = self.affine_in_force(qr, vr, tr, u)
-        m00 = m0.item(0)
-        tr[0] = tr.item(0) + f
-        G = self._G
-        np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1).dot(m.right_all, self._G_top)
-        np.divide(m0, m00, self._w_flat)
-        m.nLP0.dot(self._w_flat, self._P_col)
-        return self._P.dot(G), m.Tpad.dot(self._w)
-
-    def linearize_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(A (nx, nx), B (nx, 1))`` of the cart-force dynamics (absolute) at a relative state.
-
-        ``tr`` are all generalised forces (damping and cart force) in relative coordinates.
-
-        Parameters
-        ----------
-        qr, vr : ndarray, shape (nq,)
-            Relative positions and velocities.
-        tr : ndarray, shape (nq,)
-            All generalised forces in relative coordinates, cart force included.
-
-        Returns
-        -------
-        A : ndarray, shape (nx, nx)
-        B : ndarray, shape (nx, 1)
-        """
-        m, nq = self.maps, self.nq
-        H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1)
-        H.dot(m.right_all, self._G_top)
-        B = m.Tpad.dot(H[0, 2 * nq:])
-        B.shape = (self.nx, 1)
-        return m.Af.dot(self._G), B

@@ -51,10 +51,11 @@ import numpy as np
 
 from ._validate import as_count, positive
 from .control.tvlqr import TVLQR, default_weights, tvlqr
-from .design.auto import AutoOptions
-from .design.bvp import BVPOptions
-from .design.catalog import DEFAULT_DURATIONS, periodic_orbit
-from .design.maneuver import Maneuver
+from .design.assemblies.catalog import periodic_orbit
+from .design.problems.defaults import DEFAULT_DURATIONS
+from .design.results.maneuver import Maneuver
+from .design.search.options import AutoOptions
+from .design.solvers.bvp_problem import BVPOptions
 from .errors import ArgumentError, DesignError, IdentificationError, ParameterError
 from .estimation import EKF
 from .identification import (

@@ -23,8 +23,8 @@ from tqdm.auto import tqdm
 
 from ._validate import as_count, positive
 from .control.tvlqr import TVLQR, tvlqr
-from .design.catalog import periodic_orbit
-from .design.maneuver import Maneuver
+from .design.assemblies.catalog import periodic_orbit
+from .design.results.maneuver import Maneuver
 from .errors import ArgumentError, ParameterError, TripendError
 from .identification import Excitation, excitation
 from .model import CartPendulum, check_robot

@@ -1,4 +1,4 @@
-"""Monte-Carlo robustness study: parameter mismatch, noise and impulses (issue 7).
+"""Monte-Carlo robustness study: parameter mismatch, noise and impulses.
 
 :func:`run` draws ``plants`` perturbed robots per relative standard deviation
 ``sigma`` and simulates the nominal controller on each of them (the names in
@@ -130,7 +130,7 @@ def _nominal(controller: str, urdf: str) -> tuple[CartPendulum, Any]:
     extra: Any = None
     if controller == "tvlqr":
         from .control.tvlqr import tvlqr
-        from .design.catalog import periodic_orbit
+        from .design.assemblies.catalog import periodic_orbit
 
         orbit = periodic_orbit(robot)
         extra = (orbit, tvlqr(robot, orbit))

@@ -277,7 +277,7 @@ class StudySettings:
             not within the simulated time.
         """
         check_robot(robot)
-        from .design.catalog import MANEUVERS
+        from .design.assemblies.catalog import MANEUVERS
 
         n = robot.n_links
         try:

@@ -315,7 +315,7 @@ def _quantize(y: np.ndarray, steps: np.ndarray) -> np.ndarray:
     return out
 
 
-#: The rig of issue 15: 4096-count joint encoders, 10 um cart encoder, no noise, one-sample delay.
+#: The rig of docs/rig.md: 4096-count joint encoders, 10 um cart encoder, no noise, one-sample delay.
 RIG_SENSORS = Sensors()
 
 

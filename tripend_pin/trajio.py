@@ -26,9 +26,9 @@ from typing import Any, TypeAlias
 import numpy as np
 
 from ._io import atomic_write_bytes, json_dumps
-from .design.maneuver import Maneuver
-from .design.sequence import ManeuverSequence
-from .design.series import CartSeries
+from .design.results.maneuver import Maneuver
+from .design.results.sequence import ManeuverSequence
+from .design.results.series import CartSeries
 from .errors import ArgumentError, TrajectoryFileError, TripendError
 from .model import CartPendulum, check_robot
 

@@ -1,4 +1,4 @@
-"""All equilibrium transitions, designed and stabilised (issue 14): the catalogue with its closed loop.
+"""All equilibrium transitions, designed and stabilised: the catalogue with its closed loop.
 
 :func:`catalog` designs every transition (:func:`~tripend_pin.design.transition_table.transitions`)
 and simulates each one under feedback: its TV-LQR (terminal condition: the goal
@@ -21,11 +21,11 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from .closed_loop import SequenceRun, run_sequence
-from .design.cache import cache_dir, cache_key, read_entry, write_entry
-from .design.maneuver import Maneuver
-from .design.sequence import ManeuverSequence
-from .design.transition_scan import TransitionOptions
-from .design.transition_table import TransitionTable, hold, tour, transitions
+from .design.assemblies.transition_table import TransitionTable, hold, tour, transitions
+from .design.results.maneuver import Maneuver
+from .design.results.sequence import ManeuverSequence
+from .design.search.cache import cache_dir, cache_key, read_entry, write_entry
+from .design.search.transition_scan import TransitionOptions
 from .errors import ArgumentError, TripendError
 from .model import CartPendulum, check_robot
 

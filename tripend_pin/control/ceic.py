@@ -26,11 +26,9 @@ the higher levels are fixed, with the common slope ``-d tau / d w_j``.
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import overload
 
 import numpy as np
 from scipy import linalg
@@ -39,100 +37,10 @@ from .._validate import as_scalar, as_vector, fast_number, fast_vector, positive
 from ..errors import ArgumentError, ControlError, NonFiniteError, ShapeError
 from ..model import CartPendulum, check_robot
 from .bem import BEMSolver
+from .ceic_settings import DEFAULT_GAINS, CEICGains, Reference, bundled_urdf_hash, default_reference, zero_reference
 
 __all__ = ["CEIC", "CEICGains", "CEICStep", "CEICTrace", "GainTuning", "DEFAULT_GAINS", "default_reference",
            "linearize_closed_loop", "tune_gains"]
-
-Reference = Callable[[float], tuple[float, float, float]]
-
-
-@overload
-def default_reference(t: float) -> tuple[float, float, float]: ...
-@overload
-def default_reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
-def default_reference(t: float | np.ndarray) -> tuple[float, float, float] | tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The report's cart reference ``x_c^d(t) = 0.5 sin(0.5 t)`` with its two derivatives [m, m/s, m/s^2].
-
-    Parameters
-    ----------
-    t : float or ndarray
-        Time [s] (an array is evaluated element-wise).
-
-    Returns
-    -------
-    x_d, xd_d, xdd_d : float or ndarray
-        Cart position [m], speed [m/s] and acceleration [m/s^2], shaped like ``t``.
-    """
-    if isinstance(t, (float, int)):
-        s, c = math.sin(0.5 * t), math.cos(0.5 * t)
-        return 0.5 * s, 0.25 * c, -0.125 * s
-    sa, ca = np.sin(0.5 * t), np.cos(0.5 * t)
-    return 0.5 * sa, 0.25 * ca, -0.125 * sa
-
-
-def _zero_reference(t: float) -> tuple[float, float, float]:
-    return 0.0, 0.0, 0.0
-
-
-@dataclass(frozen=True)
-class CEICGains:
-    """Proportional and derivative gains of the levels ``0 .. n_links``.
-
-    Attributes
-    ----------
-    kp, kd : tuple of float, length n_links + 1
-        Level 0 acts on the cart [1/s^2, 1/s], level ``i`` on ``theta_i``.  Signs
-        are free: the tuned gains of the inner levels can be negative (docs/ceic.md).
-
-    Raises
-    ------
-    ShapeError
-        ``kp`` and ``kd`` of different lengths, or fewer than two levels.
-    NonFiniteError
-        A gain is NaN or inf.
-    """
-
-    kp: tuple[float, ...]
-    kd: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        kp = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kp, dtype=float)))
-        kd = tuple(float(k) for k in np.atleast_1d(np.asarray(self.kd, dtype=float)))
-        if len(kp) != len(kd) or len(kp) < 2:
-            raise ShapeError(f"kp and kd must have the same length n_links + 1 >= 2, got {len(kp)} and {len(kd)}")
-        if not np.all(np.isfinite(kp + kd)):
-            raise NonFiniteError(f"gains must be finite, got kp={kp}, kd={kd}")
-        object.__setattr__(self, "kp", kp)
-        object.__setattr__(self, "kd", kd)
-
-    @property
-    def n_levels(self) -> int:
-        """Number of levels ``n_links + 1``."""
-        return len(self.kp)
-
-    def as_array(self) -> np.ndarray:
-        """Gains as one array ``[kp; kd]``, shape (2, n_levels).
-
-        Returns
-        -------
-        ndarray, shape (2, n_levels)
-            Row 0 ``kp``, row 1 ``kd``.
-        """
-        return np.array([self.kp, self.kd])
-
-
-#: Gains shipped for the bundled triple pendulum ("adjusted" set): ``tune_gains(CartPendulum.default())``
-#: (LQR with Q = I, R = 1, degree of stability alpha = 1 1/s), rounded to 6 significant digits.
-@functools.lru_cache(maxsize=1)
-def _default_urdf_hash() -> str:
-    return CartPendulum.default().urdf_hash
-
-
-DEFAULT_GAINS = CEICGains(
-    kp=(0.736844, 1895.45, -109.462, -11.7032),
-    kd=(1.30109, 167.056, 52.6161, 4.27753),
-)
-
 
 @dataclass(frozen=True)
 class CEICStep:
@@ -263,7 +171,7 @@ class CEIC:
         if gains is None:
             # the shipped gains were tuned for the bundled robot without BEM rates; any other robot (or the
             # BEM-rate variant) gets its own tuning, so that the upright closed loop is always stable
-            shipped = not bem_rates and robot.urdf_hash == _default_urdf_hash()
+            shipped = not bem_rates and robot.urdf_hash == bundled_urdf_hash()
             gains = DEFAULT_GAINS if shipped else tune_gains(robot, bem_rates=bem_rates).gains
         if not isinstance(gains, CEICGains):
             raise ArgumentError(f"gains must be a CEICGains, got {type(gains).__name__}")
@@ -522,7 +430,7 @@ def linearize_closed_loop(robot: CartPendulum, gains: CEICGains, *, bem_rates: b
         A BEM has no solution at the perturbed states.
     """
     check_robot(robot)
-    ctl = CEIC(robot, _zero_reference, gains, bem_rates=bem_rates, bem_tol=1e-13)
+    ctl = CEIC(robot, zero_reference, gains, bem_rates=bem_rates, bem_tol=1e-13)
     nx = robot.nx
     K = np.empty(nx)
     for j in range(nx):

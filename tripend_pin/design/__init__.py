@@ -1,41 +1,42 @@
 """Manoeuvre design (report section 2): cart series, the BVP, manoeuvres, sequences, search.
 
-Modules, bottom up:
+One folder per group, bottom up; a module imports only from its own group or a lower one:
 
-* :mod:`~tripend_pin.design.series`: the cart-acceleration series ``u(t, p)``;
-* :mod:`~tripend_pin.design.maneuver`: :class:`Maneuver`, a designed manoeuvre;
-* :mod:`~tripend_pin.design.bvp`: :func:`design`, the boundary value problem;
-* :mod:`~tripend_pin.design.catalog`: the report's manoeuvres and the registry :data:`MANEUVERS`;
-* :mod:`~tripend_pin.design.sequence`: :class:`ManeuverSequence` and :func:`full_sequence`;
-* :mod:`~tripend_pin.design.cache`: the disk cache of designs;
-* :mod:`~tripend_pin.design.search`: the parallel search over durations, rates, directions and guesses;
-* :mod:`~tripend_pin.design.auto`: "auto" arguments: the best feasible design of a search (:data:`AUTO`);
-* :mod:`~tripend_pin.design.homotopy`: a design carried to another robot along a parameter path;
-* :mod:`~tripend_pin.design.transitions`: :func:`transition` between any two equilibria (issue 14);
-* :mod:`~tripend_pin.design.transition_table`: all of them (``transitions``), :func:`hold`, :func:`tour`.
+* ``results``: :mod:`~.results.series` (the cart series ``u(t, p)``), :mod:`~.results.maneuver`
+  (:class:`Maneuver`), :mod:`~.results.sequence` (:class:`ManeuverSequence`);
+* ``solvers``: :mod:`~.solvers.bvp_problem` (the BVP and its Jacobians), :mod:`~.solvers.bvp`
+  (:func:`design`, collocation), :mod:`~.solvers.shooting` (multiple shooting),
+  :mod:`~.solvers.least_norm`, :mod:`~.solvers.spare_solver` (least norm with spare unknowns),
+  :mod:`~.solvers.continuation`, :mod:`~.solvers.homotopy`, :mod:`~.solvers.optimal`;
+* ``problems``: :mod:`~.problems.defaults`, :mod:`~.problems.maneuvers` (the report's manoeuvres at
+  explicit arguments), :mod:`~.problems.spare_guess`, :mod:`~.problems.spare` (spare series terms);
+* ``search``: :mod:`~.search.options` (:data:`AUTO`), :mod:`~.search.candidates` (ranking and
+  exactness), :mod:`~.search.engine` (the grid search), :mod:`~.search.cache`, :mod:`~.search.auto`
+  (the automatic design), :mod:`~.search.spare_scan`, :mod:`~.search.reversal`,
+  :mod:`~.search.transition_scan`, :mod:`~.search.transitions` (:func:`transition`);
+* ``assemblies``: :mod:`~.assemblies.catalog` (:func:`periodic_orbit`, :func:`swing_up`, ... with
+  ``"auto"`` arguments), :mod:`~.assemblies.sequence` (:func:`full_sequence`),
+  :mod:`~.assemblies.transition_table` (``transitions``, :func:`hold`, :func:`tour`).
+
+The modules directly in this folder (``catalog``, ``bvp``, ``search``, ...) re-export the names first
+published there, so that older imports keep working.  docs/architecture.md draws the layout.
 """
 
-from .auto import AUTO, AutoOptions
-from .bvp import BVPOptions, design
-from .catalog import (
-    DEFAULT_DURATIONS,
-    MANEUVERS,
-    ManeuverSpec,
-    default_rates,
-    default_turns,
-    defuse,
-    entry,
-    periodic_orbit,
-    swing_down,
-    swing_up,
-)
-from .homotopy import HomotopyOptions, continue_design
-from .maneuver import Maneuver
-from .optimal import OBJECTIVES, OptimalOptions, optimize
-from .sequence import ManeuverSequence, Phase, full_sequence
-from .series import CartSeries
-from .transition_table import TransitionTable, hold, tour
-from .transitions import TransitionOptions, equilibria, transition
+from .assemblies.catalog import MANEUVERS, defuse, entry, periodic_orbit, swing_down, swing_up
+from .assemblies.sequence import full_sequence
+from .assemblies.transition_table import TransitionTable, hold, tour
+from .problems.defaults import DEFAULT_DURATIONS, default_rates, default_turns
+from .problems.maneuvers import ManeuverSpec
+from .results.maneuver import Maneuver
+from .results.sequence import ManeuverSequence, Phase
+from .results.series import CartSeries
+from .search.options import AUTO, AutoOptions
+from .search.transition_scan import TransitionOptions
+from .search.transitions import equilibria, transition
+from .solvers.bvp import design
+from .solvers.bvp_problem import BVPOptions
+from .solvers.homotopy import HomotopyOptions, continue_design
+from .solvers.optimal import OBJECTIVES, OptimalOptions, optimize
 
 __all__ = ["design", "BVPOptions", "Maneuver", "CartSeries", "periodic_orbit", "swing_up", "swing_down", "entry",
            "defuse", "default_rates", "default_turns", "ManeuverSequence", "Phase", "full_sequence", "MANEUVERS",

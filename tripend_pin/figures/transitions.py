@@ -1,4 +1,4 @@
-"""The transition matrix figure and the files of the transition catalogue (issue 14).
+"""The transition matrix figure and the files of the transition catalogue.
 
 :func:`plot_matrix` draws the ``2^n x 2^n`` matrix of a
 :class:`~tripend_pin.design.transition_table.TransitionTable` (start equilibrium per row,
@@ -20,8 +20,8 @@ from matplotlib.figure import Figure
 
 from .._io import atomic_write_text, json_dumps, save_figure
 from ..closed_loop import SequenceRun
-from ..design.transition_table import TransitionTable
-from ..design.transitions import equilibria
+from ..design.assemblies.transition_table import TransitionTable
+from ..design.search.transitions import equilibria
 from ..errors import ArgumentError
 from ..trajio import SimulationRecord, save
 

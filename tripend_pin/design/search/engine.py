@@ -18,165 +18,23 @@ import functools
 import itertools
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
-from types import MappingProxyType
+from dataclasses import asdict
 from typing import Any
 
-import numpy as np
 from tqdm.auto import tqdm
 
-from .._validate import as_count, as_scalar, positive
-from ..errors import ArgumentError, DesignError, TripendError
-from ..model import CartPendulum, check_robot
-from .bvp import BVPOptions
+from ..._validate import as_count, as_scalar, positive
+from ...errors import ArgumentError, DesignError, TripendError
+from ...model import CartPendulum, check_robot
+from ..problems.maneuvers import DESIGNS, design_periodic, sweep_from_orbit
+from ..results.maneuver import Maneuver
+from ..solvers.continuation import stretch_design
 from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
-from .continuation import stretch_design
-from .least_norm import maneuver_amplification
-from .maneuver import Maneuver
+from .candidates import KINDS, SEARCH_BVP, Candidate, SearchOutcome, assess, orbit_spec
 
-__all__ = ["search", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec",
-           "design_candidate", "stretch_search", "candidate_key", "assess",
-           "record_candidate", "cached_candidate", "exactness", "TWO_SIDED_AMPLIFICATION", "CHECK"]
-
-KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
-
-#: Solver settings of every grid point: a smaller mesh limit than the default, so that
-#: a grid point that does not converge fails in about a second instead of twenty.
-SEARCH_BVP = BVPOptions(max_nodes=5000)
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One grid point of a search and what its design gave.
-
-    Attributes
-    ----------
-    kind : str
-        Manoeuvre kind (one of :data:`KINDS`).
-    duration : float
-        Duration (period) [s].
-    guess : float or None
-        Initial guess of all free parameters (None: the kind takes none, entry and defuse).
-    directions : tuple of float or None
-        Turning directions (swing manoeuvres only).
-    success : bool
-        The BVP converged.
-    feasible : bool
-        Converged and within all limits.
-    p : tuple of float
-        Free series parameters of the design (empty when it did not converge).
-    peak_acceleration, peak_force, boundary_error : float
-        Peak ``|u|`` [m/s^2], peak ``|F|`` [N] and the verification's end-state
-        error (NaN unless ``verify`` and within the limits); NaN when the design did not converge.
-    message : str
-        Limit violations, else the solver message or the error.
-    rate : float or None
-        Top link's rate of the orbit [rad/s] (orbit, entry and defuse), else None.
-    utilisation : float
-        :attr:`Feasibility.utilisation` of the design (NaN when it did not converge).
-    binding : str
-        The limit with the largest ratio (``"u_max"``, ``"f_max"``, ``"v_max"``, ``"x_max"``), or "".
-    seconds : float
-        Design time [s] (of the run that made it, when read from the cache).
-    cached : bool
-        Read from the disk cache.
-    orbit : tuple or None
-        Entry and defuse: the orbit continued from, ``(period, rates, turns, p)``.
-    stretched_from : float or None
-        Reached by stretching the converged design of this duration
-        (:func:`stretch_search`), not designed from scratch.
-    junction_error : float
-        The two-sided check's error where the forward and the backward integration meet
-        (:func:`exactness`), NaN unless the design needed it.
-    """
-
-    kind: str
-    duration: float
-    guess: float | None
-    directions: tuple[float, ...] | None
-    success: bool
-    feasible: bool
-    p: tuple[float, ...] = ()
-    peak_acceleration: float = float("nan")
-    peak_force: float = float("nan")
-    boundary_error: float = float("nan")
-    message: str = ""
-    rate: float | None = None
-    utilisation: float = float("nan")
-    binding: str = ""
-    seconds: float = float("nan")
-    cached: bool = False
-    orbit: tuple[Any, ...] | None = None
-    stretched_from: float | None = None
-    junction_error: float = float("nan")
-
-    @property
-    def two_sided(self) -> bool:
-        """Feasible, but confirmed only by the two-sided check (:func:`exactness`)."""
-        return self.feasible and not np.isnan(self.junction_error)
-
-    @property
-    def rank_key(self) -> tuple[bool, bool, bool, float, float]:
-        """Sort key: feasible first (confirmed one-sided before two-sided), then converged, utilisation, duration."""
-        u = self.utilisation if np.isfinite(self.utilisation) else np.inf
-        return (not self.feasible, not self.success, self.two_sided, u, self.duration)
-
-
-@dataclass(frozen=True)
-class SearchOutcome:
-    """All grid points (``results``, in grid order) and the candidates ranked (``ranked``).
-
-    Attributes
-    ----------
-    results : list of Candidate
-        Every grid point, in grid order (durations x guesses x directions x rates).
-    seconds : float
-        Wall time of the search [s].
-    skipped : int
-        Grid points not run because an earlier wave was good enough (``search(..., enough=)``).
-    """
-
-    results: list[Candidate] = field(default_factory=list)
-    seconds: float = 0.0
-    skipped: int = 0
-
-    @property
-    def ranked(self) -> list[Candidate]:
-        """Converged candidates by :attr:`Candidate.rank_key`: feasible first, least utilisation first."""
-        return sorted((c for c in self.results if c.success), key=lambda c: c.rank_key)
-
-    @property
-    def best(self) -> Candidate | None:
-        """The feasible candidate with the smallest utilisation, if any."""
-        ranked = self.ranked
-        return ranked[0] if ranked and ranked[0].feasible else None
-
-
-def orbit_spec(orbit: Maneuver) -> tuple[float, tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """``(period, rates, turns, p)`` of a periodic orbit: enough to design it again in a worker.
-
-    Parameters
-    ----------
-    orbit : Maneuver
-        A converged :func:`~tripend_pin.design.catalog.periodic_orbit`.
-
-    Returns
-    -------
-    tuple
-        Period [s], start rates [rad/s], turns per period, series parameters.
-
-    Raises
-    ------
-    ArgumentError
-        ``orbit`` is not a periodic manoeuvre.
-    """
-    if not isinstance(orbit, Maneuver) or not orbit.periodic:
-        raise ArgumentError(f"orbit must be a periodic Maneuver, got {type(orbit).__name__}")
-    s = orbit.settings
-    turns = tuple(float(v) / (2.0 * np.pi) for v in np.subtract(s["eta_T"], s["eta0"]))
-    return (float(orbit.duration), tuple(float(v) for v in s["eta_dot0"]), turns, tuple(float(v) for v in orbit.p))
+__all__ = ['search', 'design_candidate', 'stretch_search', 'candidate_key', 'record_candidate', 'cached_candidate']
 
 
 @functools.lru_cache(maxsize=8)
@@ -188,10 +46,8 @@ def _robot(urdf: str) -> CartPendulum:
 @functools.lru_cache(maxsize=16)
 def _orbit(urdf: str, spec: tuple[Any, ...]) -> Maneuver:
     """The orbit of ``spec`` designed again in a worker (one Newton step from its own parameters)."""
-    from .catalog import periodic_orbit
-
     period, rates, turns, p = spec
-    return periodic_orbit(_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
+    return design_periodic(_robot(urdf), period, rates, turns, guess=p, bvp=SEARCH_BVP)
 
 
 def _options(robot: CartPendulum, c: Candidate) -> dict[str, Any]:
@@ -265,8 +121,6 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
     DesignError
         The design did not converge again.
     """
-    from .catalog import MANEUVERS
-
     check_robot(robot)
     if not isinstance(c, Candidate):
         raise ArgumentError(f"c must be a Candidate, got {type(c).__name__}")
@@ -281,89 +135,7 @@ def design_candidate(robot: CartPendulum, c: Candidate, cache: Any = None) -> Ma
         if isinstance(found, DesignError):
             raise found
         return found
-    return MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
-
-
-#: Above this amplification (:func:`~tripend_pin.design.least_norm.maneuver_amplification`) a forward
-#: integration in double precision misses the end state by more than 1e-6 (by 1e-16 .. 1e-15 times it)
-#: whatever the design: :func:`exactness` then decides by the two-sided integration.
-TWO_SIDED_AMPLIFICATION = 1e9
-
-#: The integration of :func:`exactness` (:meth:`Maneuver.verify`): Radau at rtol 1e-12, an implicit
-#: method independent of the design's explicit DOP853.  DOP853 at rtol 1e-13 is 20-50 times faster and
-#: agrees on the triples' designs, but on the quadruple's 1.132 s orbit it misses by 2.2e-4 where
-#: Radau misses by 1.2e-6 (docs/design.md "Ranking"), so the check stays with Radau.
-CHECK: Mapping[str, Any] = MappingProxyType({"method": "Radau", "rtol": 1e-12})
-
-
-def exactness(m: Maneuver) -> tuple[bool, float, float]:
-    """Whether forward integration confirms a design: the one exactness check of the automatic design.
-
-    Confirmed when :meth:`Maneuver.verify` (with :data:`CHECK`) meets the end state to 1e-6.  When it does not and the
-    manoeuvre's amplification exceeds :data:`TWO_SIDED_AMPLIFICATION` (no design could), the
-    forward integration from the start and the backward one from the end must meet at half the
-    duration to 1e-6 (:meth:`Maneuver.verify_two_sided`).
-
-    Parameters
-    ----------
-    m : Maneuver
-        A converged design.
-
-    Returns
-    -------
-    confirmed : bool
-    boundary_error : float
-        The forward integration's end-state error.
-    junction_error : float
-        The two-sided check's error at the meeting time (NaN when not needed).
-    """
-    err = m.verify(**CHECK).boundary_error
-    if err <= 1e-6 or maneuver_amplification(m) <= TWO_SIDED_AMPLIFICATION:
-        return bool(err <= 1e-6), err, float("nan")
-    junction = m.verify_two_sided(**CHECK).boundary_error
-    return bool(junction <= 1e-6), err, junction
-
-
-def assess(c: Candidate, found: Maneuver | DesignError, verify: bool, seconds: float = float("nan")) -> Candidate:
-    """The grid point ``c`` with what its design gave: converged, feasible, peaks, utilisation, boundary error.
-
-    Parameters
-    ----------
-    c : Candidate
-        The grid point (its kind, duration, ...).
-    found : Maneuver or DesignError
-        Its design, or why it failed.
-    verify : bool
-        Check a design within the limits by forward integration (:func:`exactness`); it is then
-        feasible only when confirmed (a design beyond a limit keeps a NaN boundary error).
-    seconds : float, optional
-        Design time [s].
-
-    Returns
-    -------
-    Candidate
-        ``c`` with the results filled in.
-    """
-    if isinstance(found, DesignError):
-        return Candidate(**{**asdict(c), "success": False, "feasible": False,
-                            "message": str(found).splitlines()[0][:200], "seconds": seconds})
-    feas = found.feasibility()
-    # the forward integration only where it decides: a design beyond a limit is infeasible anyway (and
-    # integrating its violent input at rtol 1e-12 can take longer than the design itself)
-    exact, err, junction = exactness(found) if verify and feas.ok else (True, float("nan"), float("nan"))
-    ok = feas.ok and exact
-    if not feas.ok:
-        msg = "; ".join(feas.violations)
-    elif not exact:
-        msg = f"boundary error {err:.2g} > 1e-6" + ("" if np.isnan(junction) else
-                                                     f", two-sided junction error {junction:.2g} > 1e-6")
-    else:
-        msg = found.message + ("" if np.isnan(junction) else
-                               f"; confirmed two-sided (junction error {junction:.2g}; boundary error {err:.2g})")
-    return Candidate(**{**asdict(c), "success": True, "feasible": ok, "p": tuple(float(v) for v in found.p),
-                        "peak_acceleration": feas.peak_acceleration, "peak_force": feas.peak_force,
-                        "boundary_error": err, "message": msg, "utilisation": feas.utilisation,
-                        "binding": feas.binding, "seconds": seconds, "junction_error": junction})
+    return DESIGNS[c.kind].design(robot, c.duration, **_options(robot, c))
 
 
 def record_candidate(robot: CartPendulum, c: Candidate, found: Maneuver | DesignError, verify: bool, cache: Any,
@@ -466,8 +238,6 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
 
 def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list[Candidate]:
     """Design one job (runs in a worker process): one grid point, or a sweep of entry/defuse durations."""
-    from .catalog import MANEUVERS, sweep_from_orbit
-
     robot = _robot(urdf)
     t0 = time.perf_counter()
     if job[0].kind in ("entry", "defuse"):
@@ -478,7 +248,7 @@ def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list
         return [record_candidate(robot, c, f, verify, cache, each) for c, f in zip(job, found, strict=True)]
     c = job[0]
     try:
-        m: Maneuver | DesignError = MANEUVERS[c.kind].design(robot, c.duration, **_options(robot, c))
+        m: Maneuver | DesignError = DESIGNS[c.kind].design(robot, c.duration, **_options(robot, c))
     except DesignError as exc:
         m = exc
     return [record_candidate(robot, c, m, verify, cache, time.perf_counter() - t0)]
@@ -552,11 +322,9 @@ def _grid(robot: CartPendulum, kind: str, durations: list[float], guesses: list[
     spec = None
     rate_list: list[float | None] = [None]
     if kind in ("entry", "defuse"):
-        from .catalog import periodic_orbit
-
         guesses = [None]  # continued from the orbit: no guess
         if orbit is None:  # the default orbit (of the first rate given), designed once here
-            orbit = periodic_orbit(robot, theta_dot0=None if rates is None else
+            orbit = design_periodic(robot, theta_dot0=None if rates is None else
                                    [0.0] * (robot.n_links - 1) + [as_scalar("rates", list(rates)[0])])
         spec = orbit_spec(orbit)
         rate_list = [spec[1][-1]]
