@@ -16,10 +16,12 @@ import json
 import numpy as np
 import pytest
 
-from tripend_pin import CartPendulum, Parameters
+from tripend_pin import CartPendulum, DesignError, Parameters
 from tripend_pin.cli import main
 from tripend_pin.closed_loop import run_sequence
-from tripend_pin.design import AUTO, AutoOptions, full_sequence
+from tripend_pin.design import AUTO, AutoOptions, defuse, full_sequence
+
+pytestmark = pytest.mark.long  # designs whole sequences on other robots (minutes): `pytest -m long`
 
 DOUBLE = Parameters(l=(0.35, 0.45), a=(0.18, 0.21), m=(0.7, 0.5), J=(0.0071, 0.0084), d=(0.005, 0.003))
 SINGLE = Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,))
@@ -96,3 +98,22 @@ def test_perturbed_bundled_robot_whole_default_search_and_closed_loop(tmp_path):
     assert [ph.name for ph in seq.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down", "settle"]
     check_sequence(robot, seq)
     assert run_sequence(robot, seq).final_error <= 1e-3
+
+
+def test_default_full_sequence_of_the_experimental_robot_falls_back_to_the_search(tmp_path):
+    """The catalogue's durations stall on the "experimental" preset (defuse): the default call searches instead."""
+    robot = CartPendulum.from_parameters(Parameters.preset("experimental"))
+    opts = AutoOptions(progress=False, cache=tmp_path)
+    with pytest.raises(DesignError, match=r"try durations='auto'"):
+        full_sequence(robot, cycles=1, durations="report", auto=opts)
+    seq = full_sequence(robot, cycles=1, auto=opts)
+    assert [ph.name for ph in seq.phases] == ["swing_up", "entry", "periodic_1", "defuse", "swing_down"]
+    check_sequence(robot, seq)
+
+
+def test_a_catalogue_function_at_its_defaults_falls_back_to_the_search(tmp_path):
+    """defuse() at its default duration stalls on the "experimental" robot; the search designs it instead."""
+    robot = CartPendulum.from_parameters(Parameters.preset("experimental"))
+    m = defuse(robot, auto=AutoOptions(progress=False, cache=tmp_path))
+    assert m.name == "defuse" and m.feasibility().ok
+    assert m.verify().boundary_error <= 1e-6

@@ -49,6 +49,7 @@ def test_grids_scale_with_the_robot(robot):
     assert direction_grid(3) == [(-1.0, -1.0, -1.0), (-1.0, -1.0, 1.0), (-1.0, 1.0, -1.0), (-1.0, 1.0, 1.0)]
 
 
+@pytest.mark.long
 def test_auto_swing_up_is_the_best_feasible_of_its_grid(pool, tmp_path):
     r = perturbed(1)
     opts = AutoOptions(durations=(1.8, 2.1, 2.4), executor=pool, progress=False, cache=tmp_path)
@@ -77,6 +78,7 @@ def test_explicit_arguments_are_unchanged(robot):
     np.testing.assert_array_equal(a.p, b.p)
 
 
+@pytest.mark.long
 def test_cache_second_run_is_a_lookup_and_corrupt_entries_are_rebuilt(pool, tmp_path, robot):
     r = robot
     grid = dict(durations=(1.0, 1.096), rate_factors=(1.0,), progress=False, cache=tmp_path)
@@ -99,6 +101,7 @@ def test_cache_second_run_is_a_lookup_and_corrupt_entries_are_rebuilt(pool, tmp_
     assert all(json.loads(f.read_text())["cache_version"] for f in tmp_path.glob("*.json"))
 
 
+@pytest.mark.long
 def test_dask_local_cluster_runs_the_grid(tmp_path, pool):
     distributed = pytest.importorskip("dask.distributed")
     r = perturbed(3)
@@ -113,6 +116,7 @@ def test_dask_local_cluster_runs_the_grid(tmp_path, pool):
         np.testing.assert_allclose(a.p, b.p, rtol=0, atol=1e-12)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("change, limit", [({"x_max": 0.05}, "x_max"), ({"u_max": 1.0}, "u_max")])
 def test_impossible_demand_names_the_binding_limit(pool, tmp_path, change, limit):
     r = CartPendulum.from_parameters(Parameters.preset("adjusted").replace(**change))
@@ -137,6 +141,7 @@ def test_bad_auto_arguments(robot):
         periodic_orbit(robot, AUTO, theta_dot0=[1.0, 0.0, 1.89])
 
 
+@pytest.mark.long
 def test_swing_down_and_defuse_from_the_time_reversal(tmp_path):
     from tripend_pin.design.catalog import defuse, entry, swing_down
     from tripend_pin.design.continuation import reversed_mesh

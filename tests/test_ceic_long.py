@@ -6,6 +6,8 @@ import pytest
 from tripend_pin.control import CEIC, default_reference
 from tripend_pin.simulate import simulate
 
+pytestmark = pytest.mark.long  # long closed-loop CEIC runs: `pytest -m long`
+
 
 @pytest.fixture(scope="module")
 def run(robot):

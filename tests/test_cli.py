@@ -128,6 +128,7 @@ def test_design_choices_and_durations_come_from_the_registry(capsys):
     assert MANEUVERS["swing_up"].duration == swing_up.__defaults__[0] == 2.1
 
 
+@pytest.mark.long
 def test_demo_end_to_end(capsys, tmp_path):
     out = tmp_path / "demo"
     code, text, _ = run(capsys, "demo", "--out", str(out), "--cycles", "1")

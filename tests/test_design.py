@@ -100,6 +100,7 @@ def test_unconverged_design_raises_with_result(robot):
     assert not res.success and res.status != 0 and res.message
 
 
+@pytest.mark.long
 def test_experimental_parameters_swapped_through_urdf(tmp_path):
     from tripend_pin import generate_urdf
 
@@ -136,6 +137,7 @@ def test_bad_design_inputs(robot):
         design(robot, 1.0, [0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], initial="previous")
 
 
+@pytest.mark.long
 def test_two_sided_verification_meets_itself_and_fails_a_wrong_feedforward(orbit):
     """``verify_two_sided``: forward from the start and backward from the end meet on the report's orbit;
     a feedforward off by 1e-6 relative (the same boundary states) misses them by far more."""

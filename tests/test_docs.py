@@ -4,6 +4,8 @@ import importlib.util
 import re
 from pathlib import Path
 
+import pytest
+
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 
 
@@ -14,6 +16,7 @@ def test_api_index_is_current():
     assert (DOCS / "api.md").read_text() == mod.render(), "run: python docs/make_api.py"
 
 
+@pytest.mark.long
 def test_tutorial_runs(tmp_path, monkeypatch):
     text = (DOCS / "tutorial.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)

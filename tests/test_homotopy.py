@@ -35,6 +35,7 @@ def test_swing_up_carried_to_the_experimental_robot_matches_its_direct_design(ro
     np.testing.assert_allclose(carried.p, direct.p, rtol=0, atol=1e-8)
 
 
+@pytest.mark.long
 def test_a_path_that_cannot_be_followed_names_where_it_stopped(robot, experimental):
     with pytest.raises(DesignError, match=r"parameter homotopy of 'swing_up' stopped at lambda = 0 of 1"):
         continue_design(swing_up(robot), experimental, HomotopyOptions(max_nodes=3, max_steps=4))

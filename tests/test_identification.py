@@ -232,6 +232,7 @@ def test_wrong_masses_still_predict(nominal, triple):
     assert _prediction_error(p, plant, -np.pi) < 0.01 and _prediction_error(p, plant, 0.0) < 0.01
 
 
+@pytest.mark.long
 def test_double_pendulum_of_our_own():
     nominal = CartPendulum.from_parameters(Parameters(l=(0.3, 0.35), a=(0.14, 0.17), m=(0.5, 0.4), J=(0.004, 0.005),
                                                       d=(0.01, 0.004)))

@@ -55,6 +55,7 @@ def _stdout(nb):
                    if o.output_type == "stream" and o.name == "stdout")
 
 
+@pytest.mark.long
 def test_notebook_runs_without_errors_within_the_time_limit(executed):
     nb, elapsed, cwd, tmp = executed
     assert elapsed < TIME_LIMIT
@@ -67,6 +68,7 @@ def test_notebook_runs_without_errors_within_the_time_limit(executed):
     assert list(cwd.iterdir()) == [] and list(tmp.iterdir()) == []
 
 
+@pytest.mark.long
 def test_notebook_prints_the_reports_numbers(executed):
     text = _stdout(executed[0])
     p = [float(x) for x in re.search(r"p\* = \[([^\]]+)\]", text).group(1).split()]
@@ -77,6 +79,7 @@ def test_notebook_prints_the_reports_numbers(executed):
     assert float(re.search(r"final angle error: (\S+)", text).group(1)) < 1e-3
 
 
+@pytest.mark.long
 def test_notebook_shows_the_replay_and_the_figures_inline(executed):
     nb = executed[0]
     data = [o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs

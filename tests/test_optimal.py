@@ -57,12 +57,14 @@ def test_effort_optimal_orbit_is_exact_gentler_and_stabilisable(square_orbit, ef
     assert np.max(np.abs(ctl.floquet_multipliers())) < 1.0
 
 
+@pytest.mark.long
 def test_continuous_acceleration_option_joins_the_periods(square_orbit):
     m = optimize(square_orbit, "effort", OptimalOptions(continuous_acceleration=True))
     assert m.control(0.0) == pytest.approx(m.control(m.duration), abs=1e-8)
     assert m.stats["objective"] < m.stats["square_objective"] and m.verify().boundary_error <= 1e-6
 
 
+@pytest.mark.long
 def test_peak_optimal_swing_up_lowers_the_peak_everywhere():
     square = swing_up(CartPendulum.default())
     m = optimize(square, "peak", OptimalOptions(spare=6))
@@ -73,6 +75,7 @@ def test_peak_optimal_swing_up_lowers_the_peak_everywhere():
     assert m.verify().boundary_error <= 1e-6
 
 
+@pytest.mark.long
 def test_callable_objective_and_saved_design(square_orbit, tmp_path):
     from tripend_pin import trajio
 
@@ -110,6 +113,7 @@ def test_limits_that_leave_no_feasible_design_raise(square_orbit):
         optimize(square, "effort", OptimalOptions(spare=4, max_iter=40))
 
 
+@pytest.mark.long
 def test_optimised_sequence_runs_in_closed_loop_to_the_hanging_rest():
     """Every phase re-optimised (effort), stabilised by its TV-LQR, simulated at 1 kHz with the force input."""
     from tripend_pin.closed_loop import run_sequence
@@ -126,6 +130,7 @@ def test_optimised_sequence_runs_in_closed_loop_to_the_hanging_rest():
     assert run.result.success and run.final_error < 1e-3
 
 
+@pytest.mark.long
 def test_cli_designs_an_optimal_orbit(tmp_path, capsys):
     from tripend_pin import trajio
     from tripend_pin.cli import main

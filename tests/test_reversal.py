@@ -22,6 +22,7 @@ def frictionless():
     return CartPendulum.from_parameters(Parameters.preset("adjusted").replace(d=(0.0,) * 3))
 
 
+@pytest.mark.long
 def test_spare_swing_up_reversed_is_a_swing_down_without_friction(frictionless):
     up = optimize(catalog.swing_up(frictionless), "effort", OptimalOptions(spare=2, tol=1e-4))
     assert up.p.size == 8
@@ -35,6 +36,7 @@ def test_spare_swing_up_reversed_is_a_swing_down_without_friction(frictionless):
     np.testing.assert_allclose(down.settings["eta_T"], up.settings["eta0"], atol=1e-12)
 
 
+@pytest.mark.long
 def test_spare_reversal_with_damping_meets_the_goal_exactly(robot):
     up = optimize(catalog.swing_up(robot), "effort", OptimalOptions(spare=2, tol=1e-4))
     down = reversed_spare(up, "swing_down", mirror=False)

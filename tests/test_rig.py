@@ -54,6 +54,7 @@ def exc(robot):
     return excitation(robot, SETTINGS.duration)
 
 
+@pytest.mark.long
 def test_pipeline_keeps_the_orbit_where_the_nominal_controller_fails(robot, exc):
     plant = CartPendulum.from_parameters(_plant(21, 0.06))
     res = commission(plant, robot, SETTINGS, exc=exc)
@@ -83,6 +84,7 @@ def test_study_plants_are_the_robustness_draws(robot):
     assert a[0] != a[1]
 
 
+@pytest.mark.long
 def test_redesign_stretches_an_orbit_beyond_u_max(robot):
     """Study plant 1 at 5 %: the report's orbit needs |u| = 101 > 80; 2.5 % longer, it is within every limit."""
     plant = robot.with_parameters(**study_plants(robot, 0.05, 2)[1])

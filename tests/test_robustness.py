@@ -80,6 +80,7 @@ def test_perturbed_plant_matches_a_direct_simulation(pool_study, nominal):
     assert o.angle_error == pytest.approx(np.max(np.abs(res.error[window, 1:4])), rel=1e-9)
 
 
+@pytest.mark.long
 def test_same_seed_same_results_on_any_executor(pool_study, tmp_path):
     """Thread pool, rerun from the saved JSON, and a dask.distributed local cluster all agree exactly."""
     distributed = pytest.importorskip("distributed")
@@ -127,6 +128,7 @@ def test_wilson_interval_matches_closed_form():
     assert lo == pytest.approx(1 - hi, abs=1e-12) and lo == pytest.approx(0.2366, abs=1e-4)
 
 
+@pytest.mark.long
 def test_impulse_limit_brackets_survival(nominal):
     robot, orbit, ctl = nominal
     with ThreadPoolExecutor(2) as pool:

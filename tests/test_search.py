@@ -31,6 +31,7 @@ def test_search_rejects_bad_grids(robot):
         search(robot, "periodic", [])
 
 
+@pytest.mark.long
 def test_early_stop_runs_waves_in_grid_order_and_a_warm_run_repeats_it(robot, tmp_path):
     # swing-up of the bundled robot: (2.1 s, all links clockwise) is the report's design, feasible
     grid = dict(directions=[(-1.0, -1.0, -1.0), (-1.0, -1.0, 1.0), (-1.0, 1.0, -1.0)], progress=False,

@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tripend_pin import CartPendulum, trajio
+from tripend_pin import ArgumentError, CartPendulum, DesignError, trajio
 from tripend_pin.closed_loop import run_sequence, stabilize
-from tripend_pin.design.catalog import periodic_orbit
-from tripend_pin.design.sequence import ManeuverSequence
+from tripend_pin.design.catalog import periodic_orbit, swing_up
+from tripend_pin.design.sequence import ManeuverSequence, full_sequence
 
 TRAJ = Path(__file__).resolve().parent.parent / "trajectories"
 NAMES = ["periodic", "swing_up", "swing_down", "entry", "defuse"]
@@ -87,6 +87,7 @@ def test_cycles_must_be_a_count(sequence):
         full_sequence(sequence.robot, cycles=1.5)
 
 
+@pytest.mark.long
 def test_settle_appends_a_hold_at_the_hanging_rest(sequence):
     from tripend_pin import ParameterError
     from tripend_pin.design.sequence import full_sequence
@@ -102,3 +103,12 @@ def test_settle_appends_a_hold_at_the_hanging_rest(sequence):
     assert np.max(seq.junction_errors()) < 1e-9
     with pytest.raises(ParameterError, match="settle must be >= 0"):
         full_sequence(sequence.robot, settle=-1.0)
+
+
+def test_a_design_at_chosen_arguments_that_does_not_converge_says_what_to_try_next():
+    """0.4 s is far too short a swing-up: the error is raised (no search at arguments the user chose) with a way on."""
+    robot = CartPendulum.default()
+    with pytest.raises(DesignError, match=r"did not converge.*; try duration='auto'"):
+        swing_up(robot, 0.4)
+    with pytest.raises(ArgumentError, match=r"durations must be None, 'report' or 'auto'"):
+        full_sequence(robot, durations="fast")

@@ -75,6 +75,7 @@ def test_swing_up_has_the_catalogue_conventions_and_verifies(double, up):
     np.testing.assert_allclose(up.controls(np.array([0.0]))[0], up.control(0.0))
 
 
+@pytest.mark.long
 def test_swing_down_from_the_time_reversed_swing_up(double, up):
     down = _checked(reversed_spare(up, "swing_down", False, up.settings["segment"]))
     assert down.settings["reversed_from"] == "swing_up" and not down.settings["mirror"]
@@ -100,6 +101,7 @@ def test_orbit_with_a_free_rate_is_periodic_and_stabilised_by_the_periodic_tvlqr
     assert np.max(np.abs(ctl.open_loop_floquet_multipliers())) > 1.0
 
 
+@pytest.mark.long
 def test_entry_and_defuse_join_the_orbit_and_the_sequence_is_continuous(double, up, orbit):
     T = round(1.3 * orbit.duration, 3)
     entry = _checked(spare_design(double, "entry", T, orbit=orbit))
@@ -156,6 +158,7 @@ def test_least_effort_lowers_the_closed_form_effort_and_keeps_the_solution(doubl
     assert np.max(np.abs(fb.residual(lower, False, 1e-9)[0])) <= 1e-7
 
 
+@pytest.mark.long
 def test_search_ranks_verified_designs_and_names_the_binding_limit(double):
     out = spare_search(double, "periodic", [0.888])
     assert out.best is not None and out.best_candidate.feasible
@@ -186,6 +189,7 @@ def test_bad_arguments_and_non_convergence(double):
     assert all(T > 0 for T in spare_durations(double, "entry"))
 
 
+@pytest.mark.long
 def test_the_automatic_design_of_a_long_chain_uses_spare_terms_and_the_cache(double, tmp_path):
     """``spare_links=2`` treats the double as a long chain: orbit and entry by spare_find, then from the cache."""
     opts = AutoOptions(spare_links=2, cache=tmp_path, progress=False)
@@ -211,6 +215,7 @@ def quad_orbit():
     return spare_search(quad, "periodic", [1.019, 0.962], stop_at_feasible=False).maneuvers[1]
 
 
+@pytest.mark.long
 def test_a_quadruple_orbit_with_spare_terms_verifies_and_is_stabilised(quad_orbit):
     """n = 4 (the benchmarks' quadruple, not in the package): the orbit with the top link's rate found."""
     quad = quad_orbit.robot
@@ -228,6 +233,7 @@ def quad_entry(quad_orbit):
     return spare_design(quad_orbit.robot, "entry", 1.3, orbit=quad_orbit)
 
 
+@pytest.mark.long
 def test_a_quadruple_entry_too_unstable_for_one_sided_integration_is_confirmed_two_sided(quad_orbit, quad_entry):
     """The quadruple's entry (1.3 s, its lower links upright throughout): an error at the start grows
     2.4e12-fold by the end, so the forward integration misses the orbit by round-off times that
@@ -248,6 +254,7 @@ def test_a_quadruple_entry_too_unstable_for_one_sided_integration_is_confirmed_t
     assert wrong.verify_two_sided().boundary_error > 1e-6
 
 
+@pytest.mark.long
 def test_a_quadruple_is_designed_end_to_end_and_its_closed_loop_ends_at_the_hanging_rest(quad_orbit, quad_entry):
     """n = 4: swing-up, entry, orbit, defuse (the entry reversed), swing-down (the swing-up reversed) join
     into the complete sequence; its switched TV-LQR (cart force, 1 kHz, limits on) brings the robot
@@ -270,6 +277,7 @@ def test_a_quadruple_is_designed_end_to_end_and_its_closed_loop_ends_at_the_hang
     assert run.final_error < 1e-3  # after one second held at the hanging rest (measured 3.6e-4)
 
 
+@pytest.mark.long
 def test_spare_terms_are_the_last_resort_of_a_three_link_search(tmp_path):
     """The "experimental" preset's entry at 1.7 s: the square design is too fast for the cart, the spare one is not."""
     robot = CartPendulum.from_parameters(Parameters.preset("experimental"))

@@ -113,6 +113,7 @@ def test_mirror_images_are_left_out_on_a_symmetric_robot(triple, monkeypatch):
     assert not mirror_symmetric(triple)
 
 
+@pytest.mark.long
 def test_amplification_is_the_growth_of_an_error_from_a_node_to_the_end(triple, swing):
     """The variational products of ``least_norm.amplification`` against central differences of forward runs."""
     n, T = triple.n_links, swing.duration
@@ -151,6 +152,7 @@ def test_single_pendulum_transitions(single, pair):
     _check_transition(robot, m, *pair, table.row(*pair).boundary_error)
 
 
+@pytest.mark.long
 def test_scan_rejects_designs_that_forward_integration_does_not_confirm(single):
     robot, table = single
     assert len(table.maneuvers["d-u"].settings["scan"]) == 1  # the default 1e-6: the first candidate passes
@@ -164,6 +166,7 @@ def test_scan_rejects_designs_that_forward_integration_does_not_confirm(single):
     assert m.verify().boundary_error == m.stats["boundary_error"]  # the scan's value is verify()'s
 
 
+@pytest.mark.long
 def test_scan_skips_the_forward_integration_of_ill_conditioned_candidates(single):
     robot, _ = single
     gate = TransitionOptions(durations=(2.4,), max_direction_sets=1, extra_durations=(), max_amplification=1e-3)
@@ -174,6 +177,7 @@ def test_scan_skips_the_forward_integration_of_ill_conditioned_candidates(single
     assert boundary_error(m) == m.verify().boundary_error <= 1e-6  # the check itself is not gated
 
 
+@pytest.mark.long
 def test_double_pendulum_catalogue_sample():
     robot = _sub_robot(2)
     with ThreadPoolExecutor(1) as pool:  # the second is designed from the time reversal of the first

@@ -3,23 +3,29 @@
 Each function designs its manoeuvre at the arguments given (the boundary value
 problems of :mod:`~tripend_pin.design.problems.maneuvers`); an ``"auto"``
 argument is searched instead (:func:`~tripend_pin.design.search.auto.find`).
+Called with the catalogue's defaults on a robot where they do not converge (another
+robot than the bundled one), a function falls back to the automatic search of its
+duration, so that any robot is designed without extra arguments; every
+:class:`~tripend_pin.errors.DesignError` says what to try next.
 Defaults were chosen by :func:`tripend_pin.design.search.search`
 on the default robot; docs/design.md explains the choice and the measured numbers.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, cast
 
 import numpy as np
 
 from ..._validate import as_vector
-from ...errors import ArgumentError
+from ...errors import ArgumentError, DesignError
 from ...model import CartPendulum, check_robot
 from ..problems.defaults import DEFAULT_DURATIONS, default_turns
 from ..problems.maneuvers import (
+    DESIGNS,
     ManeuverSpec,
     check_orbit,
     design_defuse,
@@ -32,7 +38,7 @@ from ..problems.maneuvers import (
 )
 from ..results.maneuver import Maneuver
 from ..search.auto import find
-from ..search.options import AutoOptions, is_auto
+from ..search.options import AUTO, AutoOptions, is_auto
 from ..solvers.bvp_problem import BVPOptions
 from ..solvers.optimal import Objective, OptimalOptions
 
@@ -95,8 +101,12 @@ def periodic_orbit(robot: CartPendulum, period: float | str = DEFAULT_DURATIONS[
             raise ArgumentError("the automatic design searches the default turns (the top link once per period)")
         return optimised(_auto(robot, "periodic", {"duration": period, "theta_dot0": theta_dot0, "guess": guess},
                                 auto), objective, optimal)
-    return design_periodic(robot, cast(float, period), cast(Any, theta_dot0), turns, cast(Any, guess),
-                           objective=objective, optimal=optimal, bvp=bvp)
+    defaults = (_same(period, DEFAULT_DURATIONS["periodic"]) and theta_dot0 is None and turns is None
+                and _same(guess, 0.01))
+    return _or_searched(robot, "periodic", defaults, {"duration": AUTO, "theta_dot0": AUTO, "guess": guess},
+                        lambda: design_periodic(robot, cast(float, period), cast(Any, theta_dot0), turns,
+                                                cast(Any, guess), objective=objective, optimal=optimal, bvp=bvp),
+                        auto, objective, optimal)
 
 
 def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_up"],
@@ -155,8 +165,13 @@ def swing_up(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swi
     if any(is_auto(v) for v in (duration, directions, guess)):
         return optimised(_auto(robot, "swing_up", {"duration": duration, "directions": directions, "guess": guess},
                                 auto), objective, optimal)
-    return design_swing_up(robot, cast(float, duration), cast(Any, directions), cast(Any, guess), objective=objective,
-                           optimal=optimal, bvp=bvp, initial=initial)
+    defaults = (_same(duration, DEFAULT_DURATIONS["swing_up"]) and directions is None and _same(guess, 0.01)
+                and initial is None)
+    return _or_searched(robot, "swing_up", defaults, {"duration": AUTO, "directions": directions, "guess": guess},
+                        lambda: design_swing_up(robot, cast(float, duration), cast(Any, directions),
+                                                cast(Any, guess), objective=objective, optimal=optimal, bvp=bvp,
+                                                initial=initial),
+                        auto, objective, optimal)
 
 
 def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["swing_down"],
@@ -215,13 +230,55 @@ def swing_down(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["s
     if any(is_auto(v) for v in (duration, directions, guess)):
         return optimised(_auto(robot, "swing_down", {"duration": duration, "directions": directions,
                                                       "guess": guess}, auto), objective, optimal)
-    return design_swing_down(robot, cast(float, duration), cast(Any, directions), cast(Any, guess), objective=objective,
-                           optimal=optimal, bvp=bvp, initial=initial)
+    defaults = (_same(duration, DEFAULT_DURATIONS["swing_down"]) and directions is None and _same(guess, 0.01)
+                and initial is None)
+    return _or_searched(robot, "swing_down", defaults, {"duration": AUTO, "directions": directions, "guess": guess},
+                        lambda: design_swing_down(robot, cast(float, duration), cast(Any, directions),
+                                                  cast(Any, guess), objective=objective, optimal=optimal, bvp=bvp,
+                                                  initial=initial),
+                        auto, objective, optimal)
 
 
 def _auto(robot: CartPendulum, kind: str, fixed: dict[str, Any], auto: AutoOptions | None) -> Maneuver:
     """The best design of the automatic search (:func:`~tripend_pin.design.search.auto.find`)."""
     return find(robot, kind, fixed, auto).maneuver
+
+
+#: What to try when a design at explicit arguments does not converge (the end of the error message).
+NEXT_TRY = {
+    "periodic": "try period='auto' and theta_dot0='auto' (the automatic search), another period or guess",
+    "swing_up": "try duration='auto' (with directions='auto'), another duration, guess or directions",
+    "swing_down": "try duration='auto' (with directions='auto'), another duration, guess or directions",
+    "entry": "try duration='auto' (the automatic search), another duration, or an orbit of periodic_orbit(robot, "
+             "'auto', 'auto')",
+    "defuse": "try duration='auto' (the automatic search), another duration, or an orbit of periodic_orbit(robot, "
+              "'auto', 'auto')",
+}
+
+
+def _same(value: Any, default: float) -> bool:
+    """``value`` is the plain number ``default`` (an argument left at the catalogue's default)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and float(value) == default
+
+
+def _or_searched(robot: CartPendulum, kind: str, defaults: bool, searched: dict[str, Any],
+                 explicit: Callable[[], Maneuver], auto: AutoOptions | None, objective: Objective | None,
+                 optimal: OptimalOptions | None) -> Maneuver:
+    """``explicit()``; when it does not converge at the catalogue's defaults, the automatic search of ``searched``.
+
+    Away from the defaults (arguments the user chose) the error is raised with what to try next.
+    """
+    try:
+        return explicit()
+    except DesignError as exc:
+        if not defaults:
+            raise DesignError(f"{exc}; {NEXT_TRY[kind]}", result=exc.result) from exc
+        first = exc
+    try:
+        return optimised(_auto(robot, kind, searched, auto), objective, optimal)
+    except DesignError as exc:
+        raise DesignError(f"{kind} at the catalogue's defaults did not converge ({first}), and then {exc}",
+                          result=exc.result) from exc
 
 
 def _from_orbit(robot: CartPendulum, duration: float | str, theta_dot0: Sequence[float] | np.ndarray | str | None,
@@ -238,7 +295,10 @@ def _from_orbit(robot: CartPendulum, duration: float | str, theta_dot0: Sequence
             orbit = check_orbit(robot, orbit, rates, square=False)
         return _auto(robot, kind, {"duration": duration, "theta_dot0": theta_dot0, "orbit": orbit}, auto)
     designer = design_entry if kind == "entry" else design_defuse
-    return designer(robot, cast(float, duration), cast(Any, theta_dot0), orbit, bvp=bvp, initial=initial)
+    defaults = _same(duration, DEFAULT_DURATIONS[kind]) and initial is None
+    return _or_searched(robot, kind, defaults, {"duration": AUTO, "theta_dot0": theta_dot0, "orbit": orbit},
+                        lambda: designer(robot, cast(float, duration), cast(Any, theta_dot0), orbit, bvp=bvp,
+                                         initial=initial), auto, None, None)
 
 
 def defuse(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["defuse"],
@@ -358,15 +418,9 @@ def entry(robot: CartPendulum, duration: float | str = DEFAULT_DURATIONS["entry"
 
 #: The report's manoeuvres by name (read-only), ``"auto"`` arguments included: what the CLI and the
 #: robustness study design (the scans design :data:`~tripend_pin.design.problems.maneuvers.DESIGNS`).
-MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({spec.name: spec for spec in (
-    ManeuverSpec("periodic", periodic_orbit, DEFAULT_DURATIONS["periodic"],
-                 ("theta_dot0", "turns", "guess", "objective", "optimal", "bvp", "auto")),
-    ManeuverSpec("swing_up", swing_up, DEFAULT_DURATIONS["swing_up"],
-                 ("directions", "guess", "objective", "optimal", "bvp", "auto", "initial")),
-    ManeuverSpec("swing_down", swing_down, DEFAULT_DURATIONS["swing_down"],
-                 ("directions", "guess", "objective", "optimal", "bvp", "auto", "initial")),
-    ManeuverSpec("entry", entry, DEFAULT_DURATIONS["entry"],
-                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto", "initial")),
-    ManeuverSpec("defuse", defuse, DEFAULT_DURATIONS["defuse"],
-                 ("theta_dot0", "orbit", "objective", "optimal", "bvp", "auto", "initial")),
-)})
+_FUNCTIONS: dict[str, Callable[..., Maneuver]] = {
+    "periodic": periodic_orbit, "swing_up": swing_up, "swing_down": swing_down, "entry": entry, "defuse": defuse}
+MANEUVERS: Mapping[str, ManeuverSpec] = MappingProxyType({
+    name: dataclasses.replace(spec, function=_FUNCTIONS[name], options=(*spec.options, "auto"))
+    for name, spec in DESIGNS.items()
+})

@@ -14,15 +14,15 @@ from typing import Any
 from ..._validate import as_count, as_scalar
 from ...errors import ArgumentError, DesignError, ParameterError
 from ...model import CartPendulum, check_robot
+from ..problems.maneuvers import design_defuse, design_entry, design_periodic, design_swing_down, design_swing_up
 from ..results.maneuver import Maneuver
 from ..results.sequence import ManeuverSequence
 from ..search.auto import find
 from ..search.candidates import AutoResult, Candidate, SearchOutcome, find_error
 from ..search.engine import design_candidate, search
-from ..search.options import AUTO, AutoOptions, duration_grid, is_auto, rate_grid
+from ..search.options import AUTO, AutoOptions, duration_grid, rate_grid
 from ..search.reversal import reversed_design
 from ..solvers.optimal import Objective, OptimalOptions, optimize
-from .catalog import defuse, entry, periodic_orbit, swing_down, swing_up
 from .transition_table import hold
 
 __all__ = ['full_sequence', 'auto_phases', 'PhaseSearch']
@@ -217,9 +217,12 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
         continued from the square orbit first, then optimised.
     optimal : OptimalOptions, optional
         Settings of the optimisation.
-    durations : {None, "auto"}, optional
+    durations : {None, "report", "auto"}, optional
         None (default): the catalogue's default durations, period and rate (the
-        report's on the bundled robot).  ``"auto"``: every phase searched
+        report's on the bundled robot) where they converge; on a robot where one of them
+        does not, every phase is searched as with ``"auto"``, so that any robot is designed
+        without extra arguments.  ``"report"``: the catalogue's durations only (a
+        :class:`~tripend_pin.errors.DesignError` when one does not converge).  ``"auto"``: every phase searched
         (:mod:`tripend_pin.design.auto`): the orbit's period and rate first, then the
         durations of entry and defuse continued from it (the next best orbit when
         they are not feasible), the swing-up's duration and turning directions; the defuse
@@ -247,44 +250,69 @@ def full_sequence(robot: CartPendulum, cycles: int = 5,
     ParameterError
         ``cycles`` not an integer >= 0, ``settle`` < 0.
     DesignError
-        A design did not converge; with ``durations="auto"``: no feasible design of a
-        phase (the message names it and the binding limit).
+        A design did not converge; with ``durations="auto"`` (or the fallback to it): no
+        feasible design of a phase (the message names it, the binding limit and what to try next).
     """
     check_robot(robot)
     cycles = as_count("cycles", cycles, 0)
     settle = as_scalar("settle", settle)
     if not settle >= 0.0:
         raise ParameterError(f"settle must be >= 0 s, got {settle!r}")
-    if durations is not None and not is_auto(durations):
-        raise ArgumentError(f"durations must be None or 'auto', got {durations!r}")
+    if durations not in (None, "report", AUTO):
+        raise ArgumentError(f"durations must be None, 'report' or 'auto', got {durations!r}")
     opts = AutoOptions() if auto is None else auto
     if not isinstance(opts, AutoOptions):
         raise ArgumentError(f"auto must be an AutoOptions, got {type(opts).__name__}")
 
-    if durations is not None:
-        phases = auto_phases(robot, opts, progress).maneuvers()
-        if objective is not None:
-            phases = {k: optimize(m, objective, optimal) for k, m in phases.items()}
+    if durations == AUTO:
+        return _assemble(robot, _searched(robot, opts, progress, objective, optimal), cycles, settle)
+    try:
+        made = _report_phases(robot, progress, objective, optimal)
+    except DesignError as exc:
+        if durations == "report":
+            raise DesignError(f"{exc}; try durations='auto' (every phase searched) or durations=None (the "
+                              "catalogue's durations where they converge, the search otherwise)",
+                              result=exc.result) from exc
+        try:
+            phases = _searched(robot, opts, progress, objective, optimal)
+        except DesignError as exc2:
+            raise DesignError(f"the catalogue's durations did not converge on this robot ({exc}), and then {exc2}",
+                              result=exc2.result) from exc2
         return _assemble(robot, phases, cycles, settle)
+    return _assemble(robot, made, cycles, settle)
+
+
+def _searched(robot: CartPendulum, opts: AutoOptions, progress: Callable[[str, float], None] | None,
+              objective: Objective | None, optimal: OptimalOptions | None) -> dict[str, Maneuver]:
+    """Every phase of the sequence from the automatic design (:func:`auto_phases`), optimised when asked."""
+    phases = auto_phases(robot, opts, progress).maneuvers()
+    if objective is not None:
+        phases = {k: optimize(m, objective, optimal) for k, m in phases.items()}
+    return phases
+
+
+def _report_phases(robot: CartPendulum, progress: Callable[[str, float], None] | None,
+                   objective: Objective | None, optimal: OptimalOptions | None) -> dict[str, Maneuver]:
+    """The five phases at the catalogue's durations (the report's on the bundled robot)."""
     made: dict[str, Maneuver] = {}
     # the square orbit first: entry and defuse are continued from it instead of designing it twice more
     square: dict[str, Maneuver] = {}
 
     def orbit() -> Maneuver:
-        square["periodic"] = periodic_orbit(robot)
+        square["periodic"] = design_periodic(robot)
         return square["periodic"] if objective is None else optimize(square["periodic"], objective, optimal)
 
     makers: tuple[tuple[str, Callable[[], Maneuver]], ...] = (
-        ("periodic", orbit), ("swing_up", lambda: swing_up(robot, objective=objective, optimal=optimal)),
-        ("entry", lambda: entry(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
-        ("defuse", lambda: defuse(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
-        ("swing_down", lambda: swing_down(robot, objective=objective, optimal=optimal)))
+        ("periodic", orbit), ("swing_up", lambda: design_swing_up(robot, objective=objective, optimal=optimal)),
+        ("entry", lambda: design_entry(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
+        ("defuse", lambda: design_defuse(robot, orbit=square["periodic"], objective=objective, optimal=optimal)),
+        ("swing_down", lambda: design_swing_down(robot, objective=objective, optimal=optimal)))
     for name, maker in makers:
         t0 = time.perf_counter()
         made[name] = maker()
         if progress is not None:
             progress(name, time.perf_counter() - t0)
-    return _assemble(robot, made, cycles, settle)
+    return made
 
 
 def _assemble(robot: CartPendulum, made: dict[str, Maneuver], cycles: int, settle: float) -> ManeuverSequence:

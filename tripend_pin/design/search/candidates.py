@@ -77,7 +77,8 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
     if not ranked:
         first = outcome.results[0].message if outcome.results else ""
         return DesignError(f"automatic design of {kind!r}: none of the {n} grid points converged "
-                           f"(durations {sorted({c.duration for c in outcome.results})}; first message: {first})")
+                           f"(durations {sorted({c.duration for c in outcome.results})}; first message: {first}); "
+                           f"{NEXT_GRID}")
     c = ranked[0]
     lim = robot.parameters
     value = {"u_max": c.peak_acceleration, "f_max": c.peak_force}.get(c.binding)
@@ -90,9 +91,13 @@ def find_error(robot: CartPendulum, kind: str, outcome: SearchOutcome) -> Design
                 f"{c.boundary_error:.2g} > 1e-6{two})")
     return DesignError(f"automatic design of {kind!r}: no feasible design among {n} grid points "
                        f"({len(ranked)} converged); {what}; best: duration {c.duration:g} s, "
-                       f"utilisation {c.utilisation:.3g}, {c.message}", result=c)
+                       f"utilisation {c.utilisation:.3g}, {c.message}; {NEXT_GRID}", result=c)
 
 KINDS = ("periodic", "swing_up", "swing_down", "entry", "defuse")
+
+#: What to try when the automatic design finds nothing (the end of its error messages).
+NEXT_GRID = ("try a wider grid (AutoOptions(duration_factors=..., rate_factors=...) or durations=...), "
+             "enough=None to search the whole grid, or check the robot's limits (u_max, f_max, v_max, x_max)")
 
 #: Solver settings of every grid point: a smaller mesh limit than the default, so that
 #: a grid point that does not converge fails in about a second instead of twenty.
