@@ -226,3 +226,12 @@ def test_module_size(path):
     if rel in TOO_LONG_FOR_NOW:
         pytest.skip(f"{rel}: {lines} lines, allowed until it is split")
     assert lines <= MAX_LINES, f"{rel} has {lines} lines (at most {MAX_LINES}): split it by concept"
+
+
+def test_every_subpackage_is_installed():
+    """pyproject's ``[tool.setuptools] packages`` lists every folder of the package (all a wheel installs)."""
+    import tomllib
+
+    listed = set(tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")}
+    assert folders == listed, f"missing: {sorted(folders - listed)}, not a package: {sorted(listed - folders)}"

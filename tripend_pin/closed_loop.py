@@ -1,7 +1,7 @@
 """The complete manoeuvre sequence under feedback (report section 2.3).
 
 :func:`stabilize` builds one controller per phase of a
-:class:`~tripend_pin.design.catalog.ManeuverSequence` and switches between them at the
+:class:`~tripend_pin.design.results.sequence.ManeuverSequence` and switches between them at the
 junctions: a TV-LQR per manoeuvre (consecutive cycles of the same periodic orbit share
 one periodic controller; a manoeuvre that ends at rest at an equilibrium gets that
 equilibrium's algebraic Riccati solution as terminal condition), and the balancing LQR

@@ -17,7 +17,7 @@ from ..errors import ArgumentError, MissingDependencyError
 from ..model import CartPendulum
 from .animation import RobotAnimation, animation_of
 
-__all__ = ['show', 'show_figure']
+__all__ = ["show", "show_figure"]
 
 
 # ---------------------------------------------------------------------------------------- Jupyter

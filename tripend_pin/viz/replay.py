@@ -15,7 +15,7 @@ from .._io import atomic_write_text
 from ..model import CartPendulum
 from .animation import RobotAnimation, animation_of
 
-__all__ = ['Replay', 'replay']
+__all__ = ["Replay", "replay"]
 
 
 @dataclass

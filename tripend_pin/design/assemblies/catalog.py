@@ -42,7 +42,7 @@ from ..search.options import AUTO, AutoOptions, is_auto
 from ..solvers.bvp_problem import BVPOptions
 from ..solvers.optimal import Objective, OptimalOptions
 
-__all__ = ['periodic_orbit', 'swing_up', 'swing_down', 'entry', 'defuse', 'MANEUVERS']
+__all__ = ["periodic_orbit", "swing_up", "swing_down", "entry", "defuse", "MANEUVERS"]
 
 
 def periodic_orbit(robot: CartPendulum, period: float | str = DEFAULT_DURATIONS["periodic"],

@@ -25,7 +25,7 @@ from ..search.reversal import reversed_design
 from ..solvers.optimal import Objective, OptimalOptions, optimize
 from .transition_table import hold
 
-__all__ = ['full_sequence', 'auto_phases', 'PhaseSearch']
+__all__ = ["full_sequence", "auto_phases", "PhaseSearch"]
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from ..search.cache import cache_dir, cache_key, read_design, read_entry, write_
 from ..search.transition_scan import TransitionOptions, boundary_error
 from ..search.transitions import check_equilibrium, equilibria, transition, transition_names
 
-__all__ = ['transitions', 'TransitionRow', 'TransitionTable', 'hold', 'tour', 'tour_order']
+__all__ = ["transitions", "TransitionRow", "TransitionTable", "hold", "tour", "tour_order"]
 
 
 # ---------------------------------------------------------------------------- the catalogue

@@ -15,7 +15,7 @@ import numpy as np
 from ..._validate import as_count, as_scalar
 from ...model import CartPendulum, check_robot
 
-__all__ = ['default_rates', 'default_turns', 'DEFAULT_DURATIONS', 'time_scale']
+__all__ = ["default_rates", "default_turns", "DEFAULT_DURATIONS", "time_scale"]
 
 
 TWO_PI = 2.0 * np.pi

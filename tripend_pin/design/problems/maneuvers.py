@@ -29,8 +29,8 @@ from ..solvers.continuation import continue_path, solution_mesh, sweep_durations
 from ..solvers.optimal import Objective, OptimalOptions, optimize
 from .defaults import DEFAULT_DURATIONS, TWO_PI, default_rates, default_turns
 
-__all__ = ['design_periodic', 'design_swing_up', 'design_swing_down', 'design_entry', 'design_defuse',
-           'check_orbit', 'orbit_rates', 'optimised', 'sweep_from_orbit', 'ManeuverSpec', 'DESIGNS']
+__all__ = ["design_periodic", "design_swing_up", "design_swing_down", "design_entry", "design_defuse",
+           "check_orbit", "orbit_rates", "optimised", "sweep_from_orbit", "ManeuverSpec", "DESIGNS"]
 
 
 def orbit_rates(robot: CartPendulum, theta_dot0: Any) -> np.ndarray:

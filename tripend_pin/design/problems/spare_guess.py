@@ -17,7 +17,7 @@ from ...model import CartPendulum, check_robot
 from ..results.maneuver import Maneuver
 from ..results.series import CartSeries
 
-__all__ = ['hermite_guess', 'rotor_rate', 'rotor_guess', 'path_guess', 'fit_series']
+__all__ = ["hermite_guess", "rotor_rate", "rotor_guess", "path_guess", "fit_series"]
 
 
 def hermite_guess(ya: np.ndarray, yb: np.ndarray, nodes: np.ndarray) -> list[np.ndarray]:

@@ -15,7 +15,7 @@ from ...model import CartPendulum, check_robot
 from ...state import join_state
 from .series import CartSeries
 
-__all__ = ['Maneuver', 'Feasibility', 'Verification']
+__all__ = ["Maneuver", "Feasibility", "Verification"]
 
 
 @dataclass(frozen=True)

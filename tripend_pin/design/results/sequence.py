@@ -11,7 +11,7 @@ from ..._validate import as_scalar, as_times
 from ...errors import ArgumentError
 from .maneuver import Maneuver
 
-__all__ = ['Phase', 'ManeuverSequence']
+__all__ = ["Phase", "ManeuverSequence"]
 
 
 @dataclass(frozen=True)

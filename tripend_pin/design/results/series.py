@@ -27,7 +27,7 @@ import numpy as np
 from ..._validate import as_count, as_scalar, as_vector
 from ...errors import ArgumentError, ParameterError
 
-__all__ = ['CartSeries', 'BASES']
+__all__ = ["CartSeries", "BASES"]
 
 
 BASES = ("sine", "cosine")

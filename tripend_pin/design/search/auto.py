@@ -40,7 +40,7 @@ from .engine import candidate_key, design_candidate, search, stretch_search
 from .options import AUTO, AutoOptions, direction_grid, duration_grid, is_auto, rate_grid
 from .spare_scan import spare_find
 
-__all__ = ['find']
+__all__ = ["find"]
 
 
 def _rescued(robot: CartPendulum, c: Candidate, cache: Any, verify: bool) -> Maneuver | None:

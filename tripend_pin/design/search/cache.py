@@ -26,7 +26,7 @@ from ...errors import ArgumentError, TrajectoryFileError
 from ...model import CartPendulum, check_robot
 from ..results.maneuver import Maneuver
 
-__all__ = ['CACHE_VERSION', 'cache_dir', 'cache_key', 'read_entry', 'write_entry', 'read_design']
+__all__ = ["CACHE_VERSION", "cache_dir", "cache_key", "read_entry", "write_entry", "read_design"]
 
 
 #: Bumped whenever what an entry means changes (solver settings, ranking fields).

@@ -34,7 +34,7 @@ from ..solvers.continuation import stretch_design
 from .cache import cache_dir, cache_key, read_design, read_entry, write_entry
 from .candidates import KINDS, SEARCH_BVP, Candidate, SearchOutcome, assess, orbit_spec
 
-__all__ = ['search', 'design_candidate', 'stretch_search', 'candidate_key', 'record_candidate', 'cached_candidate']
+__all__ = ["search", "design_candidate", "stretch_search", "candidate_key", "record_candidate", "cached_candidate"]
 
 
 @functools.lru_cache(maxsize=8)

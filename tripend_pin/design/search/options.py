@@ -20,7 +20,7 @@ from ...errors import ArgumentError
 from ...model import CartPendulum, check_robot
 from ..problems.defaults import DEFAULT_DURATIONS, time_scale
 
-__all__ = ['AUTO', 'AutoOptions', 'is_auto', 'duration_grid', 'rate_grid', 'direction_grid']
+__all__ = ["AUTO", "AutoOptions", "is_auto", "duration_grid", "rate_grid", "direction_grid"]
 
 
 #: The "find it" value of a catalogue argument.

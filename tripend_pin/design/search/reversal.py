@@ -33,7 +33,7 @@ from .candidates import SEARCH_BVP, AutoResult, SearchOutcome
 from .engine import cached_candidate, candidate_key, record_candidate
 from .options import AutoOptions
 
-__all__ = ['REVERSED', 'reversed_design', 'reversed_spare']
+__all__ = ["REVERSED", "reversed_design", "reversed_spare"]
 
 
 #: The manoeuvre each kind's time reversal gives, and whether it is mirrored too.

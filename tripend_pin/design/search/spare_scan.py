@@ -29,7 +29,7 @@ from .candidates import AutoResult, Candidate, SearchOutcome, assess, find_error
 from .engine import cached_candidate, candidate_key
 from .options import AutoOptions, direction_grid
 
-__all__ = ['SpareOutcome', 'spare_search', 'spare_find']
+__all__ = ["SpareOutcome", "spare_search", "spare_find"]
 
 
 @dataclass(frozen=True)

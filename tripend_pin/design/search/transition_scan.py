@@ -25,7 +25,7 @@ from ..._validate import as_count, positive
 from ...errors import ArgumentError, DesignError, ParameterError
 from ..results.maneuver import Maneuver
 
-__all__ = ['TransitionOptions', 'scan', 'boundary_error']
+__all__ = ["TransitionOptions", "scan", "boundary_error"]
 
 
 #: One candidate of :func:`scan`: duration [s], turning directions, seed (a design or None).

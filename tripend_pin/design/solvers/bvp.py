@@ -27,7 +27,7 @@ from ..results.series import BASES, CartSeries
 from .bvp_problem import BVPOptions, BVPProblem
 from .shooting import shooting_newton, shooting_nodes, two_sided_reference
 
-__all__ = ['design', 'continuation_step', 'initial_mesh']
+__all__ = ["design", "continuation_step", "initial_mesh"]
 
 
 def _polish(prob: BVPProblem, p: np.ndarray, sol, max_iter: int = 8,

@@ -21,7 +21,7 @@ from ...kernels import Kernels
 from ...model import CartPendulum, check_robot
 from ..results.series import CartSeries
 
-__all__ = ['BVPOptions', 'BVPProblem']
+__all__ = ["BVPOptions", "BVPProblem"]
 
 
 def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):

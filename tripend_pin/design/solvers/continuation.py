@@ -21,7 +21,7 @@ from ..results.maneuver import Maneuver
 from .bvp import continuation_step, design
 from .bvp_problem import BVPOptions
 
-__all__ = ['continue_path', 'sweep_durations', 'stretch_design', 'solution_mesh', 'reversed_mesh']
+__all__ = ["continue_path", "sweep_durations", "stretch_design", "solution_mesh", "reversed_mesh"]
 
 
 def solution_mesh(maneuver: Maneuver, nodes: int = 51,

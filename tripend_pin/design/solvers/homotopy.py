@@ -32,7 +32,7 @@ from .bvp import continuation_step, design
 from .bvp_problem import BVPOptions
 from .continuation import solution_mesh
 
-__all__ = ['HomotopyOptions', 'continue_design', 'parameter_path']
+__all__ = ["HomotopyOptions", "continue_design", "parameter_path"]
 
 
 _FIELDS = ("l", "a", "m", "J", "d")

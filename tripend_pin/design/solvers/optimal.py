@@ -49,7 +49,7 @@ from ..results.series import CartSeries
 from .bvp_problem import BVPProblem
 from .shooting import dense_reference, shooting_newton, shooting_nodes, shooting_residual
 
-__all__ = ['optimize', 'OptimalOptions', 'OBJECTIVES', 'default_spare', 'effort']
+__all__ = ["optimize", "OptimalOptions", "OBJECTIVES", "default_spare", "effort"]
 
 
 OBJECTIVES = ("effort", "peak")

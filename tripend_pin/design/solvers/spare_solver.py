@@ -32,7 +32,7 @@ from .bvp_problem import BVPProblem
 from .least_norm import damped_step, least_norm_shooting
 from .shooting import shooting_residual
 
-__all__ = ['FreeBoundary', 'free_least_norm', 'least_effort', 'effort_rows', 'boundary_continuation']
+__all__ = ["FreeBoundary", "free_least_norm", "least_effort", "effort_rows", "boundary_continuation"]
 
 
 class FreeBoundary:
