@@ -30,8 +30,10 @@ LAYER_OF = {
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
     "transitions_catalog": "simulation",  # the transition catalogue's closed loop
     "robustness_results": "simulation", "robustness_settings": "simulation", "simulation_result": "simulation",
+    "export": "simulation",  # the switched controller as tables and C, compiled in the loop
+    "comparison": "simulation",  # a recorded run against its design
     "viz": "viz", "figures": "viz",
-    "cli": "app", "demo": "app", "info": "app", "__init__": "app",
+    "cli": "app", "cli_export": "app", "demo": "app", "info": "app", "__init__": "app",
 }
 
 

@@ -79,3 +79,45 @@ def test_bad_runs_are_refused(sequence, noisy_run):
         compare_run(sequence, r.t[:100], r.x[:100])
     with pytest.raises(ArgumentError, match="ManeuverSequence"):
         compare_run(sequence.phases[0].maneuver, r.t, r.x, start=0.0)
+
+
+def test_replay_draws_the_design_translucent_beside_the_run(sequence, noisy_run, tmp_path):
+    from tripend_pin import viz
+    from tripend_pin.viz.animation import GHOST_OPACITY
+
+    r = noisy_run.result
+    cmp = compare_run(sequence, r.t[:1500], r.x[:1500], r.force[:1500], start=0.0)
+    anim = viz.comparison_animation(cmp)
+    clips = {k.lower(): c for k, c in anim.commands[-1].animation.clips.items()}
+    run = np.array(clips["/meshcat/tripend/joints/cart_joint"].tracks["position"].values)
+    design = np.array(clips["/meshcat/tripend/ghost/joints/cart_joint"].tracks["position"].values)
+    # the two carts are apart by the cart's tracking error, frame by frame (the cart axis is world x)
+    gap = np.interp(anim.times, cmp.t, cmp.x[:, 0] - cmp.reference[:, 0])
+    assert np.allclose(run[:, 0] - design[:, 0], gap, atol=1e-9) and np.max(np.abs(gap)) > 1e-3
+    ghosts = [c for c in anim.commands if type(c).__name__ == "SetObject" and "ghost" in c.path.lower()]
+    solids = [c for c in anim.commands if type(c).__name__ == "SetObject" and "/joints/" in c.path.lower()
+              and "ghost" not in c.path.lower()]
+    assert len(ghosts) == len(solids) > 0
+    assert all(g.object.material.opacity == GHOST_OPACITY and g.object.material.transparent for g in ghosts)
+    out = viz.write_comparison_html(cmp, tmp_path / "cmp.html")
+    assert "new MeshCat.Viewer" in out.read_text()
+
+
+def test_cli_compare_on_a_saved_simulation(sequence, noisy_run, tmp_path, capsys):
+    import json
+
+    from tripend_pin.cli import main
+
+    r = noisy_run.result
+    trajio.save(trajio.SimulationRecord(sequence.robot, r.t, r.x, r.u, r.force), tmp_path / "run.npz")
+    assert main(["compare", str(tmp_path / "run.npz"), str(ROOT / "trajectories" / "sequence.npz"),
+                 "--start", "0", "-o", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "periodic_3" in out and "(given)" in out
+    data = json.loads((tmp_path / "out" / "comparison.json").read_text())
+    for mine, theirs in zip(data["phases"], noisy_run.phases):
+        assert mine["max_tracking_error"] == pytest.approx(theirs.max_tracking_error, abs=1e-9)
+        assert mine["end_error"] == pytest.approx(theirs.final_state_error, abs=1e-9)
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert "compare.png" in names and "comparison.html" in names and "compare_2_periodic_1.png" in names
+    assert len([n for n in names if n.startswith("compare_")]) == len(sequence.phases)

@@ -66,9 +66,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """
     from . import viz
     from ._io import atomic_write_text, json_dumps
-    from .comparison import compare_run
+    from .comparison import compare_run, read_run
     from .figures.comparison import plot_comparison
-    from .run_records import read_run
 
     seq = _design(args.design)
     run = read_run(args.run, seq.robot, args.format)

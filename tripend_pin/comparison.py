@@ -13,17 +13,21 @@ the simulation reported.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._validate import as_array, as_scalar
 from .design.sequence import ManeuverSequence
-from .errors import ArgumentError, ShapeError
+from .errors import ArgumentError, ShapeError, TrajectoryFileError
+from .model import CartPendulum
 from .state import wrap_angle_error
 
-__all__ = ["PhaseComparison", "RunComparison", "compare_run", "align_start", "JUNCTION_TOL"]
+__all__ = ["PhaseComparison", "RunComparison", "RunRecord", "compare_run", "align_start", "read_run",
+           "JUNCTION_TOL"]
 
 #: Slack of the phase windows [s]: a sample at a junction belongs to both phases (as in the simulation's summaries).
 JUNCTION_TOL = 1e-12
@@ -284,3 +288,92 @@ def compare_run(sequence: ManeuverSequence, t: Any, x: Any, force: Any = None, *
             design_force_rms=_rms(f_des[sel]), design_force_peak=_peak(f_des[sel])))
     return RunComparison(sequence=sequence, start=float(start), aligned_by=aligned_by, t=td, x=xs, force=fs,
                          reference=ref, design_force=f_des, error=err, phases=phases)
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A recorded closed-loop run in the package's convention (:func:`read_run`).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Times [s] (the logger's clock).
+    x : ndarray, shape (N, nx)
+        States: cart, absolute link angles, their rates (SI).
+    force : ndarray, shape (N,)
+        Cart force [N] (NaN where not logged).
+    rates_measured : bool
+        The rates were logged; otherwise they are central differences of the positions.
+    source : str
+        The file read.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    force: np.ndarray
+    rates_measured: bool
+    source: str
+
+
+def read_run(path: str | os.PathLike, robot: CartPendulum, fmt: Any = None) -> RunRecord:
+    """Read a recorded closed-loop run: a trajectory file of a simulation, or a rig's own file.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.npz`` written by :func:`tripend_pin.trajio.save` of a simulation record, or
+        a rig's CSV / ``.mat`` / ``.npz`` described by ``fmt``.
+    robot : CartPendulum
+        The design's robot: the record must have its number of links.
+    fmt : RecordFormat or path-like, optional
+        The rig file's layout (:class:`tripend_pin.records.RecordFormat`, or a TOML /
+        JSON file of one); default the project's CSV layout.  Pieces split at gaps are
+        joined back in time order; rates the file does not hold are central differences
+        of the positions (:func:`numpy.gradient`), so their errors include the
+        differentiation noise.
+
+    Returns
+    -------
+    RunRecord
+
+    Raises
+    ------
+    ArgumentError
+        The record has another number of links than ``robot`` (a state order mismatch).
+    TrajectoryFileError
+        A trajectory file that is not a simulation record, or a corrupted one.
+    IdentificationError
+        A rig file that does not match its description (named file, piece and column).
+    """
+    src = Path(path)
+    if src.suffix == ".npz" and fmt is None:
+        from . import trajio
+
+        try:
+            obj = trajio.load(src)
+        except TrajectoryFileError as exc:
+            if "not a tripend-pin trajectory file" not in str(exc):
+                raise
+        else:
+            if not isinstance(obj, trajio.SimulationRecord):
+                raise TrajectoryFileError(f"{src}: holds a {type(obj).__name__}, not a recorded run")
+            x = np.asarray(obj.x, float)
+            if x.shape[1] != robot.nx:
+                raise ArgumentError(f"{src}: the run has states of size {x.shape[1]}, the design's robot "
+                                    f"{robot.nx} ({robot.n_links} links)")
+            return RunRecord(np.asarray(obj.t, float), x, np.asarray(obj.force, float), True, str(src))
+    from .records import RecordFormat, read_record
+
+    if fmt is not None and not isinstance(fmt, RecordFormat):
+        fmt = RecordFormat.from_file(fmt)
+    record = read_record(src, fmt)
+    if record.n_links != robot.n_links:
+        raise ArgumentError(f"{src}: the record has {record.n_links} links, the design's robot {robot.n_links}")
+    pieces = sorted(record.pieces, key=lambda p: float(p.t[0]))
+    t = np.concatenate([p.t for p in pieces])
+    q = np.concatenate([p.q for p in pieces])
+    measured = all(p.v is not None for p in pieces)
+    v = np.concatenate([p.v if p.v is not None else np.gradient(p.q, p.t, axis=0) for p in pieces])
+    forces = [getattr(p, "f", None) for p in pieces]
+    f = np.concatenate([np.full(p.t.size, np.nan) if fp is None else fp for p, fp in zip(pieces, forces)])
+    return RunRecord(t, np.hstack([q, v]), f, measured, str(src))

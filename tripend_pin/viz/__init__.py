@@ -21,13 +21,15 @@ The same list of meshcat commands is either sent to a live server
 embeds the package's figures there (both need IPython).
 
 Modules: :mod:`~tripend_pin.viz.scene` (what is drawn), :mod:`~tripend_pin.viz.animation` (the clip and
-its HTML file), :mod:`~tripend_pin.viz.replay` (the live server), :mod:`~tripend_pin.viz.inline` (Jupyter).
+its HTML file), :mod:`~tripend_pin.viz.replay` (the live server), :mod:`~tripend_pin.viz.inline` (Jupyter),
+:mod:`~tripend_pin.viz.comparison` (a recorded run beside its design).
 """
 
 from ..errors import MissingDependencyError
 from .animation import RobotAnimation, animate, write_html
+from .comparison import comparison_animation, write_comparison_html
 from .inline import show, show_figure
 from .replay import Replay, replay
 
 __all__ = ["RobotAnimation", "Replay", "animate", "write_html", "replay", "show", "show_figure",
-           "MissingDependencyError"]
+           "comparison_animation", "write_comparison_html", "MissingDependencyError"]

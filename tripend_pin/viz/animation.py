@@ -51,11 +51,13 @@ from .scene import (
     visual_model,
 )
 
-__all__ = ["RobotAnimation", "animate", "write_html"]
+__all__ = ["RobotAnimation", "animate", "write_html", "GHOST_OPACITY"]
 
 
 #: Colour (0xRRGGBB) and line width [px] of the tip trace.
 TRACE_COLOR, TRACE_WIDTH = 0x7F3FBF, 2
+#: Opacity of the second, translucent robot drawn with ``ghost=`` (e.g. the design beside a recorded run).
+GHOST_OPACITY = 0.3
 
 
 # ---------------------------------------------------------------------------------------- results
@@ -119,7 +121,8 @@ class RobotAnimation:
 
 
 # ---------------------------------------------------------------------------------------- scene
-def _validate(robot: CartPendulum, t: Any, X: Any, force: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def _validate(robot: CartPendulum, t: Any, X: Any, force: Any,
+              ghost: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     check_robot(robot)
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 1:
@@ -133,8 +136,9 @@ def _validate(robot: CartPendulum, t: Any, X: Any, force: Any) -> tuple[np.ndarr
         if force.shape == (t.size, 1):
             force = force[:, 0]
         force = as_array("force", force, (t.size,))
+    G = None if ghost is None else as_array("ghost", ghost, X.shape)
     keep = np.append(np.diff(t) > 0, True)  # at a repeated time (a phase junction) the later sample wins
-    return t[keep], X[keep], None if force is None else force[keep]
+    return t[keep], X[keep], None if force is None else force[keep], None if G is None else G[keep]
 
 
 def _frames(t: np.ndarray, fps: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -150,7 +154,7 @@ def _frames(t: np.ndarray, fps: float, speed: float) -> tuple[np.ndarray, np.nda
 def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Sequence[float]] | np.ndarray, *,
             force: Sequence[float] | np.ndarray | None = None, trace: bool = True, fps: float = 30.0,
             speed: float = 1.0, force_scale: float | None = None,
-            package_dirs: Sequence[str | Path] | None = None) -> RobotAnimation:
+            package_dirs: Sequence[str | Path] | None = None, ghost: Any = None) -> RobotAnimation:
     """Build the meshcat scene and animation of a trajectory.
 
     Parameters
@@ -176,6 +180,10 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
         :data:`FORCE_ARROW_LENGTH` (0.4 m).
     package_dirs : sequence of path, optional
         Extra folders to resolve ``package://`` mesh file names.
+    ghost : array_like, shape (N, nx), optional
+        A second motion at the same times ``t``, drawn as a translucent copy of the
+        robot's moving bodies (opacity :data:`GHOST_OPACITY`) on the same track: e.g.
+        the design beside a recorded run.
 
     Returns
     -------
@@ -186,7 +194,8 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
     ArgumentError
         ``robot`` is not a :class:`~tripend_pin.model.CartPendulum`.
     ShapeError, NonFiniteError
-        ``t`` not (N,) non-decreasing, ``X`` not (N, nx), ``force`` not (N,), or NaN/inf in them.
+        ``t`` not (N,) non-decreasing, ``X`` or ``ghost`` not (N, nx), ``force`` not (N,), or NaN/inf
+        in them.
     ParameterError
         ``fps``, ``speed`` or ``force_scale`` not > 0.
     URDFError
@@ -197,7 +206,7 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
     from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
     from meshcat.path import Path as MPath
 
-    t, X, force = _validate(robot, t, X, force)
+    t, X, force, G = _validate(robot, t, X, force, ghost)
     fps = positive("fps", fps)
     speed = positive("speed", speed)
     kin = Kinematics(robot)
@@ -234,10 +243,28 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
             off = translation(end / 2, axis_rotation(end / np.linalg.norm(end)))
             put(path(*groups[i + 2], "stick"), mg.Cylinder(float(np.linalg.norm(end)), STICK_RADIUS),
                 material(STICK_RGBA), off)
+    if G is not None:  # the moving bodies again, translucent, under "ghost"
+        def ghostly(rgba: Sequence[float]) -> Any:
+            return material((*tuple(rgba)[:3], GHOST_OPACITY))
+
+        for obj in geom_model.geometryObjects:
+            j = int(obj.parentJoint)
+            if j > 0:
+                for i, (shape, extra) in enumerate(geometry_shapes(obj.geometry, obj.name)):
+                    put(path("ghost", *groups[j], f"{obj.name}_{i}"), shape, ghostly(obj.meshColor),
+                        obj.placement.homogeneous @ extra)
+        if 1 not in drawn:
+            put(path("ghost", *groups[1], "cart_standin"), mg.Box(list(CART_BOX)), ghostly(CART_RGBA), np.eye(4))
+        for i, end in enumerate(kin.link_ends):
+            if i + 2 not in drawn:
+                off = translation(end / 2, axis_rotation(end / np.linalg.norm(end)))
+                put(path("ghost", *groups[i + 2], "stick"), mg.Cylinder(float(np.linalg.norm(end)), STICK_RADIUS),
+                    ghostly(STICK_RGBA), off)
 
     # --- frames
     k, times = _frames(t, fps, speed)
     states = np.column_stack([np.interp(times, t, X[:, i]) for i in range(X.shape[1])])
+    ghosts = None if G is None else np.column_stack([np.interp(times, t, G[:, i]) for i in range(G.shape[1])])
     f = np.interp(times, t, force) if force is not None else np.zeros(times.size)
     anim = Animation(default_framerate=fps)
     tips = np.empty((times.size, 3))
@@ -253,6 +280,10 @@ def animate(robot: CartPendulum, t: Sequence[float] | np.ndarray, X: Sequence[Se
         fv = AnimationFrameVisualizer(anim, MPath(()), float(frame))
         for j in range(1, njoints):
             fv[path(*groups[j]).lower()].set_transform(oMi[j])
+        if ghosts is not None:
+            oMg = kin.placements(ghosts[i])
+            for j in range(1, njoints):
+                fv[path("ghost", *groups[j]).lower()].set_transform(oMg[j])
         tips[i] = oMi[-1][:3, :3] @ kin.link_ends[-1] + oMi[-1][:3, 3]
         carts[i] = oMi[1][:3, 3]
         if force is not None:
