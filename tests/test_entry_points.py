@@ -257,6 +257,10 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.regressors.momentum_signals(bad, None, None)),
     "tripend_pin.identification.solver.base_fit": (
         "robot", lambda bad, c: identification.solver.base_fit(bad, None, None, None)),
+    "tripend_pin.identification.solver.fit_record": (
+        "robot", lambda bad, c: identification.solver.fit_record(bad, None)),
+    "tripend_pin.identification.swings.free_swings": (
+        "plant", lambda bad, c: identification.free_swings(bad, [[3.0, 0.0, 0.0]], 1.0)),
     "tripend_pin.identification.solver.BaseFit": (
         "robot", lambda bad, c: identification.solver.BaseFit(bad, identification.IdentificationSettings(), np.zeros(3),
                                                               np.zeros((3, 3)), 0.0, 1.0, 3)),

@@ -507,7 +507,7 @@ def cmd_transitions(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------- identify
 def cmd_identify(args: argparse.Namespace) -> int:
-    """``tripend identify``: identify the link parameters from a CSV record and write them as JSON.
+    """``tripend identify``: identify the link parameters from record files and write them as JSON.
 
     Parameters
     ----------
@@ -519,14 +519,23 @@ def cmd_identify(args: argparse.Namespace) -> int:
     int
         The exit code: 0 (nothing is written when the identification fails).
     """
+    import dataclasses
+
     from ._io import atomic_write_text, json_dumps
-    from .identification import IdentificationSettings, identification, read_record
+    from .identification import IdentificationSettings, fit_record
+    from .records import RecordFormat, read_record
 
     robot = _robot(args)
-    rec = read_record(args.record, robot)
+    fmt = RecordFormat() if args.record_format is None else RecordFormat.from_file(args.record_format)
+    if args.held_out:
+        fmt = dataclasses.replace(fmt, held_out=tuple(args.held_out))
+    rec = read_record(args.records, fmt)
     settings = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses),
-                                      anchor_link=args.anchor_link, anchor_com=args.anchor_com, window=args.window)
-    result = identification(robot, rec.t, rec.y, rec.u, settings)
+                                      anchor_link=args.anchor_link, anchor_com=args.anchor_com,
+                                      filter_width=args.filter_width)
+    held = f", held out {', '.join(rec.held_out)}" if rec.held_out else ""
+    _say(f"{len(rec.pieces)} piece(s), {rec.samples} samples{', clamped cart' if rec.clamped else ''}{held}")
+    result = fit_record(robot, rec, settings).physical()
     _say(result.table())
     out = Path(args.out)
     atomic_write_text(out, json_dumps(result.parameters.to_dict(), indent=2) + "\n")
@@ -722,16 +731,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="folder for summary.json, params.json, record.csv")
     p.set_defaults(func=cmd_commission)
 
-    p = sub.add_parser("identify", help="identify the link parameters from a CSV record (t,u,x_c,phi_1..phi_n)")
+    p = sub.add_parser("identify", help="identify the link parameters from record files (CSV, .mat, .npz)")
     _add_robot_options(p)
-    p.add_argument("record", type=Path, help="CSV record: header t,u,x_c,phi_1,...,phi_n (docs/rig.md)")
+    p.add_argument("records", nargs="+", type=Path,
+                   help="record files (.csv, .mat, .npz); several form one record of pieces (docs/rig.md)")
+    p.add_argument("--format", dest="record_format", type=Path,
+                   help="record description, TOML or JSON (default: the project's CSV t,u,x_c,phi_1..phi_n)")
+    p.add_argument("--held-out", dest="held_out", action="append",
+                   help="a piece kept for validation: name or pattern, repeatable (default: the last fifth)")
     p.add_argument("-o", "--out", type=Path, default=Path("params.json"), help="parameter JSON (default params.json)")
     p.add_argument("--masses", type=_floats, help="weighed link masses m_1,...,m_n [kg] (default: the robot's)")
     p.add_argument("--anchor-link", dest="anchor_link", type=int, default=-1,
                    help="link (0-based, -1 = top) whose CoM distance fixes the scale (default -1)")
     p.add_argument("--anchor-com", dest="anchor_com", type=float,
                    help="that link's CoM distance a [m] (default: the robot's)")
-    p.add_argument("--window", type=float, default=0.2, help="Savitzky-Golay window [s] (default 0.2)")
+    p.add_argument("--filter-width", dest="filter_width", type=float, default=0.2,
+                   help="half-width of the identification's smoothing kernel [s] (default 0.2)")
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("replay", help="replay a trajectory file in meshcat (live server or standalone HTML)")

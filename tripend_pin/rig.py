@@ -328,11 +328,13 @@ def identify_plant(robot: CartPendulum, record: Record,
 
     One least-squares fit (:func:`~tripend_pin.identification.base_fit`), then the convention:
     the given (or nominal) masses with the anchor's ``a`` times each of ``anchor_factors`` in
-    turn (this moves only the unobservable overall scale); when none is consistent and the
-    masses are not given (``settings.identification.masses`` None: they are guesses), the
-    consistent masses and anchor nearest to the nominal ones
+    turn (this moves only the unobservable overall scale) until no ``a`` or ``J`` constraint of
+    the consistent least squares is active; when none does and the masses are not given
+    (``settings.identification.masses`` None: they are guesses), the consistent masses and
+    anchor nearest to the nominal ones
     (:meth:`~tripend_pin.identification.BaseFit.nearest_consistent`).  Neither changes the
-    identified link accelerations.
+    identified link accelerations.  Weighed masses are kept: the consistent least squares of
+    the first factor whose consistent set fits the record within its uncertainty.
 
     Parameters
     ----------
@@ -364,19 +366,26 @@ def identify_plant(robot: CartPendulum, record: Record,
     _, k, a0 = ids.resolve(robot)
     fit = base_fit(robot, record.t, record.y, record.u, ids)
     first: IdentificationError | None = None
+    constrained: tuple[Identification, float] | None = None
     for f in s.anchor_factors:
         anchor = min(f * a0, robot.parameters.l[k])
         try:
-            return fit.physical(anchor_com=anchor), anchor
+            out = fit.physical(anchor_com=anchor)
         except IdentificationError as exc:
             first = first or exc
-    assert first is not None
+            continue
+        if not any(c.startswith(("a[", "J[")) for c in out.active):  # the record's own ratios, unbiased
+            return out, anchor
+        constrained = constrained or (out, anchor)
     if ids.masses is None:
         try:
             out = fit.nearest_consistent()
             return out, out.parameters.a[k]
         except IdentificationError:
             pass
+    if constrained is not None:  # weighed masses: the consistent least squares of the first factor that fits
+        return constrained
+    assert first is not None
     raise IdentificationError(f"{first} (also with the anchor's a scaled by {s.anchor_factors[1:]}"
                               f"{'' if ids.masses is not None else ' and with the masses moved'})") from first
 

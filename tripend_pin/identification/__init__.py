@@ -58,8 +58,9 @@ angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_
 from .excitation import Excitation, ExcitationSettings, excitation
 from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
 from .settings import IdentificationSettings
-from .solver import BaseFit, Identification, base_fit, identification, identify
+from .solver import BaseFit, Identification, base_fit, fit_record, identification, identify
+from .swings import free_swings
 
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
-           "identify", "identification", "BaseFit", "base_fit", "Record", "read_record", "write_record", "record_of",
-           "check_record", "MIN_SAMPLES"]
+           "identify", "identification", "BaseFit", "base_fit", "fit_record", "Record", "read_record", "write_record",
+           "record_of", "check_record", "MIN_SAMPLES", "free_swings"]

@@ -14,8 +14,8 @@ coordinates, joint torques = joint friction ``-d v``), both linear in the base p
 
   with ``P`` the torque regressor of a gravity-free copy of the model at zero velocity
   and acceleration ``v``, ``g`` the torque regressor at rest, and ``dT/dq = (d/ds M(q + s v) v)
-  - C(q, v) v`` (a forward difference of ``P`` along ``v`` minus the velocity torque
-  regressor; relative error ~1e-7).  Convolving
+  - C(q, v) v`` (a central difference of ``P`` along ``v`` minus the velocity torque
+  regressor; relative error ~4e-8).  Convolving
   both sides with one smooth kernel ``F`` (:func:`smoothing_kernel`) moves the time
   derivative onto the kernel, ``(F' * P) pi + (F * E) pi + d (F' * q) = 0`` (the friction
   term is ``F * v = F' * q``): the equation holds exactly for any ``F``, so the kernel can
@@ -38,8 +38,9 @@ from ..model import CartPendulum, check_robot
 
 __all__ = ["base_columns", "acceleration_rows", "momentum_signals", "smoothing_kernel", "convolve_rows"]
 
-#: Largest angle step [rad] of the forward difference along v (relative error ~1e-7, rounding ~1e-9).
-_FD_STEP = 1e-7
+#: Largest angle step [rad] of the central difference along v: truncation ~4e-8 relative, and the rounding of
+#: ``q +- eps v`` (one ulp of ``q`` over the step, ~1e-12) leaves the rows smooth in the last digits of ``q``.
+_FD_STEP = 5e-4
 
 
 def base_columns(n_links: int) -> np.ndarray:
@@ -132,6 +133,7 @@ def momentum_signals(robot: CartPendulum, Q: np.ndarray, V: np.ndarray) -> tuple
     P = np.empty((N, n, cols.size))
     C = np.empty((N, n, cols.size))
     D = np.empty((N, n, cols.size))
+    Dm = np.empty((N, n, cols.size))
     zero = np.zeros(nq)
     speed = np.maximum(np.abs(V).max(axis=1), 1e-3)
     eps = _FD_STEP / speed  # the step along v moves every angle by at most _FD_STEP
@@ -141,8 +143,9 @@ def momentum_signals(robot: CartPendulum, Q: np.ndarray, V: np.ndarray) -> tuple
         P[i] = regressor(free, free_data, q, zero, v)[1:, cols]
         C[i] = regressor(model, data, q, v, zero)[1:, cols]
         D[i] = regressor(free, free_data, q + eps[i] * v, zero, v)[1:, cols]
-    # dT/dq = M'v - C v, with M'v the derivative of M(q) v along v (forward difference)
-    return P, C - (D - P) / eps[:, None, None]
+        Dm[i] = regressor(free, free_data, q - eps[i] * v, zero, v)[1:, cols]
+    # dT/dq = M'v - C v, with M'v the derivative of M(q) v along v (central difference)
+    return P, C - (D - Dm) / (2 * eps[:, None, None])
 
 
 def smoothing_kernel(half_width: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

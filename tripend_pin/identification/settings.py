@@ -53,6 +53,9 @@ class IdentificationSettings:
         Confidence level of the intervals (normal quantile of the standard errors).
     max_condition : float
         Largest condition number of the column-scaled regressor accepted (unexciting data above).
+    inertia_floor : float
+        Smallest inertia of a link about its centre of mass, relative to ``m l^2`` (the
+        consistency constraint ``J >= inertia_floor m l^2`` of the constrained least squares).
     """
 
     masses: tuple[float, ...] | None = None
@@ -67,6 +70,7 @@ class IdentificationSettings:
     cart_acceleration: str = "measured"
     confidence: float = 0.95
     max_condition: float = 1e6
+    inertia_floor: float = 1e-5
 
     def resolve(self, robot: CartPendulum) -> tuple[np.ndarray, int, float]:
         """Check the settings for ``robot`` and resolve its defaults (no record needed: call it before exciting).
@@ -121,7 +125,7 @@ class IdentificationSettings:
             raise IdentificationError(f"the anchor (top link {n}) has a = {a_k:g} m: its first moment m a is then 0 "
                                       f"and fixes no scale (every identified value would be 0); give the top link's "
                                       f"a > 0 (anchor_com) or anchor a lower link (anchor_link)")
-        for name in ("filter_width", "velocity_window", "window", "confidence", "max_condition"):
+        for name in ("filter_width", "velocity_window", "window", "confidence", "max_condition", "inertia_floor"):
             positive(name, getattr(s, name))
         if not s.confidence < 1.0:
             raise ParameterError(f"confidence must be < 1, got {s.confidence}")

@@ -11,17 +11,19 @@ from typing import Any
 
 import numpy as np
 from scipy.signal import savgol_filter
-from scipy.stats import norm
+from scipy.stats import chi2, norm
 
 from .._validate import positive
 from ..errors import ArgumentError, IdentificationError, ParameterError
 from ..model import CartPendulum, check_robot
 from ..parameters import Parameters
+from ..records import Record
+from .consistency import consistent_least_squares
 from .records import check_record
 from .regressors import acceleration_rows, convolve_rows, momentum_signals, smoothing_kernel
 from .settings import IdentificationSettings
 
-__all__ = ["Identification", "BaseFit", "base_fit", "identification", "identify"]
+__all__ = ["Identification", "BaseFit", "base_fit", "fit_record", "identification", "identify"]
 
 @dataclasses.dataclass(frozen=True)
 class Identification:
@@ -47,7 +49,13 @@ class Identification:
     samples : int
         Samples used in the regression.
     adjusted : tuple of str
-        Estimates moved onto a bound within their interval (e.g. ``"d[3]"`` slightly negative -> 0).
+        Parameters held on a bound by the consistency constraints (e.g. ``"d[3]"``, ``"J[1]"``).
+    active : tuple of str
+        The active constraints of the constrained least squares (e.g. ``"J[1] >= 4.5e-08"``,
+        ``"a[2] <= l"``, ``"d[3] >= 0"``; :mod:`~tripend_pin.identification.consistency`).
+    distance : float
+        Mahalanobis distance of the consistent set from the unconstrained estimate (0 when no
+        constraint is active); beyond the ``confidence`` region the fit is refused.
     """
 
     parameters: Parameters
@@ -59,6 +67,8 @@ class Identification:
     condition: float
     samples: int
     adjusted: tuple[str, ...] = ()
+    active: tuple[str, ...] = ()
+    distance: float = 0.0
 
     def table(self) -> str:
         """A plain-text table of the identified link parameters with their intervals.
@@ -77,14 +87,14 @@ class Identification:
         return "\n".join(lines)
 
 
-def _uniform(t: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The record on a uniform grid (linear interpolation when the sampling jitters)."""
+def _uniform(t: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The record on a uniform grid (linear interpolation when the sampling jitters) and its interval."""
     dt = np.diff(t)
     h = float(np.median(dt))
     if np.abs(dt - h).max() <= 1e-6 * h + 1e-12:
-        return t, cols
+        return t, cols, float(t[-1] - t[0]) / (len(t) - 1)  # the mean step: exact for a shifted time axis
     grid = t[0] + h * np.arange(int(math.floor((t[-1] - t[0]) / h + 1e-9)) + 1)
-    return grid, np.column_stack([np.interp(grid, t, c) for c in cols.T])
+    return grid, np.column_stack([np.interp(grid, t, c) for c in cols.T]), h
 
 
 def _odd_window(seconds: float, h: float, polyorder: int) -> int:
@@ -163,6 +173,9 @@ class BaseFit:
         Condition number of the column-scaled regressor.
     samples : int
         Samples used in the regression.
+    information : ndarray, shape (3 n, 3 n) or None
+        The weighted normal matrix ``A^T A`` of the least squares for ``shape`` (zero anchor row
+        and column): the metric of the constrained fit.  None: the inverse of ``shape_cov``.
     """
 
     robot: CartPendulum
@@ -172,6 +185,7 @@ class BaseFit:
     residual: float
     condition: float
     samples: int
+    information: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         check_robot(self.robot)
@@ -201,8 +215,9 @@ class BaseFit:
         s, (m, anchor, a_anchor) = self._convention(masses, anchor_com)
         h_anchor = _first_moments(self.robot, m, anchor, a_anchor)
         stats = dict(residual=self.residual, condition=self.condition, samples=self.samples)
-        return _physical(self.robot, self.shape * h_anchor, self.shape_cov * h_anchor**2, m, anchor, a_anchor,
-                         s.confidence, stats)
+        info = self.information if self.information is not None else np.linalg.pinv(self.shape_cov)
+        return _physical(self.robot, self.shape * h_anchor, self.shape_cov * h_anchor**2, info / h_anchor**2, m,
+                         anchor, a_anchor, s, stats)
 
     def _convention(self, masses: Any,
                     anchor_com: float | None) -> tuple[IdentificationSettings, tuple[np.ndarray, int, float]]:
@@ -243,7 +258,8 @@ class BaseFit:
         ParameterError
             A bad guess or margin.
         IdentificationError
-            No consistent convention found (e.g. a friction estimate below 0).
+            No consistent convention found: the message names the link and the bound that no
+            masses and anchor satisfy.
         """
         s, (m0, anchor, a0) = self._convention(masses, anchor_com)
         margin = positive("margin", margin)
@@ -271,9 +287,18 @@ class BaseFit:
 
         res = minimize(lambda z: float(z @ z), np.zeros(n + 1), jac=lambda z: 2 * z, method="SLSQP",
                        constraints=[{"type": "ineq", "fun": constraints}], options={"maxiter": 200})
-        if not res.success or np.min(constraints(res.x)) < -1e-6:
-            raise IdentificationError(f"physically impossible estimate: no masses and anchor near the given ones "
-                                      f"make a, J consistent ({res.message})")
+        g = constraints(res.x)
+        if np.min(g) < -1e-6 or not np.all(np.isfinite(res.x)):
+            k = int(np.argmin(g))
+            j, kind = k % n, ("a >= margin l", "a <= (1 - margin) l", "J >= margin J_robot")[k // n]
+            a, J = physical(res.x)
+            m, a_k = split(res.x)
+            raise IdentificationError(
+                f"physically impossible estimate: no masses and anchor make every link consistent; nearest found "
+                f"(masses {', '.join(f'{v:.4g}' for v in m)} kg, anchor a = {a_k:.4g} m) still has link {j + 1} "
+                f"with a = {a[j]:.4g} m, J = {J[j]:.4g} kg m^2 against {kind} (margin {margin:g}); the record's "
+                f"ratios of first moments and inertias admit no consistent link {j + 1}: check the lengths and the "
+                f"record")
         m, a_k = split(res.x)
         return self.physical(m, a_k)
 
@@ -309,15 +334,71 @@ def base_fit(robot: CartPendulum, t: Any, y: Any, u: Any, settings: Identificati
     ArgumentError, ParameterError, IdentificationError
         As :func:`identification`, except the physical consistency (checked by :meth:`BaseFit.physical`).
     """
+    s = _checked_settings(robot, settings)
+    t, y, u = check_record(robot, t, y, u)
+    return _fit(robot, s, [_piece_rows(robot, t, y, u, s)])
+
+
+def fit_record(robot: CartPendulum, record: Record, settings: IdentificationSettings | None = None) -> BaseFit:
+    """:func:`base_fit` of a record's pieces that are not held out, each filtered on its own.
+
+    Each piece is resampled, differentiated and filtered alone and loses its ends (the
+    filters' half-widths); the rows of all pieces enter one least squares, their errors
+    correlated within a piece only.  A clamped cart (``record.clamped``) gives the link rows
+    with no cart motion, so no input is needed.
+
+    Parameters
+    ----------
+    robot : CartPendulum
+        The nominal robot (lengths, link count).
+    record : tripend_pin.records.Record
+        The record (absolute angles, :func:`tripend_pin.records.read_record`).
+    settings : IdentificationSettings, optional
+
+    Returns
+    -------
+    BaseFit
+
+    Raises
+    ------
+    ArgumentError, ParameterError
+        As :func:`base_fit`; ``record`` not a Record.
+    IdentificationError
+        As :func:`base_fit`, naming the piece; a record for another link count;
+        ``cart_acceleration="input"`` on a record without input.
+    """
+    s = _checked_settings(robot, settings)
+    if not isinstance(record, Record):
+        raise ArgumentError(f"record must be a tripend_pin.records.Record, got {type(record).__name__}")
+    if record.n_links != robot.n_links:
+        raise IdentificationError(f"the record has {record.n_links} links, the robot {robot.n_links}")
+    segments = []
+    for piece in record.fit_pieces:
+        y = (piece.q - robot.maps.phi) @ robot.maps.Tinv.T  # the robot's joint coordinates
+        if piece.u is None and s.cart_acceleration == "input" and not record.clamped:
+            raise IdentificationError(f"piece {piece.name}: no input recorded; use cart_acceleration='measured'")
+        u = np.zeros(piece.samples) if piece.u is None else piece.u
+        try:
+            segments.append(_piece_rows(robot, *check_record(robot, piece.t, y, u), s))
+        except IdentificationError as exc:
+            raise IdentificationError(f"piece {piece.name}: {exc}") from exc
+    return _fit(robot, s, segments)
+
+
+def _checked_settings(robot: CartPendulum, settings: IdentificationSettings | None) -> IdentificationSettings:
     check_robot(robot)
     s = IdentificationSettings() if settings is None else settings
     if not isinstance(s, IdentificationSettings):
         raise ArgumentError(f"settings must be an IdentificationSettings, got {type(s).__name__}")
-    _, anchor, _ = s.resolve(robot)
-    t, y, u = check_record(robot, t, y, u)
-    t, cols = _uniform(t, np.column_stack([y, u]))
-    n, nq, prm = robot.n_links, robot.nq, robot.parameters
-    h = float(t[1] - t[0])
+    s.resolve(robot)
+    return s
+
+
+def _piece_rows(robot: CartPendulum, t: np.ndarray, y: np.ndarray, u: np.ndarray,
+                s: IdentificationSettings) -> tuple[np.ndarray, int]:
+    """The filtered link rows ``(R, n, 3 n)`` of one contiguous piece and the rows its errors correlate over."""
+    t, cols, h = _uniform(t, np.column_stack([y, u]))
+    nq, prm = robot.nq, robot.parameters
     # the record in the generated model's joint coordinates (through the absolute angles)
     gen = CartPendulum.from_parameters(prm)
     yr = cols[:, :nq].copy()
@@ -325,7 +406,17 @@ def base_fit(robot: CartPendulum, t: Any, y: Any, u: Any, settings: Identificati
     q_abs = yr @ robot.maps.T.T + robot.maps.phi
     qr = (q_abs - gen.maps.phi) @ gen.maps.Tinv.T
     rows_of = _momentum_rows if s.method == "momentum" else _acceleration_rows
-    Phi, idx, correlated = rows_of(gen, qr, cols[:, nq], h, s)
+    Phi, _, correlated = rows_of(gen, qr, cols[:, nq], h, s)
+    return Phi, correlated
+
+
+def _fit(robot: CartPendulum, s: IdentificationSettings, segments: list[tuple[np.ndarray, int]]) -> BaseFit:
+    """Weighted least squares of the base parameters for an anchor first moment of 1 over the pieces' rows."""
+    n = robot.n_links
+    _, anchor, _ = s.resolve(robot)
+    Phi = np.concatenate([p for p, _ in segments])
+    sizes = [len(p) for p, _ in segments]
+    correlated = max(c for _, c in segments)
     free = [c for c in range(3 * n) if c != anchor]
     A_all = Phi.reshape(-1, 3 * n)
     rhs = -A_all[:, anchor]  # the anchor's first moment set to 1
@@ -342,15 +433,16 @@ def base_fit(robot: CartPendulum, t: Any, y: Any, u: Any, settings: Identificati
     # second pass: each link row weighted by the inverse spread of its residual
     res_rows = (A @ theta - rhs).reshape(-1, n)
     sigma = np.sqrt(np.mean(res_rows**2, axis=0)) + 1e-300
-    w = np.tile(1.0 / sigma, len(idx))
+    w = np.tile(1.0 / sigma, len(Phi))
     Aw, bw = A * w[:, None], rhs * w
     theta = np.linalg.lstsq(Aw / col, bw, rcond=None)[0] / col
     r = Aw @ theta - bw
-    cov_full = np.zeros((3 * n, 3 * n))
-    cov_full[np.ix_(free, free)] = _long_run_covariance(Aw, r, n, correlated)
+    cov_full, info_full = np.zeros((3 * n, 3 * n)), np.zeros((3 * n, 3 * n))
+    cov_full[np.ix_(free, free)] = _long_run_covariance(Aw, r, n, correlated, sizes)
+    info_full[np.ix_(free, free)] = Aw.T @ Aw
     torque_scale = math.sqrt(float(np.mean(rhs**2)) + float(np.mean((A * theta) ** 2)))
     residual = float(np.sqrt(np.mean((A @ theta - rhs) ** 2)) / torque_scale)
-    return BaseFit(robot, s, np.insert(theta, anchor, 1.0), cov_full, residual, cond, len(idx))
+    return BaseFit(robot, s, np.insert(theta, anchor, 1.0), cov_full, residual, cond, len(Phi), info_full)
 
 
 def identification(robot: CartPendulum, t: Any, y: Any, u: Any,
@@ -393,18 +485,21 @@ def identification(robot: CartPendulum, t: Any, y: Any, u: Any,
     return base_fit(robot, t, y, u, settings).physical()
 
 
-def _long_run_covariance(Aw: np.ndarray, r: np.ndarray, n: int, lags: int) -> np.ndarray:
+def _long_run_covariance(Aw: np.ndarray, r: np.ndarray, n: int, lags: int, sizes: list[int]) -> np.ndarray:
     """Newey-West covariance of the least-squares estimate with residuals correlated over ``lags`` samples.
 
     ``(A^T A)^-1 Omega (A^T A)^-1``, ``Omega`` the Bartlett-weighted sum of the lagged products of
-    the per-sample scores ``sum_links a_i r_i`` (the filtered rows' errors are correlated over the
-    filter's support, with negative lobes that a plain inflation factor cannot represent).
+    the per-sample scores ``sum_links a_i r_i`` within each piece (``sizes`` samples each; the
+    filtered rows' errors are correlated over the filter's support, with negative lobes that a
+    plain inflation factor cannot represent, and not across pieces).
     """
-    S = (Aw * r[:, None]).reshape(-1, n, Aw.shape[1]).sum(axis=1)
-    omega = S.T @ S
-    for k in range(1, min(lags, len(S) - 1) + 1):
-        g = S[k:].T @ S[:-k]
-        omega += (1.0 - k / (lags + 1.0)) * (g + g.T)
+    S_all = (Aw * r[:, None]).reshape(-1, n, Aw.shape[1]).sum(axis=1)
+    omega = np.zeros((Aw.shape[1], Aw.shape[1]))
+    for S in np.split(S_all, np.cumsum(sizes)[:-1]):
+        omega += S.T @ S
+        for k in range(1, min(lags, len(S) - 1) + 1):
+            g = S[k:].T @ S[:-k]
+            omega += (1.0 - k / (lags + 1.0)) * (g + g.T)
     H = np.linalg.inv(Aw.T @ Aw)
     return H @ omega @ H * (len(r) / max(len(r) - Aw.shape[1], 1))
 
@@ -423,44 +518,54 @@ def _link_values(base: np.ndarray, masses: np.ndarray, l: np.ndarray, anchor: in
     return a, base[n:2 * n] - l * l * M_up - masses * a * a
 
 
-def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, masses: np.ndarray, anchor: int,
-              a_anchor: float, confidence: float, stats: dict[str, Any]) -> Identification:
-    """Masses, centres of mass, inertias and friction from the base parameters (with checks and intervals)."""
-    prm = robot.parameters
-    n = robot.n_links
-    l = np.asarray(prm.l)
-    d = base[2 * n:]
-    a, J = _link_values(base, masses, l, anchor, a_anchor)
-    # Jacobian of (a, J, d) in the base parameters
+def _violations(a: np.ndarray, J: np.ndarray, d: np.ndarray, l: np.ndarray, half: np.ndarray) -> list[str]:
+    """The unconstrained estimate's inconsistencies, as the user reads them."""
+    n, out = a.size, []
+    for j in range(n):
+        if not 0.0 <= a[j] <= l[j]:
+            out.append(f"centre of mass of link {j + 1} a = {a[j]:.4g} m outside [0, l = {l[j]:.4g}] (+-{half[j]:.2g})")
+        if J[j] <= 0:
+            out.append(f"inertia of link {j + 1} J = {J[j]:.4g} kg m^2 <= 0 (+-{half[n + j]:.2g})")
+        if d[j] < 0:
+            out.append(f"friction of link {j + 1} d = {d[j]:.4g} N m s/rad < 0 (+-{half[2 * n + j]:.2g})")
+    return out
+
+
+def _std_of(base: np.ndarray, cov: np.ndarray, masses: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Standard errors of ``(a, J, d)``: the covariance of the base parameters through the linearised map."""
+    n = masses.size
     G = np.zeros((3 * n, 3 * n))
     for j in range(n):
         G[j, j] = 1.0 / masses[j]
         G[n + j, n + j] = 1.0
         G[n + j, j] = -2.0 * a[j]
         G[2 * n + j, 2 * n + j] = 1.0
-    std = np.sqrt(np.maximum(np.diag(G @ cov @ G.T), 0.0))
-    z = float(norm.ppf(0.5 + confidence / 2))
-    half = z * std
-    adjusted = []
-    for j in range(n):
-        name = f"link {j + 1}"
-        if not 0.0 <= a[j] <= l[j]:
-            bound = 0.0 if a[j] < 0 else l[j]
-            if abs(a[j] - bound) > half[j]:
-                raise IdentificationError(f"physically impossible estimate: centre of mass of {name} a = {a[j]:.4g} m "
-                                          f"outside [0, l = {l[j]:.4g}] (+-{half[j]:.2g}); check masses, anchor "
-                                          f"and the record")
-            a[j] = bound
-            adjusted.append(f"a[{j + 1}]")
-        if J[j] <= 0:
-            raise IdentificationError(f"physically impossible estimate: inertia of {name} J = {J[j]:.4g} kg m^2 <= 0 "
-                                      f"(+-{half[n + j]:.2g}); check masses, anchor and the record")
-        if d[j] < 0:
-            if -d[j] > half[2 * n + j]:
-                raise IdentificationError(f"physically impossible estimate: friction of {name} d = {d[j]:.4g} "
-                                          f"N m s/rad < 0 (+-{half[2 * n + j]:.2g})")
-            d[j] = 0.0
-            adjusted.append(f"d[{j + 1}]")
+    return np.sqrt(np.maximum(np.diag(G @ cov @ G.T), 0.0))
+
+
+def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, info: np.ndarray, masses: np.ndarray,
+              anchor: int, a_anchor: float, s: IdentificationSettings, stats: dict[str, Any]) -> Identification:
+    """Masses, centres of mass, inertias and friction from the base parameters: the consistent least squares."""
+    prm = robot.parameters
+    n = robot.n_links
+    l = np.asarray(prm.l)
+    z = float(norm.ppf(0.5 + s.confidence / 2))
+    floor = s.inertia_floor * masses * l * l
+    a_u, J_u = _link_values(base, masses, l, anchor, a_anchor)
+    fit = consistent_least_squares(base, info, cov, masses, l, anchor, floor)
+    if fit.active:
+        limit = math.sqrt(float(chi2.ppf(s.confidence, 3 * n - 1)))
+        if not fit.distance <= limit:
+            why = "; ".join(_violations(a_u, J_u, base[2 * n:], l, z * _std_of(base, cov, masses, a_u)))
+            raise IdentificationError(
+                f"physically impossible estimate: {why}; the nearest consistent set ({', '.join(fit.active)}) lies "
+                f"{fit.distance:.3g} standard errors from the estimate, beyond its {s.confidence:.0%} region "
+                f"({limit:.3g}); check masses, anchor and the record")
+    base = fit.base
+    a, J = _link_values(base, masses, l, anchor, a_anchor)
+    a, J, d = np.clip(a, 0.0, l), np.maximum(J, floor), np.maximum(base[2 * n:], 0.0)  # rounding at active bounds
+    std = _std_of(base, cov, masses, a)
+    adjusted = tuple(c.split(" ")[0] for c in fit.active)
     try:
         params = prm.replace(m=tuple(masses), a=tuple(a), J=tuple(J), d=tuple(d), name="identified")
     except ParameterError as exc:
@@ -470,7 +575,7 @@ def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, masses: np
     stds = {"a": std_a, "J": std[n:2 * n], "d": std[2 * n:]}
     base_std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return Identification(parameters=params, intervals={k: z * v for k, v in stds.items()}, std=stds, base=base,
-                          base_std=base_std, adjusted=tuple(adjusted), **stats)
+                          base_std=base_std, adjusted=adjusted, active=fit.active, distance=fit.distance, **stats)
 
 
 def identify(robot: CartPendulum, t: Any, y: Any, u: Any, settings: IdentificationSettings | None = None) -> Parameters:
