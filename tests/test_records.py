@@ -340,6 +340,7 @@ def test_cli_identify_mat_with_format(tmp_path, plant, nominal, swings, counts, 
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "4 piece(s)" in text and "clamped cart" in text and "held out swings.mat:swings[4]" in text
+    assert "held-out prediction error" in text and (tmp_path / "params_validation.png").stat().st_size > 10_000
     got = Parameters.from_dict(json.loads(out.read_text()))
     want = fit_record(nominal, read_record(paths, fmt), _settings(plant)).physical().parameters
     np.testing.assert_allclose(got.J, want.J, rtol=1e-12)
@@ -347,7 +348,7 @@ def test_cli_identify_mat_with_format(tmp_path, plant, nominal, swings, counts, 
     bad = tmp_path / "bad.csv"
     bad.write_text("\n".join(_lines(swings, counts)[:100]) + "\n")
     none = tmp_path / "none.json"
-    assert main(["identify", str(bad), "-o", str(none)]) == 2
+    assert main(["identify", str(bad), "-o", str(none)]) == 2 and not (tmp_path / "none_validation.png").exists()
     assert "bad.csv, piece bad.csv: record too short" in capsys.readouterr().err and not none.exists()
     assert main(["identify", *map(str, paths), "--format", str(spec), "--held-out", "nothing", "-o", str(none)]) == 2
     assert "held-out piece 'nothing' matches none" in capsys.readouterr().err and not none.exists()

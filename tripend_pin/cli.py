@@ -522,7 +522,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     import dataclasses
 
     from ._io import atomic_write_text, json_dumps
-    from .identification import IdentificationSettings, fit_record
+    from .figures.validation import plot_validation
+    from .identification import IdentificationSettings, fit_record, validate
     from .records import RecordFormat, read_record
 
     robot = _robot(args)
@@ -537,9 +538,16 @@ def cmd_identify(args: argparse.Namespace) -> int:
     _say(f"{len(rec.pieces)} piece(s), {rec.samples} samples{', clamped cart' if rec.clamped else ''}{held}")
     result = fit_record(robot, rec, settings).physical()
     _say(result.table())
+    check = validate(result.parameters, rec, robot) if rec.held_out else None
     out = Path(args.out)
     atomic_write_text(out, json_dumps(result.parameters.to_dict(), indent=2) + "\n")
     _say(f"saved {out}")
+    if check is not None:
+        _say(check.table())
+        figure = plot_validation(check, out.with_name(out.stem + "_validation.png"))
+        _say(f"saved {figure}")
+    else:
+        _say("no held-out pieces: not validated (record several pieces, or name them with --held-out)")
     return 0
 
 

@@ -60,7 +60,9 @@ from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, 
 from .settings import IdentificationSettings
 from .solver import BaseFit, Identification, base_fit, fit_record, identification, identify
 from .swings import free_swings
+from .validation import HORIZONS, Validation, ValidationSettings, validate
 
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
            "identify", "identification", "BaseFit", "base_fit", "fit_record", "Record", "read_record", "write_record",
-           "record_of", "check_record", "MIN_SAMPLES", "free_swings"]
+           "record_of", "check_record", "MIN_SAMPLES", "free_swings",
+           "validate", "Validation", "ValidationSettings", "HORIZONS"]

@@ -84,6 +84,9 @@ class Identification:
             lines.append(f"{i + 1:>4} {p.m[i]:9.4f} {p.a[i]:9.4f} +-{iv['a']:<6.4f} "
                          f"{p.J[i]:11.5f} +-{iv['J']:<7.5f} {p.d[i]:11.5f} +-{iv['d']:<7.5f}")
         lines.append(f"residual {self.residual:.2e}, condition {self.condition:.3g}, {self.samples} samples")
+        if self.active:
+            lines.append(f"active constraints: {', '.join(self.active)} ({self.distance:.2f} standard errors "
+                         f"from the unconstrained estimate)")
         return "\n".join(lines)
 
 
