@@ -46,7 +46,8 @@ class ValidationSettings:
     rtol : float
         Relative tolerance of the simulations (DOP853; absolute tolerance ``rtol`` too).
     traces : int
-        Starts kept with their measured and predicted angles (for the figure).
+        Starts kept with their measured and predicted angles (for the figure), spread evenly over
+        the starts.
     """
 
     horizons: tuple[float, ...] = HORIZONS
@@ -100,7 +101,7 @@ class Validation:
     starts : tuple of (str, float)
         Piece name and start time [s] of each start.
     traces : tuple of dict
-        For the first ``settings.traces`` starts: ``piece``, ``t`` (K,), ``measured`` (K, n),
+        For ``settings.traces`` starts spread over the list: ``piece``, ``t`` (K,), ``measured`` (K, n),
         ``predicted`` (K, n) and ``nominal`` (K, n) or None, over the longest horizon.
     """
 
@@ -229,7 +230,9 @@ def validate(model: CartPendulum | Parameters, record: Record, nominal: CartPend
     nerrs: list[list[float]] = []
     starts: list[tuple[str, float]] = []
     traces: list[dict[str, Any]] = []
-    for piece, t0 in _starts(pieces, s, s.velocity_window):
+    plan = _starts(pieces, s, s.velocity_window)
+    keep = set(np.linspace(0, len(plan) - 1, s.traces).round().astype(int).tolist()) if s.traces else set()
+    for index, (piece, t0) in enumerate(plan):
         h = piece.duration / (piece.samples - 1)
         win = max(int(round(s.velocity_window / h)) | 1, 7)
         Q = savgol_filter(piece.q[:, 1:], win, 4, axis=0)
@@ -252,7 +255,7 @@ def validate(model: CartPendulum | Parameters, record: Record, nominal: CartPend
         if ref is not None:
             nerrs.append(rows[1])
         starts.append((piece.name, float(piece.t[k0])))
-        if len(traces) < s.traces:
+        if index in keep:
             traces.append({"piece": piece.name, "t": t, "measured": measured, "predicted": preds[0],
                            "nominal": preds[1] if ref is not None else None})
     if not errs:
