@@ -366,3 +366,66 @@ def test_moving_cart_records_keep_the_input(tmp_path):
     np.testing.assert_allclose(p.q[:, 0], x_c, rtol=1e-15)
     np.testing.assert_array_equal(p.u, u)
     np.testing.assert_allclose(p.q[:, 1:], np.pi, rtol=1e-15)  # relative (pi, 0, 0): every link hanging
+
+
+def test_fit_record_of_a_moving_cart_is_base_fit(tmp_path, plant, nominal):
+    """One moving-cart piece written as the project's CSV: fit_record on the file is base_fit on the arrays."""
+    from tripend_pin.identification import base_fit, record_of
+    from tripend_pin.simulate import simulate
+
+    class Shake:
+        def acceleration(self, t, x):
+            return 3.0 * np.sin(2.1 * t) + 2.0 * np.sin(5.3 * t)
+
+    x0 = plant.hanging_state()
+    x0[1:4] += (0.4, -0.3, 0.2)
+    run = simulate(plant, Shake(), x0, 6.0, input="acceleration", rate=1000.0, limits=False)
+    rec = record_of(run, plant)
+    y = rec.y.copy()
+    y[:, 1:] = np.round(y[:, 1:] / GRID) * GRID
+    path = tmp_path / "moving.csv"
+    np.savetxt(path, np.column_stack([rec.t, rec.u, y]), delimiter=",", fmt="%.17g",
+               header="t,u,x_c,phi_1,phi_2,phi_3", comments="")
+    for cart in ("measured", "input"):
+        s = IdentificationSettings(masses=plant.parameters.m, anchor_com=plant.parameters.a[-1], cart_acceleration=cart)
+        ref = base_fit(nominal, rec.t, y, rec.u, s)
+        fit = fit_record(nominal, read_record(path), s)
+        np.testing.assert_allclose(fit.shape, ref.shape, rtol=1e-12)
+        np.testing.assert_allclose(fit.shape_cov, ref.shape_cov, rtol=1e-9)
+
+
+TEXT_LAYOUTS = {
+    "semicolon and decimal comma": ("t;a;b;c\n", ";", lambda v: f"{v:.17g}".replace(".", ","),
+                                    dict(decimal=",")),
+    "spaces": ("t a b c\n", " ", lambda v: f"{v:.17g}", {}),
+    "utf-16 with a BOM": ("t,a,b,c\n", ",", lambda v: f"{v:.17g}", dict(encoding="utf-16")),
+    "no header": ("", ",", lambda v: f"{v:.17g}", dict(columns=("t", "a", "b", "c"))),
+}
+
+
+@pytest.mark.parametrize("case", TEXT_LAYOUTS)
+def test_text_layouts(tmp_path, swings, counts, case):
+    head, sep, fmtv, opts = TEXT_LAYOUTS[case]
+    p, c = swings.pieces[0], counts[0]
+    body = "".join(sep.join(fmtv(v) for v in (t, *r)) + "\n" for t, r in zip(p.t, c * GRID))
+    path = tmp_path / "x.txt"
+    enc = opts.pop("encoding", "utf-8")
+    path.write_bytes((head + body).encode(enc))
+    fmt = RecordFormat(angles=("a", "b", "c"), clamped=True, input=None, **opts)
+    got = read_record(path, fmt).pieces[0]
+    np.testing.assert_allclose(got.q, p.q, rtol=0, atol=1e-12)
+
+
+def test_mat_struct_of_structs_and_npz_columns(tmp_path, swings, counts):
+    p0, p1 = swings.pieces[:2]
+    runs = {f"run{k}": {"t": p.t, "a": c[:, 0] * GRID, "b": c[:, 1] * GRID, "c": c[:, 2] * GRID}
+            for k, (p, c) in enumerate(zip((p0, p1), counts[:2]))}
+    sio.savemat(tmp_path / "s.mat", {"log": runs})
+    fmt = RecordFormat(variables=("log",), angles=("a", "b", "c"), clamped=True, input=None, held_out=())
+    rec = read_record(tmp_path / "s.mat", fmt)
+    assert [p.name for p in rec.pieces] == ["s.mat:log.run0", "s.mat:log.run1"]
+    np.testing.assert_allclose(rec.pieces[1].q, p1.q, rtol=0, atol=1e-12)
+    np.savez(tmp_path / "c.npz", t=p0.t, a=counts[0][:, 0] * GRID, b=counts[0][:, 1] * GRID, c=counts[0][:, 2] * GRID)
+    one = read_record(tmp_path / "c.npz", dataclasses.replace(fmt, variables=()))
+    assert [p.name for p in one.pieces] == ["c.npz"]
+    np.testing.assert_allclose(one.pieces[0].q, p0.q, rtol=0, atol=1e-12)
