@@ -341,6 +341,9 @@ def test_cli_identify_mat_with_format(tmp_path, plant, nominal, swings, counts, 
     text = capsys.readouterr().out
     assert "4 piece(s)" in text and "clamped cart" in text and "held out swings.mat:swings[4]" in text
     assert "held-out prediction error" in text and (tmp_path / "params_validation.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "params_validation.json").read_text())
+    assert summary["horizons"] == [0.1, 0.25, 0.5, 1.0] and summary["held_out"] == ["swings.mat:swings[4]"]
+    assert all(e < 0.01 for e in summary["identified"]) and summary["nominal"][-1] > summary["identified"][-1]
     got = Parameters.from_dict(json.loads(out.read_text()))
     want = fit_record(nominal, read_record(paths, fmt), _settings(plant)).physical().parameters
     np.testing.assert_allclose(got.J, want.J, rtol=1e-12)

@@ -544,8 +544,11 @@ def cmd_identify(args: argparse.Namespace) -> int:
     _say(f"saved {out}")
     if check is not None:
         _say(check.table())
+        summary = {**check.to_dict(), "held_out": list(rec.held_out), "active": list(result.active),
+                   "distance": result.distance}
+        report = atomic_write_text(out.with_name(out.stem + "_validation.json"), json_dumps(summary, indent=2) + "\n")
         figure = plot_validation(check, out.with_name(out.stem + "_validation.png"))
-        _say(f"saved {figure}")
+        _say(f"saved {report}, {figure}")
     else:
         _say("no held-out pieces: not validated (record several pieces, or name them with --held-out)")
     return 0
