@@ -432,3 +432,24 @@ def test_mat_struct_of_structs_and_npz_columns(tmp_path, swings, counts):
     one = read_record(tmp_path / "c.npz", dataclasses.replace(fmt, variables=()))
     assert [p.name for p in one.pieces] == ["c.npz"]
     np.testing.assert_allclose(one.pieces[0].q, p0.q, rtol=0, atol=1e-12)
+
+
+def test_a_double_pendulum_from_its_own_file(tmp_path):
+    """Any link count: a double pendulum's free swings in absolute degrees identify its links."""
+    true = Parameters(l=(0.3, 0.35), a=(0.15, 0.16), m=(0.5, 0.4), J=(0.004, 0.005), d=(0.003, 0.001))
+    plant = CartPendulum.from_parameters(true)
+    rng = np.random.default_rng(2)
+    rec = free_swings(plant, [np.pi + rng.uniform(-1.2, 1.2, 2) for _ in range(4)], 2.5, counts=COUNTS)
+    paths = []
+    for k, p in enumerate(rec.pieces):
+        path = tmp_path / f"d{k}.csv"
+        np.savetxt(path, np.column_stack([p.t, np.degrees(p.q[:, 1:])]), delimiter=",", fmt="%.17g",
+                   header="t,link1_deg,link2_deg", comments="")
+        paths.append(path)
+    fmt = RecordFormat(angles=("link1_deg", "link2_deg"), angle_kind="absolute", angle_unit="deg", clamped=True,
+                       input=None)
+    robot = CartPendulum.from_parameters(true.replace(J=(0.003, 0.006), d=(0.001, 0.002)))  # the nominal guess
+    p = fit_record(robot, read_record(paths, fmt), IdentificationSettings(masses=true.m)).physical().parameters
+    np.testing.assert_allclose(p.J, true.J, rtol=0.01)
+    np.testing.assert_allclose(p.a, true.a, rtol=0.01)
+    np.testing.assert_allclose(p.d, true.d, rtol=0.1)
