@@ -13,6 +13,9 @@ read through a TOML description and identified with the weighed masses and the t
   plant (the floor set by the encoders) and of the nominal model.
 
 With ``--out DIR`` the first plant's ``swing.mat`` and ``rig.toml`` are kept there (docs/rig.md).
+With ``--coulomb C1,C2,C3`` [N m] the plants also have Coulomb friction on the joints
+(``-c tanh(omega / 0.01 rad/s)``, simulated here by a clamped-cart ODE of their own: the package's
+model has viscous friction only), to measure what the unmodelled term costs.
 """
 
 from __future__ import annotations
@@ -24,10 +27,11 @@ from pathlib import Path
 
 import numpy as np
 import scipy.io as sio
+from scipy.integrate import solve_ivp
 
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.identification import IdentificationSettings, fit_record, free_swings, validate
-from tripend_pin.records import RecordFormat, read_record
+from tripend_pin.records import Piece, Record, RecordFormat, read_record
 
 TOML = """# a clamped-cart free swing logged by the rig's own software
 variables = ["swings"]        # a cell array, one struct per release
@@ -53,6 +57,30 @@ def perturbed(seed: int, spread: float = 0.07) -> Parameters:
     return p.replace(a=f(p.a), m=f(p.m), J=f(p.J), d=f(p.d))
 
 
+def coulomb_swings(plant: CartPendulum, coulomb, starts, duration: float, counts: int = 4096, eps: float = 0.01):
+    """Clamped-cart free swings with Coulomb joint friction ``-c tanh(omega_rel / eps)`` besides the viscous one."""
+    n, maps = plant.n_links, plant.maps
+    c = np.asarray(coulomb, float)
+
+    def rhs(t, x):
+        q, v = np.concatenate([[0.0], x[:n]]), np.concatenate([[0.0], x[n:]])
+        tau = maps.TinvT @ np.concatenate([[0.0], -c * np.tanh((maps.Tinv @ v)[1:] / eps)])
+        a = np.linalg.solve(plant.mass_matrix(q)[1:, 1:], (tau - plant.nonlinear_effects(q, v))[1:])
+        return np.concatenate([x[n:], a])
+
+    grid, pieces = 2 * np.pi / counts, []
+    for k, s in enumerate(starts):
+        t = np.arange(int(round(duration * 1000)) + 1) * 1e-3
+        sol = solve_ivp(rhs, (0, t[-1]), np.concatenate([s, np.zeros(n)]), method="DOP853", t_eval=t, rtol=1e-10,
+                        atol=1e-10)
+        q = np.column_stack([np.zeros(len(t)), sol.y[:n].T])
+        rel = (q - maps.phi) @ maps.Tinv.T
+        rel[:, 1:] = np.round(rel[:, 1:] / grid) * grid  # joint encoders
+        pieces.append(Piece(f"swing {k + 1}", t, rel @ maps.T.T + maps.phi, None,
+                            np.column_stack([np.zeros(len(t)), sol.y[n:].T])))
+    return Record.of_pieces(pieces, None, clamped=True)
+
+
 def write_mat(path: Path, record) -> None:
     """The record as a rig logs it: absolute angles in degrees, clockwise, zero at hanging, with rates."""
     cell = np.empty((1, len(record.pieces)), dtype=object)
@@ -69,6 +97,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--plants", type=int, default=3)
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--coulomb", type=lambda s: [float(v) for v in s.split(",")], help="C1,C2,C3 [N m]")
     args = ap.parse_args()
     nominal = CartPendulum.default()
     rows = []
@@ -77,7 +106,8 @@ def main() -> None:
         plant = CartPendulum.from_parameters(true)
         rng = np.random.default_rng(100 + seed)
         starts = [np.pi + rng.uniform(-1.2, 1.2, 3) for _ in range(23)]
-        swings = free_swings(plant, starts, 1.5, counts=4096)
+        swings = (free_swings(plant, starts, 1.5, counts=4096) if args.coulomb is None
+                  else coulomb_swings(plant, args.coulomb, starts, 1.5))
         folder = args.out if (args.out and seed == 0) else Path(tempfile.mkdtemp())
         folder.mkdir(parents=True, exist_ok=True)
         mat, spec = folder / "swing.mat", folder / "rig.toml"
@@ -90,7 +120,7 @@ def main() -> None:
         t2 = time.perf_counter()
         v = validate(ide.parameters, rec, nominal)
         t3 = time.perf_counter()
-        vt = validate(plant, rec)
+        vt = validate(plant, rec)  # with --coulomb: the plant without its Coulomb term
         rows.append((seed, t1 - t0, t2 - t1, t3 - t2, v, vt, ide))
         print(f"plant {seed}: {len(rec.pieces)} pieces ({rec.samples} samples), read {t1 - t0:.2f} s, fit "
               f"{t2 - t1:.2f} s, validate {t3 - t2:.2f} s; active constraints {ide.active or 'none'}")
