@@ -8,7 +8,7 @@ from pathlib import Path
 
 MODULES = [
     "tripend_pin", "tripend_pin.parameters", "tripend_pin.model", "tripend_pin.kernels", "tripend_pin.coordinates",
-    "tripend_pin.kernels_linearize", "tripend_pin.urdf",
+    "tripend_pin.kernels_linearize", "tripend_pin.urdf", "tripend_pin.records",
     "tripend_pin.state", "tripend_pin.errors", "tripend_pin.design",
     "tripend_pin.design.results.series", "tripend_pin.design.results.maneuver", "tripend_pin.design.results.sequence",
     "tripend_pin.design.solvers.bvp_problem", "tripend_pin.design.solvers.bvp", "tripend_pin.design.solvers.shooting",
@@ -24,7 +24,8 @@ MODULES = [
     "tripend_pin.design.assemblies.catalog", "tripend_pin.design.assemblies.sequence",
     "tripend_pin.design.assemblies.transition_table",
     "tripend_pin.trajectory", "tripend_pin.trajio",
-    "tripend_pin.control", "tripend_pin.control.riccati", "tripend_pin.control.balance", "tripend_pin.control.tvlqr",
+    "tripend_pin.control", "tripend_pin.control.riccati", "tripend_pin.control.balance", "tripend_pin.control.schedule",
+    "tripend_pin.control.tvlqr",
     "tripend_pin.control.cascade",
     "tripend_pin.control.bem", "tripend_pin.control.ceic",
     "tripend_pin.control.ceic_settings", "tripend_pin.sensors", "tripend_pin.estimation",
@@ -32,12 +33,17 @@ MODULES = [
     "tripend_pin.simulation_result", "tripend_pin.robustness", "tripend_pin.robustness_settings",
     "tripend_pin.robustness_results", "tripend_pin.identification", "tripend_pin.identification.excitation",
     "tripend_pin.identification.settings", "tripend_pin.identification.solver", "tripend_pin.identification.regressors",
-    "tripend_pin.identification.records",
+    "tripend_pin.identification.records", "tripend_pin.identification.consistency",
+    "tripend_pin.identification.validation",
     "tripend_pin.rig", "tripend_pin.rig_study",
+    "tripend_pin.export", "tripend_pin.export.tables", "tripend_pin.export.chain", "tripend_pin.export.c_source",
+    "tripend_pin.export.writers", "tripend_pin.export.compiled", "tripend_pin.comparison",
     "tripend_pin.viz", "tripend_pin.viz.animation", "tripend_pin.viz.replay", "tripend_pin.viz.inline",
+    "tripend_pin.viz.comparison",
     "tripend_pin.figures.trajectory",
-    "tripend_pin.figures.ceic", "tripend_pin.figures.transitions", "tripend_pin.info", "tripend_pin.demo",
-    "tripend_pin.cli",
+    "tripend_pin.figures.ceic", "tripend_pin.figures.transitions", "tripend_pin.figures.validation",
+    "tripend_pin.figures.comparison", "tripend_pin.info", "tripend_pin.demo",
+    "tripend_pin.cli", "tripend_pin.cli_export",
 ]
 
 

@@ -121,3 +121,44 @@ def test_cli_compare_on_a_saved_simulation(sequence, noisy_run, tmp_path, capsys
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert "compare.png" in names and "comparison.html" in names and "compare_2_periodic_1.png" in names
     assert len([n for n in names if n.startswith("compare_")]) == len(sequence.phases)
+
+
+def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_path, capsys):
+    """A logger's CSV: BOM, ';', clockwise degrees from the hanging pose, mm, rates, the force, 0.25 s early."""
+    import json
+
+    from tripend_pin.cli import main
+
+    r = noisy_run.result
+    pre = 250
+    t = np.arange(pre + r.t.size) * 1e-3
+    x = np.vstack([np.repeat(r.x[:1], pre, axis=0), r.x])
+    f = np.r_[np.zeros(pre), r.force]
+    n = sequence.robot.n_links
+    deg = np.degrees(-(x[:, 1:1 + n] - np.pi))  # clockwise, zero hanging
+    rates = np.degrees(-x[:, 2 + n:])
+    rows = ["time;pos_mm;" + ";".join(f"a{i}" for i in range(n)) + ";vel_mm;"
+            + ";".join(f"w{i}" for i in range(n)) + ";F;comment"]
+    for k in range(t.size):
+        vals = [t[k], 1e3 * x[k, 0], *deg[k], 1e3 * x[k, n + 1], *rates[k], f[k]]
+        rows.append(";".join(repr(float(v)) for v in vals) + ";ok")
+    (tmp_path / "log.csv").write_bytes(b"\xef\xbb\xbf" + "\r\n".join(rows).encode())
+    (tmp_path / "rig.toml").write_text(
+        'time = "time"\ncart = "pos_mm"\ncart_unit = "mm"\ncart_rate = "vel_mm"\ninput = false\nforce = "F"\n'
+        'angles = ["a0", "a1", "a2"]\nrates = ["w0", "w1", "w2"]\nangle_kind = "absolute"\nangle_sign = -1\n'
+        'angle_zero = "hanging"\nangle_unit = "deg"\nheld_out = []\n')
+    design = str(ROOT / "trajectories" / "sequence.npz")
+    assert main(["compare", str(tmp_path / "log.csv"), design, "--format", str(tmp_path / "rig.toml"),
+                 "--start", "0.25", "-o", str(tmp_path / "out"), "--no-html"]) == 0
+    data = json.loads((tmp_path / "out" / "comparison.json").read_text())
+    for mine, theirs in zip(data["phases"], noisy_run.phases):
+        assert mine["max_tracking_error"] == pytest.approx(theirs.max_tracking_error, abs=1e-9)
+        assert mine["end_error"] == pytest.approx(theirs.final_state_error, abs=1e-9)
+        assert mine["force_peak"] == pytest.approx(theirs.peak_force, abs=1e-9)
+    capsys.readouterr()
+    (tmp_path / "two.toml").write_text((tmp_path / "rig.toml").read_text().replace('["a0", "a1", "a2"]', '["a0", "a1"]')
+                                       .replace('["w0", "w1", "w2"]', '["w0", "w1"]'))
+    assert main(["compare", str(tmp_path / "log.csv"), design, "--format", str(tmp_path / "two.toml"),
+                 "-o", str(tmp_path / "out2")]) == 2
+    assert "the record has 2 links, the design's robot 3" in capsys.readouterr().err
+    assert not (tmp_path / "out2").exists()

@@ -47,6 +47,7 @@ from tripend_pin import (
     viz,
 )
 from tripend_pin.closed_loop import SwitchedController, run_sequence, stabilize
+from tripend_pin.comparison import compare_run, read_run
 from tripend_pin.control import (
     CEIC,
     DEFAULT_GAINS,
@@ -102,6 +103,7 @@ from tripend_pin.design.spare_solver import FreeBoundary
 from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import mirror_symmetric, transition
 from tripend_pin.estimation import EKF, LinearKF
+from tripend_pin.export import ControllerExport, chain_constants, controller_export
 from tripend_pin.sensors import DirtyDerivative, SensorChannel, Sensors
 from tripend_pin.simulate import simulate
 from tripend_pin.transitions_catalog import catalog, closed_loop_error, run_tour, stabilized_run
@@ -277,6 +279,10 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.trajio.SimulationRecord": (
         "robot", lambda bad, c: trajio.save(trajio.SimulationRecord(bad, c.record.t, c.record.x, np.zeros(3), np.zeros(3)),
                                             c.out / "rec.npz")),
+    "tripend_pin.export.chain.chain_constants": ("robot", lambda bad, c: chain_constants(bad)),
+    "tripend_pin.export.tables.ControllerExport": (
+        "robot", lambda bad, c: ControllerExport(bad, None, None, [], [], None, 1000.0, {})),
+    "tripend_pin.comparison.read_run": ("robot", lambda bad, c: read_run(c.saved, bad)),
     "tripend_pin.estimation.EKF": ("robot", lambda bad, c: EKF(bad)),
     "tripend_pin.estimation.LinearKF": ("robot", lambda bad, c: LinearKF(bad)),
     "tripend_pin.sensors.DirtyDerivative": ("robot", lambda bad, c: DirtyDerivative(bad)),
@@ -292,6 +298,10 @@ ROBOT_ENTRY_POINTS = {
 
 #: entry points taking another object than a robot: (message pattern, call with a wrong kind of that object)
 OBJECT_ENTRY_POINTS = {
+    "export.controller_export(source=str)": (r"^source must be a ManeuverSequence or a Maneuver, got str$",
+                                             lambda c: controller_export("orbit")),
+    "comparison.compare_run(sequence=str)": (r"^sequence must be a ManeuverSequence, got str$",
+                                             lambda c: compare_run("orbit", [0.0, 1.0], np.zeros((2, 8)))),
     "control.lqr(A=str)": (r"^A must be a numeric array, got 'robot'$",
                            lambda c: lqr("robot", np.zeros((2, 1)), np.eye(2), 1.0)),
     "control.tvlqr(maneuver=str)": (r"^maneuver must have \.duration \(got str\)$", lambda c: tvlqr(c.robot, "orbit")),

@@ -23,7 +23,7 @@ import numpy as np
 from ._validate import as_array, as_scalar
 from .design.sequence import ManeuverSequence
 from .errors import ArgumentError, ShapeError, TrajectoryFileError
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .state import wrap_angle_error
 
 __all__ = ["PhaseComparison", "RunComparison", "RunRecord", "compare_run", "align_start", "read_run",
@@ -339,12 +339,14 @@ def read_run(path: str | os.PathLike, robot: CartPendulum, fmt: Any = None) -> R
     Raises
     ------
     ArgumentError
-        The record has another number of links than ``robot`` (a state order mismatch).
+        ``robot`` is not a CartPendulum, or the record has another number of links than
+        ``robot`` (a state order mismatch).
     TrajectoryFileError
         A trajectory file that is not a simulation record, or a corrupted one.
     IdentificationError
         A rig file that does not match its description (named file, piece and column).
     """
+    check_robot(robot)
     src = Path(path)
     if src.suffix == ".npz" and fmt is None:
         from . import trajio
@@ -374,6 +376,5 @@ def read_run(path: str | os.PathLike, robot: CartPendulum, fmt: Any = None) -> R
     q = np.concatenate([p.q for p in pieces])
     measured = all(p.v is not None for p in pieces)
     v = np.concatenate([p.v if p.v is not None else np.gradient(p.q, p.t, axis=0) for p in pieces])
-    forces = [getattr(p, "f", None) for p in pieces]
-    f = np.concatenate([np.full(p.t.size, np.nan) if fp is None else fp for p, fp in zip(pieces, forces)])
+    f = np.concatenate([np.full(p.t.size, np.nan) if p.f is None else p.f for p in pieces])
     return RunRecord(t, np.hstack([q, v]), f, measured, str(src))

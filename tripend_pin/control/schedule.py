@@ -58,11 +58,19 @@ class CubicTable:
         self._powers = np.ones(4)
 
     def __call__(self, tau: float) -> np.ndarray:
-        """Value at one table time ``tau`` [s], shape ``Y.shape[1:]``.
+        """Value at one table time, shape ``Y.shape[1:]``.
 
-        Computed as ``((s^3 c0 + s^2 c1) + s c2) + c3`` with ``s^3 = (s s) s``, each
-        product rounded and the sums taken left to right (no fused multiply-add), so
-        that generated code can reproduce it bit for bit.
+        Parameters
+        ----------
+        tau : float
+            Table time [s].
+
+        Returns
+        -------
+        ndarray
+            The spline's value, computed as ``((s^3 c0 + s^2 c1) + s c2) + c3`` with
+            ``s^3 = (s s) s``, each product rounded and the sums taken left to right (no
+            fused multiply-add), so that generated code can reproduce it bit for bit.
         """
         i = int(tau / self.step)
         i = 0 if i < 0 else (self._last if i > self._last else i)
@@ -72,7 +80,17 @@ class CubicTable:
         return np.einsum("i,i...->...", self._powers, self.coefficients[i])  # a sequential reduction, unlike BLAS
 
     def many(self, taus: np.ndarray) -> np.ndarray:
-        """Values at many table times ``taus`` (M,), shape ``(M,) + Y.shape[1:]``."""
+        """Values at many table times (vectorised; not bit-identical to :meth:`__call__`).
+
+        Parameters
+        ----------
+        taus : ndarray, shape (M,)
+            Table times [s].
+
+        Returns
+        -------
+        ndarray, shape (M,) + Y.shape[1:]
+        """
         i = np.clip((taus / self.step).astype(int), 0, self._last)
         s = (taus - i * self.step)[:, None]
         c = self.coefficients[i]

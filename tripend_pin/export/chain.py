@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ExportError
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 
 __all__ = ["ChainConstants", "chain_constants", "REPRESENTATION_TOL"]
 
@@ -120,11 +120,14 @@ def chain_constants(robot: CartPendulum, probes: int = 16, seed: int = 0) -> Cha
 
     Raises
     ------
+    ArgumentError
+        ``robot`` is not a CartPendulum.
     ExportError
         The closed form differs from the robot's model by more than
         :data:`REPRESENTATION_TOL` (relative) at a probe state: the robot has a
         feature the generated code cannot represent.
     """
+    check_robot(robot)
     p = robot.parameters
     n = p.n_links
     m, l, a = np.array(p.m), np.array(p.l), np.array(p.a)

@@ -39,7 +39,7 @@ from ..control.tvlqr import TVLQR
 from ..design.maneuver import Maneuver
 from ..design.sequence import ManeuverSequence
 from ..errors import ArgumentError, ExportError
-from ..model import CartPendulum
+from ..model import CartPendulum, check_robot
 from .chain import ChainConstants, chain_constants
 
 __all__ = ["EXPORT_FORMAT", "EXPORT_FORMAT_VERSION", "ControllerEntry", "PhaseEntry", "ControllerExport",
@@ -114,7 +114,17 @@ class ControllerEntry:
 
 @dataclass(frozen=True)
 class PhaseEntry:
-    """One phase of the sequence: name, time span and the index of its controller."""
+    """One phase of the sequence: name, time span and the index of its controller.
+
+    Attributes
+    ----------
+    name : str
+        Phase name.
+    start, end : float
+        Time span [s].
+    controller : int
+        Index of the controller acting on it (into :attr:`ControllerExport.controllers`).
+    """
 
     name: str
     start: float
@@ -190,6 +200,9 @@ class ControllerExport:
     chain: ChainConstants
     rate: float
     metadata: dict[str, Any] = field(repr=False)
+
+    def __post_init__(self) -> None:
+        check_robot(self.robot)
 
     @property
     def nx(self) -> int:

@@ -144,6 +144,9 @@ class RecordFormat:
         moving cart identified from its measured position).
     rates : tuple of (str or int) or None
         Measured link rate columns (the kind, sign and unit of ``angles``, per second); None: none.
+    force : str or int or None
+        The cart force [N] column (a closed-loop run's log, :func:`tripend_pin.comparison.read_run`);
+        None: none.  The identification does not use it.
     cart_rate : str or int or None
         Measured cart velocity column (``cart_unit`` per second).
     columns : tuple of str or None
@@ -185,6 +188,7 @@ class RecordFormat:
     input: Column | None = "u"
     rates: tuple[Column, ...] | None = None
     cart_rate: Column | None = None
+    force: Column | None = None
     columns: tuple[str, ...] | None = None
     variables: tuple[str, ...] = ()
     delimiter: str | None = None
@@ -198,7 +202,7 @@ class RecordFormat:
         set_ = object.__setattr__
         set_(self, "angles", _columns("angles", self.angles))
         set_(self, "rates", _columns("rates", self.rates))
-        for name in ("time", "cart", "input", "cart_rate"):
+        for name in ("time", "cart", "input", "cart_rate", "force"):
             set_(self, name, _column(name, getattr(self, name)))
         if not isinstance(self.clamped, bool):
             raise IdentificationError(f"record format: clamped must be true or false, got {self.clamped!r:.40}")
@@ -329,7 +333,7 @@ class RecordFormat:
             raise IdentificationError(f"{source}: unknown record format field(s) {', '.join(unknown)} (known: "
                                       f"{', '.join(sorted(known))})")
         kw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        for k in ("time", "cart", "input", "cart_rate", "rates", "held_out"):  # TOML has no null: false or ""
+        for k in ("time", "cart", "input", "cart_rate", "force", "rates", "held_out"):  # TOML: false or "" for null
             if kw.get(k, None) is False or kw.get(k, None) == "":
                 kw[k] = None if k != "held_out" else ()
         try:

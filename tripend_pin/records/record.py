@@ -18,7 +18,7 @@ from .format import RecordFormat
 __all__ = ["Piece", "Record", "read_record"]
 
 #: Largest magnitudes accepted (beyond them a value is a logging error, e.g. 1e308 or an uninitialised buffer).
-_LIMITS = {"time": 1e9, "angle": 1e5, "rate": 1e5, "cart": 1e3, "cart rate": 1e3, "input": 1e6}
+_LIMITS = {"time": 1e9, "angle": 1e5, "rate": 1e5, "cart": 1e3, "cart rate": 1e3, "input": 1e6, "force": 1e7}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,6 +41,8 @@ class Piece:
         Measured rates ``dq/dt`` [m/s, rad/s] when the record has them.
     source : str
         The file it was read from (``""`` for arrays).
+    f : ndarray, shape (N,) or None
+        Cart force [N] when the record has it (a closed-loop run's log).
 
     Raises
     ------
@@ -54,6 +56,7 @@ class Piece:
     u: np.ndarray | None = None
     v: np.ndarray | None = None
     source: str = ""
+    f: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = self.name
@@ -61,19 +64,21 @@ class Piece:
             t, q = np.asarray(self.t, float), np.asarray(self.q, float)
             u = None if self.u is None else np.asarray(self.u, float)
             v = None if self.v is None else np.asarray(self.v, float)
+            f = None if self.f is None else np.asarray(self.f, float)
         except (TypeError, ValueError) as exc:
             raise IdentificationError(f"piece {where}: not numeric ({exc})") from exc
         if t.ndim != 1 or q.ndim != 2 or q.shape[0] != len(t) or q.shape[1] < 2:
             raise IdentificationError(f"piece {where}: t (N,) and q (N, n + 1) expected, got {t.shape}, {q.shape}")
-        if (u is not None and u.shape != t.shape) or (v is not None and v.shape != q.shape):
-            raise IdentificationError(f"piece {where}: u must be (N,) and v like q, got "
+        if (u is not None and u.shape != t.shape) or (v is not None and v.shape != q.shape) or \
+                (f is not None and f.shape != t.shape):
+            raise IdentificationError(f"piece {where}: u and f must be (N,) and v like q, got "
                                       f"{None if u is None else u.shape}, {None if v is None else v.shape}")
-        for name, arr in (("t", t), ("q", q), ("u", u), ("v", v)):
+        for name, arr in (("t", t), ("q", q), ("u", u), ("v", v), ("f", f)):
             if arr is not None and not np.isfinite(arr).all():
                 raise IdentificationError(f"piece {where}: NaN or inf in {name}")
         if len(t) > 1 and np.any(np.diff(t) <= 0):
             raise IdentificationError(f"piece {where}: time must increase strictly")
-        for name, arr in (("t", t), ("q", q), ("u", u), ("v", v)):
+        for name, arr in (("t", t), ("q", q), ("u", u), ("v", v), ("f", f)):
             object.__setattr__(self, name, arr)
 
     @property
@@ -347,6 +352,7 @@ def _pieces(src: str, name: str, table: dict[str, np.ndarray], order: list[str],
         t, time_name = np.arange(N) * float(fmt.sample_time or 0.0), "(sample_time)"
     x_c = np.zeros(N) if fmt.cart is None else cols.get(fmt.cart, "cart", fmt.cart_scale)
     u = None if fmt.input is None else cols.get(fmt.input, "input")
+    f = None if fmt.force is None else cols.get(fmt.force, "force")
     if u is None and fmt.clamped:
         u = np.zeros(N)
     v = None
@@ -370,5 +376,6 @@ def _pieces(src: str, name: str, table: dict[str, np.ndarray], order: list[str],
                                       f"(at least {fmt.min_samples})")
         q_part = q[a:b].copy()
         q_part[:, 1:] = _absolute(np.unwrap(q_part[:, 1:], axis=0), fmt)  # each piece unwrapped on its own
-        out.append(Piece(part, t[a:b], q_part, None if u is None else u[a:b], None if v is None else v[a:b], src))
+        out.append(Piece(part, t[a:b], q_part, None if u is None else u[a:b], None if v is None else v[a:b], src,
+                         None if f is None else f[a:b]))
     return out
