@@ -162,3 +162,21 @@ def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_
                  "-o", str(tmp_path / "out2")]) == 2
     assert "the record has 2 links, the design's robot 3" in capsys.readouterr().err
     assert not (tmp_path / "out2").exists()
+
+
+def test_replay_shows_two_pendulums_in_headless_chromium(sequence, noisy_run, tmp_path):
+    from test_viz import _chromium, _drawn_pixels, _screenshot
+
+    from tripend_pin import viz
+
+    exe = _chromium()
+    p = sequence.robot.parameters
+    plant = sequence.robot.with_parameters(m=tuple(np.array(p.m) * 1.04))  # loses the design: the two part
+    run = run_sequence(plant, sequence, process_noise=0.02, seed=1).result
+    cmp = compare_run(sequence, run.t[:1500], run.x[:1500], run.force[:1500], start=0.0)
+    both = viz.write_comparison_html(cmp, tmp_path / "both.html").as_uri()
+    one = viz.write_html(sequence.robot, cmp.t, cmp.x, tmp_path / "one.html", force=cmp.force).as_uri()
+    shots = [_screenshot(exe, page + "#t=1.2", tmp_path / f"{k}.png", 400, tmp_path / "profile")
+             for k, page in enumerate((both, one))]
+    drawn_both, drawn_one = (int(_drawn_pixels(img).sum()) for img in shots)
+    assert drawn_one > 1500 and drawn_both > drawn_one + 500, (drawn_both, drawn_one)

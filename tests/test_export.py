@@ -29,7 +29,9 @@ QUADRUPLE = Parameters(l=(0.3, 0.3, 0.25, 0.2), a=(0.15, 0.14, 0.12, 0.1), m=(0.
                        J=(0.004, 0.003, 0.002, 0.001), d=(0.003, 0.002, 0.002, 0.001))
 SINGLE = Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,))
 
-needs_cc = pytest.mark.skipif(find_c_compiler() is None, reason="no C compiler on this system (cc, gcc, clang)")
+# Skipped with a message where there is no compiler; in CI (.ci/run installs Debian's gcc) they must run.
+needs_cc = pytest.mark.skipif(find_c_compiler() is None and not os.environ.get("CI"),
+                              reason="no C compiler on this system (cc, gcc, clang)")
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +49,7 @@ def exported(sequence):
 
 @pytest.fixture(scope="module")
 def compiled(exported, tmp_path_factory):
-    if find_c_compiler() is None:
+    if find_c_compiler() is None and not os.environ.get("CI"):
         pytest.skip("no C compiler on this system (cc, gcc, clang)")
     folder = tmp_path_factory.mktemp("c-export") / "controller"
     write_export(exported, "c", folder)
