@@ -115,5 +115,5 @@ def test_a_catalogue_function_at_its_defaults_falls_back_to_the_search(tmp_path)
     """defuse() at its default duration stalls on the "experimental" robot; the search designs it instead."""
     robot = CartPendulum.from_parameters(Parameters.preset("experimental"))
     m = defuse(robot, auto=AutoOptions(progress=False, cache=tmp_path))
-    assert m.name == "defuse" and m.feasibility().ok
+    assert m.name.startswith("defuse") and m.feasibility().ok  # "defuse" or its rescue, "defuse_effort"
     assert m.verify().boundary_error <= 1e-6
