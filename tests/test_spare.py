@@ -64,6 +64,7 @@ def _checked(m):
     return m
 
 
+@pytest.mark.long
 def test_swing_up_has_the_catalogue_conventions_and_verifies(double, up):
     _checked(up)
     n = double.n_links

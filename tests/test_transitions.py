@@ -197,6 +197,7 @@ def swing(triple):
     return transition(triple, "ddd", "udu", duration=2.4, directions=direction_candidates("ddd", "udu")[0])
 
 
+@pytest.mark.long
 def test_triple_pendulum_transition(triple, swing):
     assert swing.name == "ddd-udu" and swing.settings["directions"] == list(direction_candidates("ddd", "udu")[0])
     assert len(swing.settings["scan"]) == 1  # fixed duration and directions: no scan

@@ -210,6 +210,7 @@ def _drawn_pixels(img):
     return np.abs(body - background).max(axis=2) > 0.1
 
 
+@pytest.mark.long
 def test_standalone_html_renders_and_plays_in_headless_chromium(tmp_path, robot, motion):
     exe = _chromium()
     t, X, force = motion
