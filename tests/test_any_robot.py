@@ -1,6 +1,6 @@
-"""Robots that are not in the package (issue 13): the complete sequence designed automatically and stabilised.
+"""Robots that are not in the package: the complete sequence designed automatically and stabilised.
 
-The double pendulum uses the issue's data (l = 0.35/0.45 m, a = 0.18/0.21 m, m = 0.7/0.5 kg),
+The double pendulum is one of our own (l = 0.35/0.45 m, a = 0.18/0.21 m, m = 0.7/0.5 kg),
 whose defuse fails at the catalogue's default durations.  References: forward integration of
 every phase's input on the full model (boundary error <= 1e-6), feasibility on the dense grid
 against the robot's limits, the sequence's end state against the hanging rest computed by hand,

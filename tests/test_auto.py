@@ -1,4 +1,4 @@
-"""Automatic design (issue 13): "auto" arguments, feasibility-first ranking, disk cache, executors, bad demands.
+"""Automatic design: "auto" arguments, feasibility-first ranking, disk cache, executors, bad demands.
 
 Independent references: every returned design is checked by forward integration of its
 input on the full model (:meth:`Maneuver.verify`, boundary error <= 1e-6) and by its

@@ -1,4 +1,4 @@
-"""Bad input, everywhere it can enter (issue 7): each case names the package exception and the problem.
+"""Bad input, everywhere it can enter: each case names the package exception and the problem.
 
 Every case asserts the exception *type* (a subclass of :class:`TripendError`, never an
 error from deep inside numpy or Pinocchio) and a message that names the argument or the

@@ -1,4 +1,4 @@
-"""Cascaded EIC: cascade identities, BEM solvers, gain tuning, closed loop (issue 5)."""
+"""Cascaded EIC: cascade identities, BEM solvers, gain tuning, closed loop."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""One exception class per kind of mistake, at every public entry point (issue 12, part 2).
+"""One exception class per kind of mistake, at every public entry point.
 
 * :func:`test_wrong_kind_of_argument`: a string in place of the robot raises
   :class:`ArgumentError` (also a ``TypeError``) naming the argument, at every public

@@ -1,4 +1,4 @@
-"""Parameter homotopy (issue 13): a design carried from the bundled robot to another one.
+"""Parameter homotopy: a design carried from the bundled robot to another one.
 
 References: the direct design on the target robot (when it converges, the homotopy must land
 on the same solution), forward integration of the result on the target's full model, and the

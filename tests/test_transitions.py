@@ -1,4 +1,4 @@
-"""Equilibrium transitions (issue 14): design by forward integration, closed loop, balancing at any equilibrium.
+"""Equilibrium transitions: design by forward integration, closed loop, balancing at any equilibrium.
 
 Each designed transition is checked against an independent reference: the forward
 integration of its feedforward on the full model (``Maneuver.verify``, an implicit
