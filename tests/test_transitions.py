@@ -1,4 +1,4 @@
-"""Equilibrium transitions (issue 14): design by forward integration, closed loop, balancing at any equilibrium.
+"""Equilibrium transitions: design by forward integration, closed loop, balancing at any equilibrium.
 
 Each designed transition is checked against an independent reference: the forward
 integration of its feedforward on the full model (``Maneuver.verify``, an implicit
@@ -197,6 +197,7 @@ def swing(triple):
     return transition(triple, "ddd", "udu", duration=2.4, directions=direction_candidates("ddd", "udu")[0])
 
 
+@pytest.mark.long
 def test_triple_pendulum_transition(triple, swing):
     assert swing.name == "ddd-udu" and swing.settings["directions"] == list(direction_candidates("ddd", "udu")[0])
     assert len(swing.settings["scan"]) == 1  # fixed duration and directions: no scan
