@@ -218,8 +218,8 @@ def test_no_import_cycle():
 
 #: Longest module allowed [lines]: one job per module.
 MAX_LINES = 600
-#: Modules allowed over :data:`MAX_LINES` until they are split (the CLI is being split into commands).
-TOO_LONG_FOR_NOW = {"cli.py"}
+#: Modules allowed over :data:`MAX_LINES` until they are split (none: keep it empty).
+TOO_LONG_FOR_NOW: set[str] = set()
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))

@@ -166,7 +166,6 @@ def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_
 
 def test_replay_shows_two_pendulums_in_headless_chromium(sequence, noisy_run, tmp_path):
     from test_viz import _chromium, _drawn_pixels, _screenshot
-
     from tripend_pin import viz
 
     exe = _chromium()

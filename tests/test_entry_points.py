@@ -46,6 +46,7 @@ from tripend_pin import (
     trajio,
     viz,
 )
+from tripend_pin.cli.common import sequence_durations
 from tripend_pin.closed_loop import SwitchedController, run_sequence, stabilize
 from tripend_pin.comparison import compare_run, read_run
 from tripend_pin.control import (
@@ -279,6 +280,8 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.trajio.SimulationRecord": (
         "robot", lambda bad, c: trajio.save(trajio.SimulationRecord(bad, c.record.t, c.record.x, np.zeros(3), np.zeros(3)),
                                             c.out / "rec.npz")),
+    "tripend_pin.cli.common.sequence_durations": (
+        "robot", lambda bad, c: sequence_durations(bad, SimpleNamespace(durations=None))),
     "tripend_pin.export.chain.chain_constants": ("robot", lambda bad, c: chain_constants(bad)),
     "tripend_pin.export.tables.ControllerExport": (
         "robot", lambda bad, c: ControllerExport(bad, None, None, [], [], None, 1000.0, {})),

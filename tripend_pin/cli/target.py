@@ -1,4 +1,4 @@
-"""The ``tripend export`` and ``tripend compare`` subcommands: to the real-time target and back."""
+"""Subcommands to the real-time target and back: ``export``, ``compare``."""
 
 from __future__ import annotations
 
@@ -6,18 +6,16 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .common import say
+
 __all__ = ["add_parsers", "cmd_export", "cmd_compare"]
 
 
-def _say(msg: str) -> None:
-    print(msg, flush=True)
-
-
 def _design(path: Path) -> Any:
-    from . import trajio
-    from .design.maneuver import Maneuver
-    from .design.sequence import ManeuverSequence
-    from .errors import ExportError
+    from .. import trajio
+    from ..design.maneuver import Maneuver
+    from ..design.sequence import ManeuverSequence
+    from ..errors import ExportError
 
     obj = trajio.load(path)
     if isinstance(obj, Maneuver):
@@ -34,20 +32,20 @@ def cmd_export(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`add_parsers`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
     int
         The exit code: 0.
     """
-    from .export import controller_export, write_export
+    from ..export import controller_export, write_export
 
     exp = controller_export(_design(args.file), rate=args.rate)
     files = write_export(exp, args.format, args.out)
-    _say(f"{len(exp.phases)} phases, {len(exp.controllers)} controllers, {exp.duration:.6g} s at {exp.rate:g} Hz")
+    say(f"{len(exp.phases)} phases, {len(exp.controllers)} controllers, {exp.duration:.6g} s at {exp.rate:g} Hz")
     for f in files:
-        _say(f"wrote {f}")
+        say(f"wrote {f}")
     return 0
 
 
@@ -57,23 +55,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`add_parsers`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
     int
         The exit code: 0.
     """
-    from . import viz
-    from ._io import atomic_write_text, json_dumps
-    from .comparison import compare_run, read_run
-    from .figures.comparison import plot_comparison
+    from .. import viz
+    from .._io import atomic_write_text, json_dumps
+    from ..comparison import compare_run, read_run
+    from ..figures.comparison import plot_comparison
 
     seq = _design(args.design)
     run = read_run(args.run, seq.robot, args.format)
     cmp = compare_run(seq, run.t, run.x, run.force, start=args.start)
-    _say(f"run start in the design: {cmp.start:.6g} s ({cmp.aligned_by}); {cmp.t.size} samples")
-    _say(cmp.summary_table())
+    say(f"run start in the design: {cmp.start:.6g} s ({cmp.aligned_by}); {cmp.t.size} samples")
+    say(cmp.summary_table())
     out = Path(args.out)
     written = [atomic_write_text(out / "comparison.json", json_dumps(cmp.as_dict(), indent=1, nonfinite_as_null=True))]
     if not args.no_figures:
@@ -81,7 +79,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if not args.no_html:
         written.append(viz.write_comparison_html(cmp, out / "comparison.html"))
     for f in written:
-        _say(f"wrote {f}")
+        say(f"wrote {f}")
     return 0
 
 
@@ -90,9 +88,10 @@ def add_parsers(sub: Any) -> None:
 
     Parameters
     ----------
-    sub : argparse._SubParsersAction
+    sub : argparse subparsers action
+        The subparsers of :func:`tripend_pin.cli.build_parser`.
     """
-    from .export import FORMATS
+    from ..export import FORMATS
 
     p = sub.add_parser("export", help="export a design's stabilising controller (Simulink .mat, CSV tables or C)")
     p.add_argument("file", type=Path, help="a trajectory file of a sequence or a manoeuvre (tripend design)")
