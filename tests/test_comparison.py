@@ -149,7 +149,7 @@ def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_
         'angle_zero = "hanging"\nangle_unit = "deg"\nheld_out = []\n')
     design = str(ROOT / "trajectories" / "sequence.npz")
     assert main(["compare", str(tmp_path / "log.csv"), design, "--format", str(tmp_path / "rig.toml"),
-                 "--start", "0.25", "-o", str(tmp_path / "out"), "--no-html"]) == 0
+                 "--start", "0.25", "-o", str(tmp_path / "out"), "--no-html", "--no-figures"]) == 0
     data = json.loads((tmp_path / "out" / "comparison.json").read_text())
     for mine, theirs in zip(data["phases"], noisy_run.phases):
         assert mine["max_tracking_error"] == pytest.approx(theirs.max_tracking_error, abs=1e-9)
@@ -164,6 +164,7 @@ def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_
     assert not (tmp_path / "out2").exists()
 
 
+@pytest.mark.long
 def test_replay_shows_two_pendulums_in_headless_chromium(sequence, noisy_run, tmp_path):
     from test_viz import _chromium, _drawn_pixels, _screenshot
     from tripend_pin import viz

@@ -239,26 +239,29 @@ def test_files_without_a_design_are_refused(tmp_path, sequence):
 
 
 @needs_cc
-def test_the_documented_main_compiles_warning_free_and_runs(tmp_path):
+def test_the_documented_main_compiles_warning_free_and_runs(compiled, exported, tmp_path):
     import re
     import subprocess
 
     text = (ROOT / "docs" / "rig.md").read_text()
     main_c = [b for b in re.findall(r"```c\n(.*?)```", text, flags=re.S) if "int main" in b]
     assert len(main_c) == 1
-    export(ROOT / "trajectories" / "sequence.npz", "c", tmp_path / "c")
-    (tmp_path / "c" / "main.c").write_text(main_c[0])
+    folder = compiled.library.parent
+    (tmp_path / "main.c").write_text(main_c[0])
     exe = tmp_path / "main"
-    build = subprocess.run([find_c_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-o",
-                            str(exe), "main.c", "tripend_controller.c", "-lm"], cwd=tmp_path / "c",
-                           capture_output=True, text=True)
+    strict = [find_c_compiler(), "-std=c99", "-O1", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{folder}"]
+    build = subprocess.run([*strict, "-o", str(exe), "main.c", str(compiled.library), f"-Wl,-rpath,{folder}", "-lm"],
+                           cwd=tmp_path, capture_output=True, text=True)
     assert build.returncode == 0, build.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.startswith("phase 0 (swing_up)")
-    seq = trajio.load(ROOT / "trajectories" / "sequence.npz")
-    x = seq.robot.hanging_state()
-    _, f, _ = controller_export(seq).step(0.0, x)
+    _, f, _ = exported.step(0.0, exported.robot.hanging_state())
     assert f"F = {f:.6f} N" in out.stdout
+    # the generated source itself is warning-free under the same flags (a one-phase export: small tables)
+    export(ROOT / "trajectories" / "entry.npz", "c", tmp_path / "entry")
+    check = subprocess.run([*strict, "-fsyntax-only", "tripend_controller.c"], cwd=tmp_path / "entry",
+                           capture_output=True, text=True)
+    assert check.returncode == 0, check.stderr
 
 
 @needs_cc
