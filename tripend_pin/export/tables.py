@@ -288,12 +288,11 @@ class ControllerExport:
                 gain[sel] = c.K[0]
         k = self.robot.kernels()
         f_ff = k.cart_forces(x_ref, u_ff)
-        phase = np.array([self.phase_index(s) for s in t.tolist()])
-        phase[-1] = len(self.phases) - 1  # the end instant belongs to the last phase
+        phase = np.array([self.phase_index(s) for s in t.tolist()])  # the end instant: the last phase
         return SampledTables(t=t, phase=phase, controller=ctl, x_ref=x_ref, u_ff=u_ff, f_ff=f_ff, gain=gain)
 
 
-def _entries(controller: SwitchedController, n_links: int) -> list[ControllerEntry]:
+def _entries(controller: SwitchedController) -> list[ControllerEntry]:
     out = []
     b = controller.boundaries
     for i, (name, c) in enumerate(zip(controller.names, controller.controllers)):
@@ -389,7 +388,7 @@ def controller_export(source: ManeuverSequence | Maneuver, controller: SwitchedC
         raise ArgumentError(f"controller must be a SwitchedController, got {type(controller).__name__}")
     if abs(controller.boundaries[-1] - source.duration) > 1e-9 or controller.controllers[0].robot.nx != robot.nx:
         raise ArgumentError("controller does not belong to this sequence (its end time or state size differs)")
-    entries = _entries(controller, robot.n_links)
+    entries = _entries(controller)
     phases = _phases(source, controller)
     meta = _metadata(robot, source, controller, entries, phases, rate)
     return ControllerExport(robot=robot, sequence=source, controller=controller, controllers=entries, phases=phases,
