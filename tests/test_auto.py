@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from tripend_pin import ArgumentError, CartPendulum, DesignError, Parameters
-from tripend_pin.design import periodic_orbit, swing_up
+from tripend_pin.design import OptimalOptions, optimize, periodic_orbit, swing_up
 from tripend_pin.design.auto import AUTO, AutoOptions, direction_grid, duration_grid, find, time_scale
 from tripend_pin.design.search import search
+from tripend_pin.design.search.auto import rescue_objectives
 
 
 def perturbed(seed: int, spread: float = 0.05) -> CartPendulum:
@@ -177,3 +178,23 @@ def test_swing_down_and_defuse_from_the_time_reversal(tmp_path):
     assert reversed_design(robot, res, AutoOptions(progress=False, cache=tmp_path, executor=Refuse())) is not None
     with pytest.raises(ArgumentError, match="AutoResult of one of"):
         reversed_design(robot, up, opts)
+
+
+def test_the_rescue_tries_the_peak_of_what_binds_first():
+    assert rescue_objectives("u_max") == ("peak", "effort")
+    assert rescue_objectives("f_max") == ("effort",) and rescue_objectives(None) == ("effort",)
+
+
+@pytest.mark.long
+def test_a_rescue_beyond_u_max_is_the_least_peak_design(tmp_path):
+    """u_max 5 % under the square orbit's peak: the rescue is the peak-optimal orbit, below the effort-optimal's."""
+    square = periodic_orbit(CartPendulum.default())
+    u_max = float(np.abs(square.u).max()) / 1.05
+    robot = CartPendulum.from_parameters(Parameters.preset("adjusted").replace(u_max=u_max))
+    opts = AutoOptions(durations=(1.096,), rate_factors=(1.0,), spare=False, progress=False, cache=tmp_path)
+    m = periodic_orbit(robot, AUTO, auto=opts)
+    assert m.feasibility().ok and m.verify().boundary_error <= 1e-6
+    settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-4)
+    peak, effort = (float(np.abs(optimize(periodic_orbit(robot), o, settings).u).max()) for o in ("peak", "effort"))
+    np.testing.assert_allclose(np.abs(m.u).max(), peak, rtol=1e-6)
+    assert peak < 0.9 * effort < u_max

@@ -40,24 +40,48 @@ from .engine import candidate_key, design_candidate, search, stretch_search
 from .options import AUTO, AutoOptions, direction_grid, duration_grid, is_auto, rate_grid
 from .spare_scan import spare_find
 
-__all__ = ["find"]
+__all__ = ["find", "rescue_objectives"]
+
+
+def rescue_objectives(binding: str | None) -> tuple[str, ...]:
+    """The objectives a rescue tries, in order: the peak of what binds first when the optimiser has it.
+
+    A design beyond ``u_max`` is re-designed for the least peak acceleration (``"peak"``), then for the
+    least effort; beyond any other limit (force, speed, track) for the least effort only.
+
+    Parameters
+    ----------
+    binding : str or None
+        The limit that binds (a :attr:`Candidate.binding`).
+
+    Returns
+    -------
+    tuple of str
+        Objectives of :func:`~tripend_pin.design.solvers.optimal.optimize`.
+    """
+    return ("peak", "effort") if binding == "u_max" else ("effort",)
 
 
 def _rescued(robot: CartPendulum, c: Candidate, cache: Any, verify: bool) -> Maneuver | None:
     """The grid point's design re-designed with ``n + 1`` spare terms under the limits, if feasible (cached)."""
     settings = OptimalOptions(spare=robot.n_links + 1, tol=1e-4)
     folder = cache_dir(cache)
-    key = candidate_key(robot, c, {"rescue": "effort", "optimal": dataclasses.asdict(settings)})
-    entry = read_entry(folder, key)
-    if entry is not None:
-        return read_design(folder, key, robot) if entry.get("feasible") else None
-    try:
-        m: Maneuver | None = optimize(design_candidate(robot, c, cache), "effort", settings)
-    except DesignError:
-        m = None
-    ok = m is not None and assess(c, m, verify).feasible
-    write_entry(folder, key, {"kind": c.kind, "duration": c.duration, "feasible": ok}, m if ok else None)
-    return m if ok else None
+    for objective in rescue_objectives(c.binding):
+        key = candidate_key(robot, c, {"rescue": objective, "optimal": dataclasses.asdict(settings)})
+        entry = read_entry(folder, key)
+        if entry is not None:
+            m = read_design(folder, key, robot) if entry.get("feasible") else None
+        else:
+            try:
+                m = optimize(design_candidate(robot, c, cache), objective, settings)
+            except DesignError:
+                m = None
+            ok = m is not None and assess(c, m, verify).feasible
+            write_entry(folder, key, {"kind": c.kind, "duration": c.duration, "feasible": ok}, m if ok else None)
+            m = m if ok else None
+        if m is not None:
+            return m
+    return None
 
 
 def _rescue(robot: CartPendulum, ranked: list[Candidate], opts: AutoOptions) -> tuple[Maneuver, Candidate] | None:

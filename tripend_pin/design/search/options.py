@@ -89,8 +89,9 @@ class AutoOptions:
     rescue : int
         When no grid point is feasible, the best this many converged ones are
         re-designed with ``n + 1`` spare series terms under the limits
-        (:func:`~tripend_pin.design.optimal.optimize`, least effort to a tolerance of 1e-4: the
-        aim is feasibility, and the Newton polish keeps the boundary conditions exact), >= 0.
+        (:func:`~tripend_pin.design.optimal.optimize` to a tolerance of 1e-4: the least peak
+        acceleration first when ``u_max`` binds, else the least effort; the aim is feasibility, and
+        the Newton polish keeps the boundary conditions exact), >= 0.
     enough : float or None
         Early stop (:func:`~tripend_pin.design.search.search`): the grid runs in waves of
         ``wave`` points in grid order (durations outermost, so the default duration with every
