@@ -48,9 +48,10 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
         Write the replay HTML / the PNG figures.
     say : callable
         Where progress lines go.
-    durations : {None, "auto"}, optional
+    durations : {None, "report", "auto"}, optional
         As in :func:`~tripend_pin.design.sequence.full_sequence`: None the catalogue's
-        defaults (the report's on the bundled robot), ``"auto"`` every phase searched
+        defaults (the report's on the bundled robot; the search where they fail),
+        ``"report"`` the catalogue's only, ``"auto"`` every phase searched
         (the sequence then ends with one second held at the hanging rest, ``settle=1.0``).
     auto : AutoOptions, optional
         Grids, executor and cache of the automatic design.
@@ -75,7 +76,7 @@ def run_demo(robot: CartPendulum, out: Path, *, cycles: int = 5, html: bool = Tr
     say("designing the complete sequence (BVP + multiple-shooting polish) ...")
     # an automatic design ends held 1 s at the hanging rest (the balancing LQR takes the tracking error out)
     seq = full_sequence(robot, cycles=cycles, progress=progress, durations=durations, auto=auto,
-                        settle=0.0 if durations is None else 1.0)
+                        settle=1.0 if durations == "auto" else 0.0)
     trajio.save(seq, out / "full_sequence.npz",
                 settings={"command": "tripend demo", "cycles": cycles, "durations": durations or "report"})
     t1 = time.perf_counter()

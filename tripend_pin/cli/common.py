@@ -128,7 +128,8 @@ def directions_arg(text: str) -> list[float] | str:
 
 
 def sequence_durations(robot: Any, args: argparse.Namespace) -> str | None:
-    """``--durations``: the catalogue's (report) or ``auto``; default auto for any robot but the bundled one.
+    """``--durations``: ``report`` (the catalogue's only) or ``auto`` (searched); by default the catalogue's on the
+    bundled robot (the search where they fail) and ``auto`` on any other.
 
     Parameters
     ----------
@@ -138,7 +139,7 @@ def sequence_durations(robot: Any, args: argparse.Namespace) -> str | None:
     Returns
     -------
     str or None
-        ``"auto"``, or None for the catalogue's durations.
+        ``"report"``, ``"auto"`` or None (:func:`tripend_pin.design.full_sequence`'s ``durations``).
 
     Raises
     ------
@@ -149,9 +150,9 @@ def sequence_durations(robot: Any, args: argparse.Namespace) -> str | None:
 
     check_robot(robot)
     choice = getattr(args, "durations", None)
-    if choice is None:
-        choice = "report" if robot.urdf_hash == CartPendulum.default().urdf_hash else "auto"
-    return None if choice == "report" else "auto"
+    if choice is None:  # the catalogue's (the search where they fail) on the bundled robot, searched on others
+        return None if robot.urdf_hash == CartPendulum.default().urdf_hash else "auto"
+    return str(choice)
 
 
 def auto_options(args: argparse.Namespace) -> Any:
