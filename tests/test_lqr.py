@@ -274,3 +274,21 @@ def test_orbit_nonlinear_closed_loop_converges(robot, orbit_controller, delta):
     # the top link made 5 turns: it ends near 10 pi (not merely at an equivalent angle)
     assert abs(res.x[-1, 3] - 10 * np.pi) < 1e-3
     assert np.max(np.abs(res.x[-1, 1:3])) < 1e-3
+
+
+def test_one_tvlqr_serves_many_threads_with_the_serial_results(robot):
+    """The controller is shareable: concurrent evaluations give exactly the serial ones."""
+    from concurrent.futures import ThreadPoolExecutor
+    from pathlib import Path
+
+    from tripend_pin import trajio
+
+    orbit = trajio.load(Path(__file__).resolve().parent.parent / "trajectories" / "periodic.npz")
+    ctl = tvlqr(robot, orbit)
+    rng = np.random.default_rng(3)
+    ts = rng.uniform(0.0, 3 * orbit.duration, 4000)
+    xs = orbit.states(ts % orbit.duration) + rng.normal(0.0, 0.05, (ts.size, robot.nx))
+    serial = [(ctl.acceleration(t, x), ctl.force(t, x)) for t, x in zip(ts, xs)]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda tx: (ctl.acceleration(*tx), ctl.force(*tx)), zip(ts, xs)))
+    assert threaded == serial

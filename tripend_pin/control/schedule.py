@@ -55,7 +55,6 @@ class CubicTable:
         self.coefficients.setflags(write=False)
         self.step = float(step)
         self._last = Y.shape[0] - 2
-        self._powers = np.ones(4)
 
     def __call__(self, tau: float) -> np.ndarray:
         """Value at one table time, shape ``Y.shape[1:]``.
@@ -75,9 +74,8 @@ class CubicTable:
         i = int(tau / self.step)
         i = 0 if i < 0 else (self._last if i > self._last else i)
         s = tau - i * self.step
-        s2 = s * s
-        self._powers[:3] = (s2 * s, s2, s)
-        return np.einsum("i,i...->...", self._powers, self.coefficients[i])  # a sequential reduction, unlike BLAS
+        s2 = s * s  # local powers: a table is shared by the threads that evaluate one controller
+        return np.einsum("i,i...->...", np.array((s2 * s, s2, s, 1.0)), self.coefficients[i])  # sequential, no BLAS
 
     def many(self, taus: np.ndarray) -> np.ndarray:
         """Values at many table times (vectorised; not bit-identical to :meth:`__call__`).
