@@ -22,12 +22,14 @@ from tripend_pin.errors import ArgumentError, TrajectoryFileError
 from tripend_pin.export import MANIFEST, controller_export, export, write_export
 from tripend_pin.export.chain import chain_constants
 from tripend_pin.export.compiled import CompiledController, compile_controller, find_c_compiler
+from tripend_pin.parameters import COULOMB_SMOOTHING
 from tripend_pin.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 QUADRUPLE = Parameters(l=(0.3, 0.3, 0.25, 0.2), a=(0.15, 0.14, 0.12, 0.1), m=(0.5, 0.4, 0.3, 0.2),
                        J=(0.004, 0.003, 0.002, 0.001), d=(0.003, 0.002, 0.002, 0.001))
 SINGLE = Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,))
+COULOMB = Parameters.preset("adjusted").replace(c=(0.02, 0.01, 0.004), c0=0.3)
 
 # Skipped with a message where there is no compiler; in CI (.ci/run installs Debian's gcc) they must run.
 needs_cc = pytest.mark.skipif(find_c_compiler() is None and not os.environ.get("CI"),
@@ -57,16 +59,20 @@ def compiled(exported, tmp_path_factory):
 
 
 def _cart_force_reference(p, x, u):
-    """F from the independently typed M, C, D, g: link rows solved for the link accelerations."""
+    """F from the independently typed M, C, D, g (and the Coulomb friction of the relative rates, written
+    with the difference matrix): link rows solved for the link accelerations."""
     n = p.n_links
     M, C, D, g = chain_terms(p, x[:n + 1], x[n + 1:])
     b = (C + D) @ x[n + 1:] + g
+    E = np.eye(n + 1)
+    E[2:, 1:-1] -= np.eye(n - 1)  # relative joint rates
+    b += E.T @ (np.r_[p.c0, p.c] * np.tanh(E @ x[n + 1:] / COULOMB_SMOOTHING))
     a_l = np.linalg.solve(M[1:, 1:], -(M[1:, 0] * u + b[1:]))
     return M[0, 0] * u + M[0, 1:] @ a_l + b[0]
 
 
 @pytest.mark.parametrize("params", [SINGLE, Parameters.preset("adjusted"), Parameters.preset("experimental"),
-                                    QUADRUPLE], ids=["n1", "adjusted", "experimental", "n4"])
+                                    QUADRUPLE, COULOMB], ids=["n1", "adjusted", "experimental", "n4", "coulomb"])
 def test_closed_form_cart_force_matches_the_lagrangian_and_pinocchio(params, rng):
     robot = CartPendulum.from_parameters(params)
     c = chain_constants(robot)
@@ -157,6 +163,25 @@ def test_c_step_equals_the_python_controller(compiled, exported, sequence, rng):
     assert worst_u <= 1e-12 and worst_f <= 1e-12
     assert compiled.step(T + 0.5, sequence.state(T))[0] == -1
     assert compiled.step(float("nan"), sequence.state(0.0)) == (-2, 0.0, 0.0)
+
+
+@needs_cc
+def test_c_step_of_a_robot_with_coulomb_friction_equals_the_python_controller(tmp_path, rng):
+    robot = CartPendulum.from_parameters(COULOMB)
+    exp = controller_export(ManeuverSequence([hold(robot, "ddd", 1.0)], names=["hold"]))
+    write_export(exp, "c", tmp_path / "coulomb")
+    cc = CompiledController(compile_controller(tmp_path / "coulomb"))
+    worst = 0.0
+    for _ in range(200):  # rates from well inside the smoothing band to fast swings
+        rates = rng.normal(0.0, 1.0, 4) * 10.0 ** rng.uniform(-3, 0.5)
+        x = robot.hanging_state() + np.r_[rng.normal(0.0, 0.05, 4), rates]
+        ph, f, u = exp.step(0.5, x)
+        ph_c, f_c, u_c = cc.step(0.5, x)
+        assert ph_c == ph and u_c == pytest.approx(u, rel=1e-12, abs=1e-12)
+        f_ref = robot.cart_force(x, exp.controller.acceleration(0.5, x))  # Pinocchio's, before saturation
+        assert f == pytest.approx(float(np.clip(f_ref, -COULOMB.f_max, COULOMB.f_max)), rel=1e-12, abs=1e-12)
+        worst = max(worst, abs(f_c - f) / max(abs(f), 1.0))
+    assert worst <= 1e-12
 
 
 @needs_cc

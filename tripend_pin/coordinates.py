@@ -14,11 +14,16 @@ relative (URDF, Pinocchio) positions, velocities, accelerations and generalised
 forces.  ``T`` leaves the cart coordinate alone, so the cart force is ``tr[0]``.
 URDF joint damping is viscous and diagonal in relative coordinates:
 ``tr_damping = negd * vr`` (``pin.aba`` ignores URDF damping; every kernel adds it).
+The URDF's joint ``friction`` is Coulomb friction on the same relative velocities,
+smoothed (:mod:`tripend_pin.parameters`): ``tr_coulomb = -coulomb * tanh(vr / v_eps)``,
+added by every kernel that adds the damping when :attr:`CoordinateMaps.has_coulomb`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .parameters import COULOMB_SMOOTHING
 
 __all__ = ["CoordinateMaps"]
 
@@ -34,6 +39,8 @@ class CoordinateMaps:
         Absolute link angles at zero URDF joint angles.
     damping : ndarray, shape (nq,)
         Viscous damping coefficients of the joints (relative coordinates, cart first).
+    coulomb : ndarray, shape (nq,), optional
+        Coulomb friction of the joints (relative coordinates, cart first); zeros by default.
 
     Attributes
     ----------
@@ -52,9 +59,16 @@ class CoordinateMaps:
         Joint damping (relative coordinates); ``negd = -damping``.
     D_abs : ndarray, shape (nq, nq)
         Damping matrix in absolute coordinates, ``T^-T diag(damping) T^-1``.
+    coulomb : ndarray, shape (nq,)
+        Coulomb friction (relative coordinates).
+    has_coulomb : bool
+        Some joint has Coulomb friction (otherwise the kernels skip the term).
+    v_eps : float
+        Smoothing velocity of the Coulomb friction.
     """
 
-    def __init__(self, signs: np.ndarray, phi_links: np.ndarray, damping: np.ndarray) -> None:
+    def __init__(self, signs: np.ndarray, phi_links: np.ndarray, damping: np.ndarray,
+                 coulomb: np.ndarray | None = None) -> None:
         n = len(signs)
         nq = n + 1
         self.n_links, self.nq, self.nx = n, nq, 2 * nq
@@ -70,6 +84,10 @@ class CoordinateMaps:
         self.damping = np.asarray(damping, float).copy()
         self.negd = -self.damping
         self.D_abs = self.TinvT @ np.diag(self.damping) @ self.Tinv
+        self.coulomb = np.zeros(nq) if coulomb is None else np.asarray(coulomb, float).copy()
+        self.has_coulomb = bool(np.any(self.coulomb))
+        self.v_eps = COULOMB_SMOOTHING
+        self._c_neg, self._inv_eps = -self.coulomb, 1.0 / COULOMB_SMOOTHING
         # templates of the kernels below
         z, eye, ones, Ti = np.zeros((nq, nq)), np.eye(nq), np.ones((1, nq)), self.Tinv
         negdTinv = np.diag(self.negd) @ Ti
@@ -101,3 +119,32 @@ class CoordinateMaps:
         for value in vars(self).values():
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False
+
+    # ------------------------------------------------------------------ Coulomb friction (relative coordinates)
+    def add_coulomb(self, tr: np.ndarray, vr: np.ndarray) -> None:
+        """Add the Coulomb forces ``-coulomb * tanh(vr / v_eps)`` to ``tr`` in place.
+
+        Parameters
+        ----------
+        tr : ndarray, shape (nq,) or (m, nq)
+            Generalised forces (relative coordinates), updated.
+        vr : ndarray, same shape
+            Relative velocities.
+        """
+        tr += self._c_neg * np.tanh(vr * self._inv_eps)
+
+    def coulomb_slope(self, vr: np.ndarray) -> np.ndarray:
+        """Derivative of the Coulomb forces in the relative velocities (diagonal), same shape as ``vr``.
+
+        Parameters
+        ----------
+        vr : ndarray, shape (nq,) or (m, nq)
+            Relative velocities.
+
+        Returns
+        -------
+        ndarray
+            ``-coulomb / v_eps * (1 - tanh(vr / v_eps)^2)``.
+        """
+        t = np.tanh(vr * self._inv_eps)
+        return (self._c_neg * self._inv_eps) * (1.0 - t * t)

@@ -92,8 +92,9 @@ class Kernels(LinearizationKernels):
     qr, vr : ndarray, shape (nq,)
         Relative (URDF, Pinocchio) positions and velocities.
     tr : ndarray, shape (nq,)
-        Generalised forces in relative coordinates (at least the damping
-        ``negd * vr``); what else they hold is given by each kernel.
+        Generalised forces in relative coordinates (at least the joint friction
+        ``negd * vr`` plus, when the robot has it, the Coulomb friction
+        ``-coulomb * tanh(vr / v_eps)``); what else they hold is given by each kernel.
     u : float
         Cart acceleration [m/s^2].
     U : ndarray, shape (m,)
@@ -167,7 +168,7 @@ class Kernels(LinearizationKernels):
         return self._q_view
 
     def checked_qv(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)``; views.
+        """Validated ``(q_rel, v_rel, friction(v_rel))``; views.
 
         Parameters
         ----------
@@ -177,7 +178,7 @@ class Kernels(LinearizationKernels):
         Returns
         -------
         qr, vr, tr : ndarray, shape (nq,)
-            Relative positions, velocities and damping forces (views into the workspace).
+            Relative positions, velocities and friction forces (views into the workspace).
 
         Raises
         ------
@@ -187,10 +188,12 @@ class Kernels(LinearizationKernels):
         m = self.maps
         mapped_vector("q", q, self.nq, m.Mq, self._yq, m.Mq_off)
         mapped_vector("v", v, self.nq, m.Mv, self._yv, None)
+        if m.has_coulomb:
+            m.add_coulomb(self._v_views[1], self._v_views[0])
         return (self._q_view,) + self._v_views
 
     def checked_x(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)`` of a state ``x`` (nx,); views.
+        """Validated ``(q_rel, v_rel, friction(v_rel))`` of a state ``x`` (nx,); views.
 
         Parameters
         ----------
@@ -200,18 +203,21 @@ class Kernels(LinearizationKernels):
         Returns
         -------
         qr, vr, tr : ndarray, shape (nq,)
-            Relative positions, velocities and damping forces (views into the workspace).
+            Relative positions, velocities and friction forces (views into the workspace).
 
         Raises
         ------
         ShapeError, NonFiniteError
             As :meth:`checked_q`, naming ``x``.
         """
-        mapped_vector("x", x, self.nx, self.maps.Mx, self._yx, self.maps.Mx_off)
+        m = self.maps
+        mapped_vector("x", x, self.nx, m.Mx, self._yx, m.Mx_off)
+        if m.has_coulomb:
+            m.add_coulomb(self._x_views[2], self._x_views[1])
         return self._x_views
 
     def checked_eta(self, eta: Any, eta_dot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Validated ``(q_rel, v_rel, negd * v_rel)`` of link angles and rates (n,) with the cart at 0; views.
+        """Validated ``(q_rel, v_rel, friction(v_rel))`` of link angles and rates (n,) with the cart at 0; views.
 
         Parameters
         ----------
@@ -222,7 +228,7 @@ class Kernels(LinearizationKernels):
         Returns
         -------
         qr, vr, tr : ndarray, shape (nq,)
-            Relative positions, velocities and damping forces (views into the workspace).
+            Relative positions, velocities and friction forces (views into the workspace).
 
         Raises
         ------
@@ -232,6 +238,8 @@ class Kernels(LinearizationKernels):
         m, n = self.maps, self.n_links
         mapped_vector("eta", eta, n, m.Meq, self._ye, m.Meq_off)
         mapped_vector("eta_dot", eta_dot, n, m.Mev, self._yev, None)
+        if m.has_coulomb:
+            m.add_coulomb(self._eta_views[2], self._eta_views[1])
         return self._eta_views
 
     # ------------------------------------------------------------------ coordinate maps
@@ -307,7 +315,10 @@ class Kernels(LinearizationKernels):
         ndarray, shape (nq,)
             Relative accelerations (Pinocchio's ABA).
         """
-        tr = vr * self.maps.negd
+        m = self.maps
+        tr = vr * m.negd
+        if m.has_coulomb:
+            m.add_coulomb(tr, vr)
         tr[0] += tau
         if ext is not None:
             tr += ext
@@ -365,7 +376,10 @@ class Kernels(LinearizationKernels):
         tau : float
             Cart force [N] that produces ``u``.
         """
-        tr = vr * self.maps.negd
+        m = self.maps
+        tr = vr * m.negd
+        if m.has_coulomb:
+            m.add_coulomb(tr, vr)
         if ext is not None:
             tr += ext
         a, m0, tau = self.affine_in_force(qr, vr, tr, u)
@@ -409,6 +423,8 @@ class Kernels(LinearizationKernels):
         m = self.maps
         m.Mx.dot(x if m.x_off is None else x - m.x_off, self._yx)
         qr, vr, tr = self._x_views
+        if m.has_coulomb:
+            m.add_coulomb(tr, vr)
         return self.affine_in_force(qr, vr, tr, u)[2]
 
     def cart_forces(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
@@ -429,8 +445,10 @@ class Kernels(LinearizationKernels):
         m, nq = self.maps, self.nq
         Qr = (X[:, :nq] if m.phi_zero else X[:, :nq] - m.phi).dot(m.TinvT)
         Vr = X[:, nq:].dot(m.TinvT)
-        negd = m.negd
-        return np.array([self.affine_in_force(q, v, v * negd, u)[2] for q, v, u in zip(Qr, Vr, U.tolist())])
+        Tr = Vr * m.negd
+        if m.has_coulomb:
+            m.add_coulomb(Tr, Vr)
+        return np.array([self.affine_in_force(q, v, t, u)[2] for q, v, t, u in zip(Qr, Vr, Tr, U.tolist())])
 
     def link_acceleration(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
         """Absolute link accelerations (n,) for link angles and rates ``eta, eta_dot`` (n,) and cart acceleration ``u``.
@@ -452,7 +470,10 @@ class Kernels(LinearizationKernels):
         if not m.phi_zero:
             qr -= m.q_off
         vr = m.Ti_links.dot(eta_dot)
-        a, m0, f = self.affine_in_force(qr, vr, vr * m.negd, u)
+        tr = vr * m.negd
+        if m.has_coulomb:
+            m.add_coulomb(tr, vr)
+        a, m0, f = self.affine_in_force(qr, vr, tr, u)
         return m.LP0.dot(a + f * m0)
 
     def link_jacobian(self, eta: np.ndarray, eta_dot: np.ndarray,
@@ -487,12 +508,17 @@ class Kernels(LinearizationKernels):
         vr = m.Ti_links.dot(eta_dot)
         LP0 = m.LP0
         tr = vr * m.negd
+        if m.has_coulomb:
+            m.add_coulomb(tr, vr)
         a, m0, f = self.affine_in_force(qr, vr, tr, u)
         w = m0 / m0.item(0)
         acc = LP0.dot(a + f * m0)
         tr[0] += f
         # [dq | dv - M^-1 D] right = [dq | dv | M^-1] [right; -D right_v] (damping folded into one product)
-        G = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), axis=1).dot(m.right_links)
+        H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), axis=1)
+        G = H.dot(m.right_links)
+        if m.has_coulomb:  # + M^-1 diag(d tau_c / d vr) d vr / d eta_dot
+            G[:, self.n_links:] += (H[:, 2 * self.nq:] * m.coulomb_slope(vr)).dot(m.Ti_links)
         Lw = LP0.dot(w)
         return LP0.dot(G) - Lw[:, None] * G[0], acc, Lw
 
@@ -519,6 +545,8 @@ class Kernels(LinearizationKernels):
         Qr = (Q if mp.phi_zero else Q - mp.phi).dot(mp.TinvT)
         Vr = V.dot(mp.TinvT)
         Tr = Vr * mp.negd
+        if mp.has_coulomb:
+            mp.add_coulomb(Tr, Vr)
         A = np.empty((m, nq))
         M0 = np.empty((m, nq))
         aba, minv = pin.aba, pin.computeMinverse
@@ -543,7 +571,7 @@ class Kernels(LinearizationKernels):
         F = (U - A[:, 0]) / M0[:, 0]
         L = mp.L
         acc = (A[:, 1:] + F[:, None] * M0[:, 1:]).dot(L.T)
-        Dv += Mi * mp.negd
+        Dv += Mi * (mp.negd + mp.coulomb_slope(Vr)[:, None, :] if mp.has_coulomb else mp.negd)
         c = Mi[:, 1:, 0] / Mi[:, :1, 0]  # (m, n)
         dq = Dq[:, 1:] - c[:, :, None] * Dq[:, :1]
         dv = Dv[:, 1:] - c[:, :, None] * Dv[:, :1]

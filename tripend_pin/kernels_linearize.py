@@ -80,7 +80,8 @@ class LinearizationKernels:
                       u: float) -> tuple[np.ndarray, np.ndarray]:
         """``(A (nx, nx), B (nx, 1))`` of the cart-acceleration dynamics (absolute) at a relative state.
 
-        ``tr = negd * vr`` (overwritten).  With ``w = M^-1 e_0 / (M^-1)_00`` and ``G = d a_rel / d x`` at
+        ``tr`` the friction forces ``negd * vr`` (plus the Coulomb friction if any; overwritten).  With
+        ``w = M^-1 e_0 / (M^-1)_00`` and ``G = d a_rel / d x`` at
         the force realising ``a_0 = u``, the link rows of ``A`` are ``L (G - w G_0)[1:] = P G``,
         ``P = [-L w[1:] | L]``, and ``B = [0; T w]``: ``A`` is one product of two work arrays.
 
@@ -89,7 +90,7 @@ class LinearizationKernels:
         qr, vr : ndarray, shape (nq,)
             Relative positions and velocities.
         tr : ndarray, shape (nq,)
-            ``negd * vr`` (the damping forces); overwritten.
+            The friction forces (``negd * vr`` and the Coulomb friction if any); overwritten.
         u : float
             Cart acceleration [m/s^2].
 
@@ -103,7 +104,10 @@ class LinearizationKernels:
         m00 = m0.item(0)
         tr[0] = tr.item(0) + f
         G = self._G
-        np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1).dot(m.right_all, self._G_top)
+        H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1)
+        H.dot(m.right_all, self._G_top)
+        if m.has_coulomb:
+            self._add_coulomb_slope(H, vr)
         np.divide(m0, m00, self._w_flat)
         m.nLP0.dot(self._w_flat, self._P_col)
         return self._P.dot(G), m.Tpad.dot(self._w)
@@ -111,7 +115,7 @@ class LinearizationKernels:
     def linearize_force_rel(self, qr: np.ndarray, vr: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(A (nx, nx), B (nx, 1))`` of the cart-force dynamics (absolute) at a relative state.
 
-        ``tr`` are all generalised forces (damping and cart force) in relative coordinates.
+        ``tr`` are all generalised forces (friction and cart force) in relative coordinates.
 
         Parameters
         ----------
@@ -128,6 +132,13 @@ class LinearizationKernels:
         m, nq = self.maps, self.nq
         H = np.concatenate(pin.computeABADerivatives(self.model, self.data, qr, vr, tr), 1)
         H.dot(m.right_all, self._G_top)
+        if m.has_coulomb:
+            self._add_coulomb_slope(H, vr)
         B = m.Tpad.dot(H[0, 2 * nq:])
         B.shape = (self.nx, 1)
         return m.Af.dot(self._G), B
+
+    def _add_coulomb_slope(self, H: np.ndarray, vr: np.ndarray) -> None:
+        """Add ``M^-1 diag(d tau_c / d vr) T^-1`` (the Coulomb friction's velocity derivative) to ``G``."""
+        m, nq = self.maps, self.nq
+        self._G_top[:, nq:] += (H[:, 2 * nq:] * m.coulomb_slope(vr)).dot(m.Tinv)

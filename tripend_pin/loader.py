@@ -193,7 +193,8 @@ def load_chain(text: str, source: str, g: float | None = None) -> PlanarChain:
         lower, upper = float(model.lowerPositionLimit[0]), float(model.upperPositionLimit[0])
         params = Parameters(
             l=tuple(l), a=tuple(a), m=tuple(m), J=tuple(J), d=tuple(float(v) for v in model.damping[1:]),
-            m0=float(model.inertias[1].mass), d0=float(model.damping[0]), g=gval,
+            m0=float(model.inertias[1].mass), d0=float(model.damping[0]),
+            c=tuple(float(v) for v in model.friction[1:]), c0=float(model.friction[0]), g=gval,
             x_max=min(-lower, upper) if upper > lower else Parameters.x_max,  # class attributes: the defaults
             v_max=float(model.velocityLimit[0]) or Parameters.v_max,
             u_max=float(extra.get("u_max", Parameters.u_max)),

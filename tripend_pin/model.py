@@ -107,7 +107,8 @@ class CartPendulum:
         self.nq: int = n + 1
         self.nx: int = 2 * (n + 1)
         #: constant coordinate maps (read-only, shared by every workspace; see :mod:`tripend_pin.kernels`)
-        self.maps: CoordinateMaps = CoordinateMaps(chain.signs, chain.phi, np.asarray(chain.model.damping, float))
+        self.maps: CoordinateMaps = CoordinateMaps(chain.signs, chain.phi, np.asarray(chain.model.damping, float),
+                                                   np.asarray(chain.model.friction, float))
         self._local = _Workspaces(self.model, self.maps)
         self._square = (n + 1, n + 1)
 
@@ -368,7 +369,7 @@ class CartPendulum:
         return self.maps.D_abs.copy()
 
     def nonlinear_effects(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray) -> np.ndarray:
-        """``h(q, v) = C(q, v) v + D v + g(q)``, shape (nq,)."""
+        """``h(q, v) = C(q, v) v + D v + g(q)`` (plus the Coulomb friction, if any), shape (nq,)."""
         k = self._local.ws
         qr, vr, tr = k.checked_qv(q, v)
         return self.maps.TinvT.dot(pin.nonLinearEffects(k.model, k.data, qr, vr) - tr)
@@ -394,7 +395,7 @@ class CartPendulum:
 
     def inverse_dynamics(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
                          a: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Generalised forces ``M a + C v + D v + g`` in absolute coordinates, shape (nq,).
+        """Generalised forces ``M a + C v + D v + g`` (plus the Coulomb friction, if any), absolute, shape (nq,).
 
         The first component is the cart force; the others are the joint
         torques that would be needed (zero along a feasible motion).

@@ -6,6 +6,19 @@ the joint-to-centre-of-mass distance (``r_i`` in the report), ``m`` the mass,
 ``J`` the moment of inertia about the centre of mass (axis parallel to the
 joint axis) and ``d`` the viscous friction coefficient on the *relative* joint
 velocity (eq. 1.5).  The cart has mass ``m0`` and viscous friction ``d0``.
+
+Coulomb friction
+----------------
+A real bearing also has a velocity-independent (Coulomb) friction: ``c`` per link
+joint and ``c0`` for the cart, acting on the same relative joint velocities ``v``
+as ``d``, as the smoothed sign ``tau_c = -c tanh(v / v_eps)`` with the fixed
+smoothing velocity ``v_eps =`` :data:`COULOMB_SMOOTHING` ``= 0.01`` rad/s (m/s for
+the cart).  The choice: a free swing reverses a joint at some 10 rad/s^2, so
+``|v| < v_eps`` lasts about 1 ms, one sample of a 1 kHz record: the term is a sign
+everywhere else; and the slope ``c / v_eps`` it puts into the dynamics (the largest
+rate ``c / (v_eps J)``, some 100 1/s for the rig's values) keeps the ODE non-stiff
+for the explicit integrators and the linearisations smooth.  Both default to 0:
+a model without Coulomb friction is exactly the viscous one.
 """
 
 from __future__ import annotations
@@ -18,7 +31,11 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Parameters", "PRESETS"]
+__all__ = ["Parameters", "PRESETS", "COULOMB_SMOOTHING"]
+
+#: Smoothing velocity ``v_eps`` of the Coulomb friction ``-c tanh(v / v_eps)`` [rad/s, m/s for the cart]
+#: (module docstring: why this value).
+COULOMB_SMOOTHING = 0.01
 
 # Cart values are not identified by the report's reference rig (it is driven by a
 # cart velocity controller, so the cart acceleration is the input); they only enter
@@ -42,7 +59,9 @@ PRESETS: dict[str, dict[str, tuple[float, ...]]] = {
     },
 }
 
-_LINK_FIELDS = ("l", "a", "m", "J", "d")
+_LINK_FIELDS = ("l", "a", "m", "J", "d", "c")
+_REQUIRED = ("l", "a", "m", "J", "d")
+_SCALARS = ("m0", "d0", "c0", "g", "x_max", "v_max", "u_max", "f_max")
 
 
 @dataclass(frozen=True)
@@ -59,6 +78,11 @@ class Parameters:
         Cart mass [kg] (everything rigidly attached to the cart).
     d0 : float
         Cart viscous friction [N s/m].
+    c : tuple of float, length n, optional
+        Coulomb friction of each link joint [N m] (on the relative joint velocity,
+        smoothed: module docstring); zeros by default.
+    c0 : float, optional
+        Cart Coulomb friction [N]; 0 by default.
     g : float
         Gravitational acceleration [m/s^2], acting along -z of the world.
     x_max : float
@@ -76,7 +100,7 @@ class Parameters:
     ------
     ParameterError
         If any value is non-physical: non-positive mass, length or inertia, a CoM
-        outside its link (``a`` not in [0, l]), negative damping, tuples of
+        outside its link (``a`` not in [0, l]), negative damping or Coulomb friction, tuples of
         different lengths, non-finite values or non-positive limits.
 
     Examples
@@ -95,6 +119,8 @@ class Parameters:
     d: tuple[float, ...]
     m0: float = _CART["m0"]
     d0: float = _CART["d0"]
+    c: tuple[float, ...] = ()
+    c0: float = 0.0
     g: float = 9.81
     x_max: float = 1.0
     v_max: float = 5.0
@@ -106,6 +132,8 @@ class Parameters:
         if not isinstance(self.name, str):
             raise ParameterError(f"parameter set name must be a string, got {self.name!r:.60}")
         lengths = set()
+        if isinstance(self.c, tuple) and not self.c:  # the default: no Coulomb friction on any joint
+            object.__setattr__(self, "c", (0.0,) * len(np.atleast_1d(np.asarray(self.l, dtype=object))))
         for key in _LINK_FIELDS:
             value = getattr(self, key)
             try:
@@ -119,7 +147,7 @@ class Parameters:
             raise ParameterError(f"per-link parameters must all have the same length, got {sizes}")
         if self.n_links < 1:
             raise ParameterError("at least one link is required (n_links >= 1)")
-        for key in ("m0", "d0", "g", "x_max", "v_max", "u_max", "f_max"):
+        for key in _SCALARS:
             try:
                 object.__setattr__(self, key, float(getattr(self, key)))
             except (TypeError, ValueError) as exc:
@@ -127,7 +155,7 @@ class Parameters:
         self._check()
 
     def _check(self) -> None:
-        for key in (*_LINK_FIELDS, "m0", "d0", "g", "x_max", "v_max", "u_max", "f_max"):
+        for key in (*_LINK_FIELDS, *_SCALARS):
             if not np.all(np.isfinite(getattr(self, key))):
                 raise ParameterError(f"parameter {key!r} must be finite, got {getattr(self, key)}")
         for i in range(self.n_links):
@@ -145,10 +173,14 @@ class Parameters:
                 raise ParameterError(f"inertia J of {link} must be > 0, got {self.J[i]}")
             if self.d[i] < 0:
                 raise ParameterError(f"damping d of {link} must be >= 0, got {self.d[i]}")
+            if self.c[i] < 0:
+                raise ParameterError(f"Coulomb friction c of {link} must be >= 0, got {self.c[i]}")
         if self.m0 <= 0:
             raise ParameterError(f"cart mass m0 must be > 0, got {self.m0}")
         if self.d0 < 0:
             raise ParameterError(f"cart damping d0 must be >= 0, got {self.d0}")
+        if self.c0 < 0:
+            raise ParameterError(f"cart Coulomb friction c0 must be >= 0, got {self.c0}")
         if self.g < 0:
             raise ParameterError(f"gravity g must be >= 0, got {self.g}")
         for key in ("x_max", "v_max", "u_max", "f_max"):
@@ -191,8 +223,8 @@ class Parameters:
         Parameters
         ----------
         **changes : object
-            New values of fields (``l, a, m, J, d, m0, d0, g, x_max, v_max, u_max,
-            f_max, name``); ``name`` becomes ``"custom"`` unless given.
+            New values of fields (``l, a, m, J, d, m0, d0, c, c0, g, x_max, v_max,
+            u_max, f_max, name``); ``name`` becomes ``"custom"`` unless given.
 
         Returns
         -------
@@ -210,6 +242,8 @@ class Parameters:
             )
         if "name" not in changes:
             changes["name"] = "custom"
+        if "c" not in changes and not any(self.c):
+            changes["c"] = ()  # no Coulomb friction stays none, whatever the new number of links
         return dataclasses.replace(self, **changes)
 
     def scaled(self, *, mass: float = 1.0, length: float = 1.0) -> Parameters:
@@ -254,8 +288,8 @@ class Parameters:
         Parameters
         ----------
         data : dict
-            Field names to values; the per-link fields are required, the others
-            take their defaults.
+            Field names to values; the per-link fields ``l, a, m, J, d`` are
+            required, the others take their defaults.
 
         Returns
         -------
@@ -272,7 +306,7 @@ class Parameters:
         unknown = set(data) - names
         if unknown:
             raise ParameterError(f"unknown parameter(s) {sorted(map(str, unknown))} in parameter dictionary")
-        missing = [k for k in _LINK_FIELDS if k not in data]
+        missing = [k for k in _REQUIRED if k not in data]
         if missing:
             raise ParameterError(f"parameter dictionary lacks the per-link field(s) {missing}")
         return cls(**data)
@@ -296,5 +330,5 @@ class Parameters:
         """
         if self.n_links != other.n_links:
             return False
-        keys = (*_LINK_FIELDS, "m0", "d0", "g", "x_max", "v_max", "u_max", "f_max")
+        keys = (*_LINK_FIELDS, *_SCALARS)
         return all(np.allclose(getattr(self, k), getattr(other, k), rtol=rtol, atol=atol) for k in keys)

@@ -38,6 +38,11 @@ def _f(x: float) -> str:
     return repr(float(x))
 
 
+def _friction(c: float) -> str:
+    """The ``friction`` attribute of a joint's ``<dynamics>``: ``"0"`` without Coulomb friction (as always)."""
+    return _f(c) if c else "0"
+
+
 def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str:
     """Return the URDF text of an n-link pendulum on a cart.
 
@@ -81,7 +86,7 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
         f'  <joint name="{CART_JOINT}" type="prismatic">',
         '    <parent link="rail"/><child link="cart"/><origin xyz="0 0 0"/><axis xyz="1 0 0"/>',
         f'    <limit lower="{_f(-p.x_max)}" upper="{_f(p.x_max)}" effort="{_f(p.f_max)}" velocity="{_f(p.v_max)}"/>',
-        f'    <dynamics damping="{_f(p.d0)}" friction="0"/>',
+        f'    <dynamics damping="{_f(p.d0)}" friction="{_friction(p.c0)}"/>',
         "  </joint>",
     ]
     parent, offset = "cart", 0.0
@@ -102,7 +107,7 @@ def generate_urdf(params: Parameters, name: str = "triple_pendulum_cart") -> str
             f'  <joint name="joint_{k}" type="continuous">',
             f'    <parent link="{parent}"/><child link="link_{k}"/>'
             f'<origin xyz="0 0 {_f(offset)}"/><axis xyz="0 -1 0"/>',
-            f'    <dynamics damping="{_f(p.d[i])}" friction="0"/>',
+            f'    <dynamics damping="{_f(p.d[i])}" friction="{_friction(p.c[i])}"/>',
             "  </joint>",
         ]
         parent, offset = f"link_{k}", p.l[i]

@@ -179,6 +179,9 @@ static const double DIAG_[N_LINKS] = {_row(ch.diag)};
 static const double L_[N_LINKS][N_LINKS] = {{{", ".join(_row(r) for r in ch.L)}}};
 static const double D_[N_LINKS] = {_row(ch.d)};
 static const double D0_ = {_hex(ch.d0)};
+static const double C_[N_LINKS] = {_row(ch.c)};
+static const double C0_ = {_hex(ch.c0)};
+static const double INV_V_EPS_ = {_hex(1.0 / ch.v_eps)};
 static const double G_ = {_hex(ch.g)};
 
 typedef struct {{
@@ -302,6 +305,8 @@ double tripend_cart_force(const double x[], double u)
         rel = w[i] - (i > 0 ? w[i - 1] : 0.0);
         bi += D_[i] * rel;
         if (i + 1 < N_LINKS) bi -= D_[i + 1] * (w[i + 1] - w[i]);
+        bi += C_[i] * tanh(rel * INV_V_EPS_);
+        if (i + 1 < N_LINKS) bi -= C_[i + 1] * tanh((w[i + 1] - w[i]) * INV_V_EPS_);
         b[i] = -(M0[i] * u + bi);
         b0 += K_[i] * sn[i] * w[i] * w[i];
     }}
@@ -325,7 +330,7 @@ double tripend_cart_force(const double x[], double u)
         for (j = i + 1; j < N_LINKS; ++j) tmp -= A[i][j] * a[j];
         a[i] = tmp / A[i][i];
     }}
-    f = M_TOTAL * u + b0 + D0_ * x[NQ];
+    f = M_TOTAL * u + b0 + D0_ * x[NQ] + C0_ * tanh(x[NQ] * INV_V_EPS_);
     for (i = 0; i < N_LINKS; ++i) f += M0[i] * a[i];
     return f;
 }}

@@ -12,6 +12,10 @@ report eqs. 1.2-1.10 in the state ``x = [x_c, theta; x_c', theta']`` is
     b_0 = sum_i k_i sin(theta_i) w_i^2 + d_0 v_0
     b_i = sum_{j != i} L_ij sin(theta_i - theta_j) w_j^2 - g k_i sin(theta_i)
           + d_i (w_i - w_{i-1}) - d_{i+1} (w_{i+1} - w_i)      (w_{-1} = w_n = 0 terms dropped)
+          + c_i s(w_i - w_{i-1}) - c_{i+1} s(w_{i+1} - w_i),    s(v) = tanh(v / v_eps)
+
+(``c_i``, ``c_0`` the Coulomb friction with the smoothing velocity ``v_eps`` of
+:mod:`tripend_pin.parameters`; ``b_0`` gets ``c_0 s(v_0)``; zero unless the robot has it).
 
 With the cart acceleration ``u`` given, the link rows give the link accelerations
 ``M_ll a_l = -(M_l0 u + b_l)`` and the cart row the force
@@ -24,12 +28,14 @@ robot whose Pinocchio model the closed form does not reproduce.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ExportError
 from ..model import CartPendulum, check_robot
+from ..parameters import COULOMB_SMOOTHING
 
 __all__ = ["ChainConstants", "chain_constants", "REPRESENTATION_TOL"]
 
@@ -60,6 +66,12 @@ class ChainConstants:
         Cart damping [N s/m].
     g : float
         Gravitational acceleration [m/s^2].
+    c : ndarray, shape (n,)
+        Relative joint Coulomb friction ``c_i`` [N m] (zeros without it).
+    c0 : float
+        Cart Coulomb friction [N].
+    v_eps : float
+        Smoothing velocity of the Coulomb friction [rad/s, m/s].
     """
 
     n_links: int
@@ -70,6 +82,9 @@ class ChainConstants:
     d: np.ndarray
     d0: float
     g: float
+    c: np.ndarray
+    c0: float
+    v_eps: float = COULOMB_SMOOTHING
 
     def cart_force(self, x: np.ndarray, u: float) -> float:
         """Cart force giving cart acceleration ``u`` in state ``x`` (the generated C's arithmetic).
@@ -96,7 +111,11 @@ class ChainConstants:
         rel = np.diff(np.concatenate([[0.0], w]))  # w_i - w_{i-1}
         b_l += self.d * rel
         b_l[:-1] -= self.d[1:] * rel[1:]
-        b0 = float(np.sum(self.k * np.sin(th) * w * w) + self.d0 * x[n + 1])
+        sgn = np.tanh(rel * (1.0 / self.v_eps))
+        b_l += self.c * sgn
+        b_l[:-1] -= self.c[1:] * sgn[1:]
+        b0 = float(np.sum(self.k * np.sin(th) * w * w) + self.d0 * x[n + 1]
+                   + self.c0 * math.tanh(x[n + 1] * (1.0 / self.v_eps)))
         a_l = np.linalg.solve(Mll, -(M0 * u + b_l))
         return float(self.m_total * u + M0 @ a_l + b0)
 
@@ -138,7 +157,8 @@ def chain_constants(robot: CartPendulum, probes: int = 16, seed: int = 0) -> Cha
         for j in range(i + 1, n):
             L[i, j] = L[j, i] = l[i] * k[j]
     c = ChainConstants(n_links=n, m_total=float(p.m0 + m.sum()), k=k, diag=np.array(p.J) + m * a * a + l * l * mu,
-                       L=L, d=np.array(p.d, float), d0=float(p.d0), g=float(p.g))
+                       L=L, d=np.array(p.d, float), d0=float(p.d0), g=float(p.g),
+                       c=np.array(p.c, float), c0=float(p.c0))
     rng = np.random.default_rng(seed)
     for _ in range(probes):
         x = np.concatenate([rng.uniform(-0.5, 0.5, 1), rng.uniform(-np.pi, np.pi, n), rng.uniform(-3.0, 3.0, n + 1)])
@@ -148,5 +168,5 @@ def chain_constants(robot: CartPendulum, probes: int = 16, seed: int = 0) -> Cha
             raise ExportError(f"the robot's model is not the planar chain's closed form that generated code "
                               f"evaluates: cart force {ref:.12g} N (Pinocchio) against {mine:.12g} N at x = "
                               f"{np.round(x, 4).tolist()}, u = {u:.4g}; export covers chains described by "
-                              f"Parameters (l, a, m, J, d, m0, d0, g) only")
+                              f"Parameters (l, a, m, J, d, c, m0, d0, c0, g) only")
     return c
