@@ -270,6 +270,8 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.solver.base_fit(bad, None, None, None)),
     "tripend_pin.identification.solver.fit_record": (
         "robot", lambda bad, c: identification.solver.fit_record(bad, None)),
+    "tripend_pin.identification.record_fit.identify_record": (
+        "robot", lambda bad, c: identification.identify_record(bad, None)),
     "tripend_pin.identification.swings.free_swings": (
         "plant", lambda bad, c: identification.free_swings(bad, [[3.0, 0.0, 0.0]], 1.0)),
     "tripend_pin.identification.solver.BaseFit": (

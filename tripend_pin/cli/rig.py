@@ -30,7 +30,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     from .._io import atomic_write_text, json_dumps
     from ..figures.validation import plot_validation
-    from ..identification import IdentificationSettings, fit_record, validate
+    from ..identification import IdentificationSettings, identify_record
     from ..records import RecordFormat, read_record
 
     robot = robot_from_args(args)
@@ -40,19 +40,20 @@ def cmd_identify(args: argparse.Namespace) -> int:
     rec = read_record(args.records, fmt)
     settings = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses),
                                       anchor_link=args.anchor_link, anchor_com=args.anchor_com,
-                                      filter_width=args.filter_width)
+                                      filter_width=args.filter_width, friction=args.friction)
     held = f", held out {', '.join(rec.held_out)}" if rec.held_out else ""
     say(f"{len(rec.pieces)} piece(s), {rec.samples} samples{', clamped cart' if rec.clamped else ''}{held}")
-    result = fit_record(robot, rec, settings).physical()
+    fitted = identify_record(robot, rec, settings)
+    result, check = fitted.identification, fitted.validation
+    say(fitted.summary())
     say(result.table())
-    check = validate(result.parameters, rec, robot) if rec.held_out else None
     out = Path(args.out)
     atomic_write_text(out, json_dumps(result.parameters.to_dict(), indent=2) + "\n")
     say(f"saved {out}")
     if check is not None:
         say(check.table())
         summary = {**check.to_dict(), "held_out": list(rec.held_out), "active": list(result.active),
-                   "distance": result.distance}
+                   "distance": result.distance, "friction": fitted.friction, "compared": fitted.compared}
         report = atomic_write_text(out.with_name(out.stem + "_validation.json"), json_dumps(summary, indent=2) + "\n")
         figure = plot_validation(check, out.with_name(out.stem + "_validation.png"))
         say(f"saved {report}, {figure}")
@@ -152,4 +153,7 @@ def add_parsers(sub: Any) -> None:
                    help="that link's CoM distance a [m] (default: the robot's)")
     p.add_argument("--filter-width", dest="filter_width", type=float, default=0.2,
                    help="half-width of the identification's smoothing kernel [s] (default 0.2)")
+    p.add_argument("--friction", choices=("auto", "viscous", "coulomb"), default="auto",
+                   help="joint friction model: viscous, viscous + Coulomb, or auto (default): the one that "
+                        "predicts the held-out pieces better")
     p.set_defaults(func=cmd_identify)

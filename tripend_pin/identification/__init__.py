@@ -6,7 +6,7 @@ cart acceleration ``u``.  With the cart motion imposed, the link rows of the
 equations of motion (relative coordinates, where the joint torques are the joint
 friction only) read
 
-    Y_links(q, v, a) pi = -d * v_links,
+    Y_links(q, v, a) pi = -d * v_links   (- c * tanh(v_links / v_eps) with the Coulomb friction),
 
 with ``Y`` Pinocchio's joint-torque regressor (``pin.computeJointTorqueRegressor``,
 ``rnea(q, v, a) = Y pi``) and ``pi`` the inertial parameters of the links.
@@ -21,9 +21,10 @@ parameters*, per link ``j`` (``M_j = m_{j+1} + ... + m_n`` the mass above it):
     h_j = m_j a_j + l_j M_j        first moment about joint j [kg m],
     I_j = J_j + m_j a_j^2 + l_j^2 M_j   inertia about joint j [kg m^2],
     d_j                            joint viscous friction [N m s/rad],
+    c_j                            joint Coulomb friction [N m] (``friction="coulomb"``),
 
 and the equations are homogeneous in them (no force or torque is measured).  The
-record determines these ``3 n`` numbers up to one common factor, and the link
+record determines these ``3 n`` (``4 n``) numbers up to one common factor, and the link
 accelerations of a model depend on nothing else.  The individual masses and the
 common factor need ``n + 1`` values from elsewhere; the convention here
 (:class:`IdentificationSettings`): the link **masses** ``m`` are given (weighed;
@@ -56,6 +57,7 @@ angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_
 """
 
 from .excitation import Excitation, ExcitationSettings, excitation
+from .record_fit import RecordIdentification, identify_record
 from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
 from .settings import IdentificationSettings
 from .solver import BaseFit, Identification, base_fit, fit_record, identification, identify
@@ -65,4 +67,4 @@ from .validation import HORIZONS, Validation, ValidationSettings, validate
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
            "identify", "identification", "BaseFit", "base_fit", "fit_record", "Record", "read_record", "write_record",
            "record_of", "check_record", "MIN_SAMPLES", "free_swings",
-           "validate", "Validation", "ValidationSettings", "HORIZONS"]
+           "validate", "Validation", "ValidationSettings", "HORIZONS", "identify_record", "RecordIdentification"]

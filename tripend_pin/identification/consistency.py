@@ -7,7 +7,8 @@ consistent when every link ``j`` (``M_j`` the mass above it) has
 * ``0 <= a_j <= l_j``:  ``l_j M_j <= h_j <= l_j (m_j + M_j)`` (linear),
 * ``J_j >= J_min,j``:   ``I_j - l_j^2 M_j - (h_j - l_j M_j)^2 / m_j >= J_min,j`` (convex: ``I_j`` above a
   parabola in ``h_j``),
-* ``d_j >= 0``.
+* ``d_j >= 0`` (and ``c_j >= 0`` when the base parameters hold the Coulomb friction,
+  ``x = [h, I, d, c]``).
 
 These are the physical-consistency conditions of inertial-parameter identification (the
 pseudo-inertia matrix positive definite, Wensing et al. 2017, reduce for a planar link of
@@ -38,8 +39,8 @@ class ConsistentFit:
 
     Attributes
     ----------
-    base : ndarray, shape (3 n,)
-        The consistent base parameters ``[h, I, d]``.
+    base : ndarray, shape (3 n,) or (4 n,)
+        The consistent base parameters ``[h, I, d]`` (then ``c``).
     active : tuple of str
         The constraints that hold with equality, e.g. ``"J[1] >= 4.5e-08"``, ``"a[2] <= l"``, ``"d[3] >= 0"``.
     multipliers : ndarray, shape (len(active),)
@@ -69,10 +70,16 @@ class _Constraints:
                 rows += [("a_low", f"a[{j + 1}] >= 0", j), ("a_high", f"a[{j + 1}] <= l", j)]
             rows.append(("J", f"J[{j + 1}] >= {floor[j]:.3g}", j))
             rows.append(("d", f"d[{j + 1}] >= 0", j))
+        if x_full.size > 3 * n:
+            rows += [("c", f"c[{j + 1}] >= 0", j) for j in range(n)]
         self.rows = rows
-        d_scale = max(float(np.max(np.abs(x_full[2 * n:]))), 1e-12)
+        d_scale = max(float(np.max(np.abs(x_full[2 * n:3 * n]))), 1e-12)
+        c_scale = max(float(np.max(np.abs(x_full[3 * n:]), initial=0.0)), 1e-12)
         self.scale = np.array([l[j] * (masses[j] + self.M[j]) if k.startswith("a") else
-                               l[j] ** 2 * (masses[j] + self.M[j]) if k == "J" else d_scale for k, _, j in rows])
+                               l[j] ** 2 * (masses[j] + self.M[j]) if k == "J" else d_scale if k == "d" else c_scale
+                               for k, _, j in rows])
+        #: full index of the friction entry each ``d`` / ``c`` row bounds
+        self._friction = {"d": 2 * n, "c": 3 * n}
 
     def full(self, z: np.ndarray) -> np.ndarray:
         x = self.x_full.copy()
@@ -83,10 +90,11 @@ class _Constraints:
         x, n = self.full(z), self.n
         out = np.empty(len(self.rows))
         for k, (kind, _, j) in enumerate(self.rows):
-            h, I, d = x[j], x[n + j], x[2 * n + j]
+            h, I = x[j], x[n + j]
             lM = self.l[j] * self.M[j]
             out[k] = (h - lM if kind == "a_low" else self.l[j] * self.m[j] + lM - h if kind == "a_high"
-                      else I - self.l[j] * lM - (h - lM) ** 2 / self.m[j] - self.floor[j] if kind == "J" else d)
+                      else I - self.l[j] * lM - (h - lM) ** 2 / self.m[j] - self.floor[j] if kind == "J"
+                      else x[self._friction[kind] + j])
         return out / self.scale
 
     def jacobian(self, z: np.ndarray) -> np.ndarray:
@@ -102,7 +110,7 @@ class _Constraints:
                 grad[n + j] = 1.0
                 grad[j] = -2.0 * (x[j] - self.l[j] * self.M[j]) / self.m[j]
             else:
-                grad[2 * n + j] = 1.0
+                grad[self._friction[kind] + j] = 1.0
             for c, gv in grad.items():
                 if c in self.pos:
                     G[k, self.pos[c]] = gv / self.scale[k]
@@ -123,11 +131,12 @@ def consistent_least_squares(base: np.ndarray, hessian: np.ndarray, cov: np.ndar
 
     Parameters
     ----------
-    base : ndarray, shape (3 n,)
-        The unconstrained estimate ``[h, I, d]`` (the anchor's ``h`` is fixed by the convention).
-    hessian : ndarray, shape (3 n, 3 n)
+    base : ndarray, shape (3 n,) or (4 n,)
+        The unconstrained estimate ``[h, I, d]`` or ``[h, I, d, c]`` (the anchor's ``h`` is fixed by
+        the convention).
+    hessian : ndarray, shape (3 n, 3 n) or (4 n, 4 n)
         The weighted normal matrix of the least squares in the same units (zero anchor row and column).
-    cov : ndarray, shape (3 n, 3 n)
+    cov : ndarray, same shape as ``hessian``
         Covariance of ``base`` (zero anchor row and column), for the distance.
     masses : ndarray, shape (n,)
         Link masses [kg].
@@ -149,8 +158,7 @@ def consistent_least_squares(base: np.ndarray, hessian: np.ndarray, cov: np.ndar
         The optimiser found no consistent point (it always exists: the message says which
         constraint stayed violated).
     """
-    n = masses.size
-    free = np.array([c for c in range(3 * n) if c != anchor])
+    free = np.array([c for c in range(base.size) if c != anchor])
     con = _Constraints(base, free, masses, l, anchor, floor)
     z_u = base[free]
     H = hessian[np.ix_(free, free)]

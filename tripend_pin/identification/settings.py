@@ -56,6 +56,14 @@ class IdentificationSettings:
     inertia_floor : float
         Smallest inertia of a link about its centre of mass, relative to ``m l^2`` (the
         consistency constraint ``J >= inertia_floor m l^2`` of the constrained least squares).
+    friction : {"auto", "viscous", "coulomb"}
+        The joints' friction model: ``"viscous"`` (``d`` per joint), ``"coulomb"`` (``d`` and
+        the Coulomb friction ``c`` of :class:`~tripend_pin.parameters.Parameters`, one more
+        regressor column per joint: the smoothed sign of its relative velocity), or ``"auto"``
+        (default): :func:`~tripend_pin.identification.identify_record` fits both and keeps the
+        one with the smaller held-out prediction error; the fits of rows alone
+        (:func:`~tripend_pin.identification.base_fit`, ``identification``, ``fit_record``) have
+        no held-out data to choose by and fit the viscous model.
     """
 
     masses: tuple[float, ...] | None = None
@@ -71,6 +79,12 @@ class IdentificationSettings:
     confidence: float = 0.95
     max_condition: float = 1e6
     inertia_floor: float = 1e-5
+    friction: str = "auto"
+
+    @property
+    def coulomb(self) -> bool:
+        """The row-level fits estimate the Coulomb friction (``friction == "coulomb"``)."""
+        return self.friction == "coulomb"
 
     def resolve(self, robot: CartPendulum) -> tuple[np.ndarray, int, float]:
         """Check the settings for ``robot`` and resolve its defaults (no record needed: call it before exciting).
@@ -92,7 +106,7 @@ class IdentificationSettings:
         Raises
         ------
         ArgumentError
-            ``robot`` not a robot, an unknown ``method`` or ``cart_acceleration``.
+            ``robot`` not a robot, an unknown ``method``, ``cart_acceleration`` or ``friction``.
         ParameterError
             Masses not ``n`` positive numbers, an anchor link out of range, ``anchor_com``
             outside ``[0, l]``, a non-positive width, ``confidence`` not in (0, 1), a bad
@@ -107,6 +121,8 @@ class IdentificationSettings:
             raise ArgumentError(f"method must be 'momentum' or 'acceleration', got {s.method!r:.40}")
         if s.cart_acceleration not in ("measured", "input"):
             raise ArgumentError(f"cart_acceleration must be 'measured' or 'input', got {s.cart_acceleration!r:.40}")
+        if s.friction not in ("auto", "viscous", "coulomb"):
+            raise ArgumentError(f"friction must be 'auto', 'viscous' or 'coulomb', got {s.friction!r:.40}")
         try:
             masses = np.asarray(robot.parameters.m if s.masses is None else s.masses, float)
         except (TypeError, ValueError):

@@ -16,7 +16,7 @@ from scipy.stats import chi2, norm
 from .._validate import positive
 from ..errors import ArgumentError, IdentificationError, ParameterError
 from ..model import CartPendulum, check_robot
-from ..parameters import Parameters
+from ..parameters import COULOMB_SMOOTHING, Parameters
 from ..records import Record
 from .consistency import consistent_least_squares
 from .records import check_record
@@ -33,14 +33,17 @@ class Identification:
     ----------
     parameters : Parameters
         The identified set: ``l``, the cart values, ``g`` and limits from the robot, ``m``
-        and the anchor's ``a`` as given, the other ``a``, all ``J`` and ``d`` identified.
+        and the anchor's ``a`` as given, the other ``a``, all ``J`` and ``d`` (and ``c`` with
+        the Coulomb model; 0 with the viscous one) identified.
     intervals : dict of str to ndarray, shape (n,)
-        Half-widths of the ``confidence`` intervals of ``a``, ``J``, ``d`` (0 for given values).
+        Half-widths of the ``confidence`` intervals of ``a``, ``J``, ``d`` (and ``c`` with the
+        Coulomb model) (0 for given values).
     std : dict of str to ndarray, shape (n,)
-        Standard errors of ``a``, ``J``, ``d`` (0 for given values).
-    base : ndarray, shape (3 n,)
-        Base parameters ``[h_1..h_n, I_1..I_n, d_1..d_n]`` (module docstring).
-    base_std : ndarray, shape (3 n,)
+        Standard errors of ``a``, ``J``, ``d`` (and ``c``) (0 for given values).
+    base : ndarray, shape (3 n,) or (4 n,)
+        Base parameters ``[h_1..h_n, I_1..I_n, d_1..d_n]`` (module docstring), then ``c_1..c_n``
+        with the Coulomb model.
+    base_std : ndarray, shape (3 n,) or (4 n,)
         Their standard errors (0 for the anchor).
     residual : float
         RMS of the link-row residuals relative to the RMS of the link-row torque terms.
@@ -78,11 +81,14 @@ class Identification:
         str
         """
         p = self.parameters
-        lines = [f"{'link':>4} {'m [kg]':>9} {'a [m]':>18} {'J [kg m^2]':>22} {'d [N m s/rad]':>22}"]
+        coulomb = "c" in self.intervals
+        lines = [f"{'link':>4} {'m [kg]':>9} {'a [m]':>18} {'J [kg m^2]':>22} {'d [N m s/rad]':>22}"
+                 + (f" {'c [N m]':>22}" if coulomb else "")]
         for i in range(p.n_links):
             iv = {k: v[i] for k, v in self.intervals.items()}
             lines.append(f"{i + 1:>4} {p.m[i]:9.4f} {p.a[i]:9.4f} +-{iv['a']:<6.4f} "
-                         f"{p.J[i]:11.5f} +-{iv['J']:<7.5f} {p.d[i]:11.5f} +-{iv['d']:<7.5f}")
+                         f"{p.J[i]:11.5f} +-{iv['J']:<7.5f} {p.d[i]:11.5f} +-{iv['d']:<7.5f}"
+                         + (f" {p.c[i]:11.5f} +-{iv['c']:<7.5f}" if coulomb else ""))
         lines.append(f"residual {self.residual:.2e}, condition {self.condition:.3g}, {self.samples} samples")
         if self.active:
             lines.append(f"active constraints: {', '.join(self.active)} ({self.distance:.2f} standard errors "
@@ -107,7 +113,7 @@ def _odd_window(seconds: float, h: float, polyorder: int) -> int:
 
 def _momentum_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
                    s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
-    """Filtered momentum-form rows ``(R, n, 3 n)``, the samples used and the rows over which errors correlate."""
+    """Filtered momentum-form rows ``(R, n, 3 n or 4 n)``, the samples used and the rows over which errors correlate."""
     n, N = gen.n_links, len(qr)
     wv = _odd_window(s.velocity_window, h, s.polyorder)
     F, dF = smoothing_kernel(s.filter_width, h)
@@ -125,14 +131,28 @@ def _momentum_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
     P, E = momentum_signals(gen, Q, V)
     friction = convolve_rows(qr[:, 1:], dF, idx)  # F * v = F' * q
     rows = convolve_rows(P, dF, idx) + convolve_rows(E, F, idx)
-    Phi = np.concatenate([rows, np.einsum("rj,jk->rjk", friction, np.eye(n))], axis=2)
-    return Phi, idx, int(math.ceil((2 * m + wv) / stride))
+    coulomb = convolve_rows(_smoothed_sign(V[:, 1:]), F, idx) if s.coulomb else None
+    return _with_friction(rows, friction, coulomb), idx, int(math.ceil((2 * m + wv) / stride))
+
+
+def _smoothed_sign(V: np.ndarray) -> np.ndarray:
+    """``tanh(v / v_eps)``: the Coulomb friction's regressor (:mod:`tripend_pin.parameters`)."""
+    return np.tanh(V * (1.0 / COULOMB_SMOOTHING))
+
+
+def _with_friction(rows: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray | None) -> np.ndarray:
+    """The rows ``(R, n, 2 n)`` with the friction columns: ``d`` (``viscous`` (R, n)), then ``c`` if given."""
+    eye = np.eye(rows.shape[1])
+    cols = [rows, np.einsum("rj,jk->rjk", viscous, eye)]
+    if coulomb is not None:
+        cols.append(np.einsum("rj,jk->rjk", coulomb, eye))
+    return np.concatenate(cols, axis=2)
 
 
 def _acceleration_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
                        s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
-    """Savitzky-Golay acceleration-form rows ``(R, n, 3 n)``, the samples used, the rows errors correlate over."""
-    n, N = gen.n_links, len(qr)
+    """Savitzky-Golay acceleration-form rows ``(R, n, 3 n or 4 n)``, the samples used, the rows errors correlate."""
+    N = len(qr)
     win = _odd_window(s.window, h, s.polyorder)
     if N < 3 * win:
         raise IdentificationError(f"record too short: {N} samples, the filter window of {win} samples "
@@ -143,7 +163,7 @@ def _acceleration_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: floa
     stride = max(1, win // 30) if s.stride is None else s.stride
     idx = np.arange(win, N - win, stride)
     rows = acceleration_rows(gen, Q[idx], V[idx], Acc[idx])
-    Phi = np.concatenate([rows, np.einsum("rj,jk->rjk", V[idx, 1:], np.eye(n))], axis=2)
+    Phi = _with_friction(rows, V[idx, 1:], _smoothed_sign(V[idx, 1:]) if s.coulomb else None)
     return Phi, idx, int(math.ceil(win / stride))
 
 
@@ -166,9 +186,10 @@ class BaseFit:
         The nominal robot of the fit (lengths, coordinates, defaults).
     settings : IdentificationSettings
         The settings of the fit (anchor link, confidence).
-    shape : ndarray, shape (3 n,)
-        ``[h, I, d]`` for an anchor first moment ``h_anchor = 1`` [m, m^2, s/rad].
-    shape_cov : ndarray, shape (3 n, 3 n)
+    shape : ndarray, shape (3 n,) or (4 n,)
+        ``[h, I, d]`` (then ``c`` with ``settings.friction == "coulomb"``) for an anchor first
+        moment ``h_anchor = 1`` [m, m^2, s/rad, s^2].
+    shape_cov : ndarray, shape (3 n, 3 n) or (4 n, 4 n)
         Its covariance (zero row and column for the anchor).
     residual : float
         RMS of the link-row residuals relative to the RMS of the link-row terms.
@@ -176,7 +197,7 @@ class BaseFit:
         Condition number of the column-scaled regressor.
     samples : int
         Samples used in the regression.
-    information : ndarray, shape (3 n, 3 n) or None
+    information : ndarray, shape (3 n, 3 n) or (4 n, 4 n), or None
         The weighted normal matrix ``A^T A`` of the least squares for ``shape`` (zero anchor row
         and column): the metric of the constrained fit.  None: the inverse of ``shape_cov``.
     """
@@ -399,7 +420,7 @@ def _checked_settings(robot: CartPendulum, settings: IdentificationSettings | No
 
 def _piece_rows(robot: CartPendulum, t: np.ndarray, y: np.ndarray, u: np.ndarray,
                 s: IdentificationSettings) -> tuple[np.ndarray, int]:
-    """The filtered link rows ``(R, n, 3 n)`` of one contiguous piece and the rows its errors correlate over."""
+    """The filtered link rows ``(R, n, 3 n or 4 n)`` of one contiguous piece and the rows its errors correlate over."""
     t, cols, h = _uniform(t, np.column_stack([y, u]))
     nq, prm = robot.nq, robot.parameters
     # the record in the generated model's joint coordinates (through the absolute angles)
@@ -418,10 +439,11 @@ def _fit(robot: CartPendulum, s: IdentificationSettings, segments: list[tuple[np
     n = robot.n_links
     _, anchor, _ = s.resolve(robot)
     Phi = np.concatenate([p for p, _ in segments])
+    cols = Phi.shape[2]  # 3 n, or 4 n with the Coulomb friction
     sizes = [len(p) for p, _ in segments]
     correlated = max(c for _, c in segments)
-    free = [c for c in range(3 * n) if c != anchor]
-    A_all = Phi.reshape(-1, 3 * n)
+    free = [c for c in range(cols) if c != anchor]
+    A_all = Phi.reshape(-1, cols)
     rhs = -A_all[:, anchor]  # the anchor's first moment set to 1
     A = A_all[:, free]
     col = np.linalg.norm(A, axis=0)
@@ -440,7 +462,7 @@ def _fit(robot: CartPendulum, s: IdentificationSettings, segments: list[tuple[np
     Aw, bw = A * w[:, None], rhs * w
     theta = np.linalg.lstsq(Aw / col, bw, rcond=None)[0] / col
     r = Aw @ theta - bw
-    cov_full, info_full = np.zeros((3 * n, 3 * n)), np.zeros((3 * n, 3 * n))
+    cov_full, info_full = np.zeros((cols, cols)), np.zeros((cols, cols))
     cov_full[np.ix_(free, free)] = _long_run_covariance(Aw, r, n, correlated, sizes)
     info_full[np.ix_(free, free)] = Aw.T @ Aw
     torque_scale = math.sqrt(float(np.mean(rhs**2)) + float(np.mean((A * theta) ** 2)))
@@ -521,9 +543,10 @@ def _link_values(base: np.ndarray, masses: np.ndarray, l: np.ndarray, anchor: in
     return a, base[n:2 * n] - l * l * M_up - masses * a * a
 
 
-def _violations(a: np.ndarray, J: np.ndarray, d: np.ndarray, l: np.ndarray, half: np.ndarray) -> list[str]:
-    """The unconstrained estimate's inconsistencies, as the user reads them."""
+def _violations(a: np.ndarray, J: np.ndarray, friction: np.ndarray, l: np.ndarray, half: np.ndarray) -> list[str]:
+    """The unconstrained estimate's inconsistencies, as the user reads them (``friction`` = ``[d, c]`` or ``d``)."""
     n, out = a.size, []
+    d, c = friction[:n], friction[n:]
     for j in range(n):
         if not 0.0 <= a[j] <= l[j]:
             out.append(f"centre of mass of link {j + 1} a = {a[j]:.4g} m outside [0, l = {l[j]:.4g}] (+-{half[j]:.2g})")
@@ -531,18 +554,18 @@ def _violations(a: np.ndarray, J: np.ndarray, d: np.ndarray, l: np.ndarray, half
             out.append(f"inertia of link {j + 1} J = {J[j]:.4g} kg m^2 <= 0 (+-{half[n + j]:.2g})")
         if d[j] < 0:
             out.append(f"friction of link {j + 1} d = {d[j]:.4g} N m s/rad < 0 (+-{half[2 * n + j]:.2g})")
+        if c.size and c[j] < 0:
+            out.append(f"Coulomb friction of link {j + 1} c = {c[j]:.4g} N m < 0 (+-{half[3 * n + j]:.2g})")
     return out
 
 
 def _std_of(base: np.ndarray, cov: np.ndarray, masses: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Standard errors of ``(a, J, d)``: the covariance of the base parameters through the linearised map."""
+    """Standard errors of ``(a, J, d[, c])``: the covariance of the base parameters through the linearised map."""
     n = masses.size
-    G = np.zeros((3 * n, 3 * n))
+    G = np.eye(len(base))  # the friction entries are base parameters themselves
     for j in range(n):
         G[j, j] = 1.0 / masses[j]
-        G[n + j, n + j] = 1.0
         G[n + j, j] = -2.0 * a[j]
-        G[2 * n + j, 2 * n + j] = 1.0
     return np.sqrt(np.maximum(np.diag(G @ cov @ G.T), 0.0))
 
 
@@ -566,16 +589,19 @@ def _physical(robot: CartPendulum, base: np.ndarray, cov: np.ndarray, info: np.n
                 f"({limit:.3g}); check masses, anchor and the record")
     base = fit.base
     a, J = _link_values(base, masses, l, anchor, a_anchor)
-    a, J, d = np.clip(a, 0.0, l), np.maximum(J, floor), np.maximum(base[2 * n:], 0.0)  # rounding at active bounds
+    a, J, f = np.clip(a, 0.0, l), np.maximum(J, floor), np.maximum(base[2 * n:], 0.0)  # rounding at active bounds
+    d, c = f[:n], (f[n:] if f.size > n else np.zeros(n))  # the viscous model has no Coulomb friction
     std = _std_of(base, cov, masses, a)
-    adjusted = tuple(c.split(" ")[0] for c in fit.active)
+    adjusted = tuple(con.split(" ")[0] for con in fit.active)
     try:
-        params = prm.replace(m=tuple(masses), a=tuple(a), J=tuple(J), d=tuple(d), name="identified")
+        params = prm.replace(m=tuple(masses), a=tuple(a), J=tuple(J), d=tuple(d), c=tuple(c), name="identified")
     except ParameterError as exc:
         raise IdentificationError(f"physically impossible estimate: {exc}") from exc
     zero_a = np.arange(n) == anchor
     std_a = np.where(zero_a, 0.0, std[:n])
-    stds = {"a": std_a, "J": std[n:2 * n], "d": std[2 * n:]}
+    stds = {"a": std_a, "J": std[n:2 * n], "d": std[2 * n:3 * n]}
+    if f.size > n:
+        stds["c"] = std[3 * n:]
     base_std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return Identification(parameters=params, intervals={k: z * v for k, v in stds.items()}, std=stds, base=base,
                           base_std=base_std, adjusted=adjusted, active=fit.active, distance=fit.distance, **stats)
