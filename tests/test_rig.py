@@ -165,3 +165,18 @@ def test_cli_writes_nothing_on_failure(tmp_path, capsys):
     assert main(["commission", "--plant-seed", "1", "--plant-params", str(bad), "--out", str(out)]) == 2
     assert not out.exists()
 
+
+
+def test_identify_plant_with_coulomb_friction_recovers_it(robot, exc):
+    """A plant with Coulomb joint friction, excited through the cart: the Coulomb model identifies it."""
+    true = _plant(23, 0.05).replace(c=(0.01, 0.005, 0.002))
+    plant = CartPendulum.from_parameters(true)
+    record = record_on(plant, exc, SETTINGS)
+    ids = IdentificationSettings(masses=true.m, anchor_com=true.a[-1], friction="coulomb")
+    ide, _ = identify_plant(robot, record, dataclasses.replace(SETTINGS, identification=ids))
+    c, iv = np.array(ide.parameters.c), ide.intervals["c"]
+    assert np.all(np.abs(c - true.c) <= iv), (c, true.c, iv)  # measured 0.0115, 0.0060, 0.0023 (+-0.002, 0.002, 3e-4)
+    err = _link_accel_error(CartPendulum.from_parameters(ide.parameters), plant)
+    viscous = dataclasses.replace(ids, friction="viscous")
+    ide_v, _ = identify_plant(robot, record, dataclasses.replace(SETTINGS, identification=viscous))
+    assert err < 0.5 * _link_accel_error(CartPendulum.from_parameters(ide_v.parameters), plant)  # 0.0011, 0.0057

@@ -120,7 +120,24 @@ class CoordinateMaps:
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False
 
-    # ------------------------------------------------------------------ Coulomb friction (relative coordinates)
+    # ------------------------------------------------------------------ friction (relative coordinates)
+    def friction(self, vr: np.ndarray) -> np.ndarray:
+        """Joint friction forces ``negd * vr`` (plus the Coulomb friction, if any), a new array.
+
+        Parameters
+        ----------
+        vr : ndarray, shape (nq,) or (m, nq)
+            Relative velocities.
+
+        Returns
+        -------
+        ndarray, same shape as ``vr``
+        """
+        tr = vr * self.negd
+        if self.has_coulomb:
+            tr += self._c_neg * np.tanh(vr * self._inv_eps)
+        return tr
+
     def add_coulomb(self, tr: np.ndarray, vr: np.ndarray) -> None:
         """Add the Coulomb forces ``-coulomb * tanh(vr / v_eps)`` to ``tr`` in place.
 

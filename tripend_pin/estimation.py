@@ -393,14 +393,12 @@ class EKF(_Kalman):
         super().__init__(robot, dt, input, sensors, Q, R, P0, delay, accel_std)
         self._ker = robot.kernels()
         m = robot.maps
-        self._Tinv, self._T, self._phi, self._negd, self._maps = m.Tinv, m.T, m.phi, m.negd, m
+        self._Tinv, self._T, self._phi, self._maps = m.Tinv, m.T, m.phi, m
 
     def _step(self, x: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         nq, h, ker = self.nq, self.dt, self._ker
         q, v = self._Tinv.dot(x[:nq] - self._phi), self._Tinv.dot(x[nq:])
-        tr = v * self._negd
-        if self._maps.has_coulomb:
-            self._maps.add_coulomb(tr, v)
+        tr = self._maps.friction(v)
         if self.input == "force":
             a = ker.acceleration_force(q, v, u)
             tr[0] += u

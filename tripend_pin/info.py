@@ -70,12 +70,14 @@ def describe(robot: CartPendulum) -> str:
     """
     check_robot(robot)
     p = robot.parameters
+    coulomb = any(p.c) or p.c0 > 0  # the Coulomb columns only for a robot that has it
     lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "",
-             "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]"]
+             "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]" + ("    c [N m]" if coulomb else "")]
     for i in range(p.n_links):
-        lines.append(f"{i + 1:>4}  {p.l[i]:8.4f} {p.a[i]:8.4f} {p.m[i]:8.4f} {p.J[i]:10.5f} {p.d[i]:9.4f}")
+        lines.append(f"{i + 1:>4}  {p.l[i]:8.4f} {p.a[i]:8.4f} {p.m[i]:8.4f} {p.J[i]:10.5f} {p.d[i]:9.4f}"
+                     + (f" {p.c[i]:10.5f}" if coulomb else ""))
     lines += [
-        f"cart  m0 = {p.m0} kg, d0 = {p.d0} N s/m, g = {p.g} m/s^2",
+        f"cart  m0 = {p.m0} kg, d0 = {p.d0} N s/m" + (f", c0 = {p.c0} N" if coulomb else "") + f", g = {p.g} m/s^2",
         f"limits  |x_c| <= {p.x_max} m, |x_c'| <= {p.v_max} m/s, |u| <= {p.u_max} m/s^2, |F| <= {p.f_max} N",
         "",
         "equilibria (U = link up, D = link down), eigenvalues of A (cart acceleration input):",

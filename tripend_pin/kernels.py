@@ -315,10 +315,7 @@ class Kernels(LinearizationKernels):
         ndarray, shape (nq,)
             Relative accelerations (Pinocchio's ABA).
         """
-        m = self.maps
-        tr = vr * m.negd
-        if m.has_coulomb:
-            m.add_coulomb(tr, vr)
+        tr = self.maps.friction(vr)
         tr[0] += tau
         if ext is not None:
             tr += ext
@@ -376,10 +373,7 @@ class Kernels(LinearizationKernels):
         tau : float
             Cart force [N] that produces ``u``.
         """
-        m = self.maps
-        tr = vr * m.negd
-        if m.has_coulomb:
-            m.add_coulomb(tr, vr)
+        tr = self.maps.friction(vr)
         if ext is not None:
             tr += ext
         a, m0, tau = self.affine_in_force(qr, vr, tr, u)
@@ -445,9 +439,7 @@ class Kernels(LinearizationKernels):
         m, nq = self.maps, self.nq
         Qr = (X[:, :nq] if m.phi_zero else X[:, :nq] - m.phi).dot(m.TinvT)
         Vr = X[:, nq:].dot(m.TinvT)
-        Tr = Vr * m.negd
-        if m.has_coulomb:
-            m.add_coulomb(Tr, Vr)
+        Tr = m.friction(Vr)
         return np.array([self.affine_in_force(q, v, t, u)[2] for q, v, t, u in zip(Qr, Vr, Tr, U.tolist())])
 
     def link_acceleration(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> np.ndarray:
@@ -470,10 +462,7 @@ class Kernels(LinearizationKernels):
         if not m.phi_zero:
             qr -= m.q_off
         vr = m.Ti_links.dot(eta_dot)
-        tr = vr * m.negd
-        if m.has_coulomb:
-            m.add_coulomb(tr, vr)
-        a, m0, f = self.affine_in_force(qr, vr, tr, u)
+        a, m0, f = self.affine_in_force(qr, vr, m.friction(vr), u)
         return m.LP0.dot(a + f * m0)
 
     def link_jacobian(self, eta: np.ndarray, eta_dot: np.ndarray,
@@ -507,9 +496,7 @@ class Kernels(LinearizationKernels):
             qr -= m.q_off
         vr = m.Ti_links.dot(eta_dot)
         LP0 = m.LP0
-        tr = vr * m.negd
-        if m.has_coulomb:
-            m.add_coulomb(tr, vr)
+        tr = m.friction(vr)
         a, m0, f = self.affine_in_force(qr, vr, tr, u)
         w = m0 / m0.item(0)
         acc = LP0.dot(a + f * m0)
@@ -544,9 +531,7 @@ class Kernels(LinearizationKernels):
         m = Q.shape[0]
         Qr = (Q if mp.phi_zero else Q - mp.phi).dot(mp.TinvT)
         Vr = V.dot(mp.TinvT)
-        Tr = Vr * mp.negd
-        if mp.has_coulomb:
-            mp.add_coulomb(Tr, Vr)
+        Tr = mp.friction(Vr)
         A = np.empty((m, nq))
         M0 = np.empty((m, nq))
         aba, minv = pin.aba, pin.computeMinverse

@@ -278,7 +278,7 @@ class RigResult:
                 "end_cart_error": v.cart_error, "anchor_com": self.anchor_com,
                 "identification": {"residual": ide.residual, "condition": ide.condition,
                                    "adjusted": list(ide.adjusted),
-                                   "a": list(p.a), "J": list(p.J), "d": list(p.d), "m": list(p.m)}}
+                                   "a": list(p.a), "J": list(p.J), "d": list(p.d), "m": list(p.m), "c": list(p.c)}}
 
 
 # ---------------------------------------------------------------------------- the stages

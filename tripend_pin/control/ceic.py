@@ -270,7 +270,7 @@ class CEIC:
         """
         k = self.kernels
         qr, vr = k.q_rel(q), k.maps.Tinv.dot(v)
-        a_free, m0, _ = k.affine_in_force(qr, vr, vr * k.maps.negd, 0.0)  # a(f) = a_free + f M^-1 e_0
+        a_free, m0, _ = k.affine_in_force(qr, vr, k.maps.friction(vr), 0.0)  # a(f) = a_free + f M^-1 e_0
         b = float(self._T_top.dot(m0))
         if abs(b) < 1e-12:
             raise ControlError(f"the cart force does not act on the top link at q = {q} (B^(n) = {b:.3g})")
