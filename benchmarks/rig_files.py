@@ -14,24 +14,25 @@ read through a TOML description and identified with the weighed masses and the t
 
 With ``--out DIR`` the first plant's ``swing.mat`` and ``rig.toml`` are kept there (docs/rig.md).
 With ``--coulomb C1,C2,C3`` [N m] the plants also have Coulomb friction on the joints
-(``-c tanh(omega / 0.01 rad/s)``, simulated here by a clamped-cart ODE of their own: the package's
-model has viscous friction only), to measure what the unmodelled term costs.
+(``Parameters.c``: ``-c tanh(omega_rel / 0.01 rad/s)``, simulated by the package) and the table
+compares the viscous fit, the model ``identify_record`` keeps (``friction="auto"``: viscous or
+viscous + Coulomb, by held-out error), the true plant and the nominal model.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import scipy.io as sio
-from scipy.integrate import solve_ivp
 
 from tripend_pin import CartPendulum, Parameters
-from tripend_pin.identification import IdentificationSettings, fit_record, free_swings, validate
-from tripend_pin.records import Piece, Record, RecordFormat, read_record
+from tripend_pin.identification import IdentificationSettings, free_swings, identify_record, validate
+from tripend_pin.records import RecordFormat, read_record
 
 TOML = """# a clamped-cart free swing logged by the rig's own software
 variables = ["swings"]        # a cell array, one struct per release
@@ -57,30 +58,6 @@ def perturbed(seed: int, spread: float = 0.07) -> Parameters:
     return p.replace(a=f(p.a), m=f(p.m), J=f(p.J), d=f(p.d))
 
 
-def coulomb_swings(plant: CartPendulum, coulomb, starts, duration: float, counts: int = 4096, eps: float = 0.01):
-    """Clamped-cart free swings with Coulomb joint friction ``-c tanh(omega_rel / eps)`` besides the viscous one."""
-    n, maps = plant.n_links, plant.maps
-    c = np.asarray(coulomb, float)
-
-    def rhs(t, x):
-        q, v = np.concatenate([[0.0], x[:n]]), np.concatenate([[0.0], x[n:]])
-        tau = maps.TinvT @ np.concatenate([[0.0], -c * np.tanh((maps.Tinv @ v)[1:] / eps)])
-        a = np.linalg.solve(plant.mass_matrix(q)[1:, 1:], (tau - plant.nonlinear_effects(q, v))[1:])
-        return np.concatenate([x[n:], a])
-
-    grid, pieces = 2 * np.pi / counts, []
-    for k, s in enumerate(starts):
-        t = np.arange(int(round(duration * 1000)) + 1) * 1e-3
-        sol = solve_ivp(rhs, (0, t[-1]), np.concatenate([s, np.zeros(n)]), method="DOP853", t_eval=t, rtol=1e-10,
-                        atol=1e-10)
-        q = np.column_stack([np.zeros(len(t)), sol.y[:n].T])
-        rel = (q - maps.phi) @ maps.Tinv.T
-        rel[:, 1:] = np.round(rel[:, 1:] / grid) * grid  # joint encoders
-        pieces.append(Piece(f"swing {k + 1}", t, rel @ maps.T.T + maps.phi, None,
-                            np.column_stack([np.zeros(len(t)), sol.y[n:].T])))
-    return Record.of_pieces(pieces, None, clamped=True)
-
-
 def write_mat(path: Path, record) -> None:
     """The record as a rig logs it: absolute angles in degrees, clockwise, zero at hanging, with rates."""
     cell = np.empty((1, len(record.pieces)), dtype=object)
@@ -100,14 +77,14 @@ def main() -> None:
     ap.add_argument("--coulomb", type=lambda s: [float(v) for v in s.split(",")], help="C1,C2,C3 [N m]")
     args = ap.parse_args()
     nominal = CartPendulum.default()
-    rows = []
     for seed in range(args.plants):
         true = perturbed(seed)
+        if args.coulomb is not None:
+            true = true.replace(c=tuple(args.coulomb))
         plant = CartPendulum.from_parameters(true)
         rng = np.random.default_rng(100 + seed)
         starts = [np.pi + rng.uniform(-1.2, 1.2, 3) for _ in range(23)]
-        swings = (free_swings(plant, starts, 1.5, counts=4096) if args.coulomb is None
-                  else coulomb_swings(plant, args.coulomb, starts, 1.5))
+        swings = free_swings(plant, starts, 1.5, counts=4096)
         folder = args.out if (args.out and seed == 0) else Path(tempfile.mkdtemp())
         folder.mkdir(parents=True, exist_ok=True)
         mat, spec = folder / "swing.mat", folder / "rig.toml"
@@ -116,20 +93,26 @@ def main() -> None:
         t0 = time.perf_counter()
         rec = read_record(mat, RecordFormat.from_file(spec))
         t1 = time.perf_counter()
-        ide = fit_record(nominal, rec, IdentificationSettings(masses=true.m, anchor_com=true.a[-1])).physical()
+        settings = IdentificationSettings(masses=true.m, anchor_com=true.a[-1])
+        viscous = identify_record(nominal, rec, dataclasses.replace(settings, friction="viscous"))
         t2 = time.perf_counter()
-        v = validate(ide.parameters, rec, nominal)
+        res = identify_record(nominal, rec, settings)  # friction="auto": both models fitted and validated
         t3 = time.perf_counter()
-        vt = validate(plant, rec)  # with --coulomb: the plant without its Coulomb term
-        rows.append((seed, t1 - t0, t2 - t1, t3 - t2, v, vt, ide))
-        print(f"plant {seed}: {len(rec.pieces)} pieces ({rec.samples} samples), read {t1 - t0:.2f} s, fit "
-              f"{t2 - t1:.2f} s, validate {t3 - t2:.2f} s; active constraints {ide.active or 'none'}")
-        print("  horizon [s]   identified   true plant   nominal")
+        ide, v, vv = res.identification, res.validation, viscous.validation
+        vt = validate(plant, rec)
+        print(f"plant {seed}: {len(rec.pieces)} pieces ({rec.samples} samples), read {t1 - t0:.2f} s, viscous fit + "
+              f"validation {t2 - t1:.2f} s, auto (both) {t3 - t2:.2f} s; {res.summary()}; active constraints "
+              f"{ide.active or 'none'}")
+        print("  horizon [s]    viscous   identified   true plant   nominal")
         for k, h in enumerate(v.horizons):
-            print(f"  {h:11.3g}   {v.error[k]:10.5f}   {vt.error[k]:10.5f}   {v.nominal_error[k]:7.4f}")
-        rel = {n: np.abs(np.array(getattr(ide.parameters, n)) / np.array(getattr(true, n)) - 1).max()
-               for n in ("a", "J", "d")}
+            print(f"  {h:11.3g}   {vv.error[k]:8.5f}   {v.error[k]:10.5f}   {vt.error[k]:10.5f}   "
+                  f"{v.nominal_error[k]:7.4f}")
+        keys = ("a", "J", "d") + (("c",) if any(true.c) and res.friction == "coulomb" else ())
+        rel = {n: np.abs(np.array(getattr(ide.parameters, n)) / np.array(getattr(true, n)) - 1).max() for n in keys}
         print("  largest relative error: " + ", ".join(f"{n} {e:.2%}" for n, e in rel.items()))
+        if res.friction == "coulomb":
+            print(f"  c = {np.round(ide.parameters.c, 5).tolist()} +- {np.round(ide.intervals['c'], 5).tolist()} "
+                  f"(true {list(true.c)})")
 
 
 if __name__ == "__main__":
