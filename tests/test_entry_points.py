@@ -27,6 +27,7 @@ import pytest
 
 import tripend_pin
 import tripend_pin.identification.regressors
+import tripend_pin.identification.rows
 import tripend_pin.identification.settings
 from tripend_pin import (
     ArgumentError,
@@ -272,6 +273,8 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.solver.fit_record(bad, None)),
     "tripend_pin.identification.record_fit.identify_record": (
         "robot", lambda bad, c: identification.identify_record(bad, None)),
+    "tripend_pin.identification.rows.filtered_rows": (
+        "gen", lambda bad, c: identification.rows.filtered_rows(bad, None, None, 1e-3, None)),
     "tripend_pin.identification.swings.free_swings": (
         "plant", lambda bad, c: identification.free_swings(bad, [[3.0, 0.0, 0.0]], 1.0)),
     "tripend_pin.identification.solver.BaseFit": (

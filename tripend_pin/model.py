@@ -243,7 +243,7 @@ class CartPendulum:
         """Return a new robot built from a regenerated URDF with some parameters changed.
 
         Keyword names are the fields of :class:`Parameters` (``l, a, m, J, d, m0,
-        d0, g, x_max, v_max, u_max, f_max``).  This robot is left untouched.
+        d0, g, x_max, v_max, u_max, f_max, c, c0``).  This robot is left untouched.
 
         Parameters
         ----------

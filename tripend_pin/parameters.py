@@ -16,7 +16,7 @@ smoothing velocity ``v_eps =`` :data:`COULOMB_SMOOTHING` ``= 0.01`` rad/s (m/s f
 the cart).  The choice: a free swing reverses a joint at some 10 rad/s^2, so
 ``|v| < v_eps`` lasts about 1 ms, one sample of a 1 kHz record: the term is a sign
 everywhere else; and the slope ``c / v_eps`` it puts into the dynamics (the largest
-rate ``c / (v_eps J)``, some 100 1/s for the rig's values) keeps the ODE non-stiff
+rate ``c / (v_eps J)``, 10-100 1/s for ``c`` = 0.002-0.02 N m on these links) keeps the ODE non-stiff
 for the explicit integrators and the linearisations smooth.  Both default to 0:
 a model without Coulomb friction is exactly the viscous one.
 """
@@ -61,7 +61,7 @@ PRESETS: dict[str, dict[str, tuple[float, ...]]] = {
 
 _LINK_FIELDS = ("l", "a", "m", "J", "d", "c")
 _REQUIRED = ("l", "a", "m", "J", "d")
-_SCALARS = ("m0", "d0", "c0", "g", "x_max", "v_max", "u_max", "f_max")
+_SCALARS = ("m0", "d0", "g", "x_max", "v_max", "u_max", "f_max", "c0")
 
 
 @dataclass(frozen=True)
@@ -78,11 +78,6 @@ class Parameters:
         Cart mass [kg] (everything rigidly attached to the cart).
     d0 : float
         Cart viscous friction [N s/m].
-    c : tuple of float, length n, optional
-        Coulomb friction of each link joint [N m] (on the relative joint velocity,
-        smoothed: module docstring); zeros by default.
-    c0 : float, optional
-        Cart Coulomb friction [N]; 0 by default.
     g : float
         Gravitational acceleration [m/s^2], acting along -z of the world.
     x_max : float
@@ -93,6 +88,11 @@ class Parameters:
         Cart acceleration limit [m/s^2] (the input of the partially linearised model).
     f_max : float
         Cart force limit [N].
+    c : tuple of float, length n, optional
+        Coulomb friction of each link joint [N m] (on the relative joint velocity,
+        smoothed: module docstring); zeros by default.
+    c0 : float, optional
+        Cart Coulomb friction [N]; 0 by default.
     name : str, optional
         Label of the set (a preset's name, ``"custom"`` by default); ignored by ``==``.
 
@@ -119,13 +119,13 @@ class Parameters:
     d: tuple[float, ...]
     m0: float = _CART["m0"]
     d0: float = _CART["d0"]
-    c: tuple[float, ...] = ()
-    c0: float = 0.0
     g: float = 9.81
     x_max: float = 1.0
     v_max: float = 5.0
     u_max: float = 80.0
     f_max: float = 400.0
+    c: tuple[float, ...] = ()
+    c0: float = 0.0
     name: str = field(default="custom", compare=False)
 
     def __post_init__(self) -> None:
@@ -223,8 +223,8 @@ class Parameters:
         Parameters
         ----------
         **changes : object
-            New values of fields (``l, a, m, J, d, m0, d0, c, c0, g, x_max, v_max,
-            u_max, f_max, name``); ``name`` becomes ``"custom"`` unless given.
+            New values of fields (``l, a, m, J, d, m0, d0, g, x_max, v_max, u_max,
+            f_max, c, c0, name``); ``name`` becomes ``"custom"`` unless given.
 
         Returns
         -------

@@ -10,17 +10,16 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.signal import savgol_filter
 from scipy.stats import chi2, norm
 
 from .._validate import positive
 from ..errors import ArgumentError, IdentificationError, ParameterError
 from ..model import CartPendulum, check_robot
-from ..parameters import COULOMB_SMOOTHING, Parameters
+from ..parameters import Parameters
 from ..records import Record
 from .consistency import consistent_least_squares
 from .records import check_record
-from .regressors import acceleration_rows, convolve_rows, momentum_signals, smoothing_kernel
+from .rows import filtered_rows
 from .settings import IdentificationSettings
 
 __all__ = ["Identification", "BaseFit", "base_fit", "fit_record", "identification", "identify"]
@@ -106,67 +105,6 @@ def _uniform(t: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, f
     return grid, np.column_stack([np.interp(grid, t, c) for c in cols.T]), h
 
 
-def _odd_window(seconds: float, h: float, polyorder: int) -> int:
-    """Savitzky-Golay window [samples]: odd, at least ``polyorder + 2``."""
-    return max(int(round(seconds / h)) | 1, (polyorder + 2) | 1)
-
-
-def _momentum_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
-                   s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
-    """Filtered momentum-form rows ``(R, n, 3 n or 4 n)``, the samples used and the rows over which errors correlate."""
-    n, N = gen.n_links, len(qr)
-    wv = _odd_window(s.velocity_window, h, s.polyorder)
-    F, dF = smoothing_kernel(s.filter_width, h)
-    m = len(F) // 2
-    stride = max(1, m // 20) if s.stride is None else s.stride
-    idx = np.arange(m + wv, N - m - wv, stride)
-    if len(idx) < 10 * n:
-        raise IdentificationError(f"record too short: {N} samples, the filter (2 x {m} + 1) and velocity "
-                                  f"({wv}) windows need at least {2 * (m + wv) + 10 * n * stride}")
-    Q = savgol_filter(qr, wv, s.polyorder, axis=0)
-    V = savgol_filter(qr, wv, s.polyorder, deriv=1, delta=h, axis=0)
-    if s.cart_acceleration == "input":
-        vc = np.concatenate([[0.0], np.cumsum(u[:-1]) * h])  # u held over each sample (the servo's command)
-        V[:, 0] = vc + float(np.mean(V[wv:-wv, 0] - vc[wv:-wv]))
-    P, E = momentum_signals(gen, Q, V)
-    friction = convolve_rows(qr[:, 1:], dF, idx)  # F * v = F' * q
-    rows = convolve_rows(P, dF, idx) + convolve_rows(E, F, idx)
-    coulomb = convolve_rows(_smoothed_sign(V[:, 1:]), F, idx) if s.coulomb else None
-    return _with_friction(rows, friction, coulomb), idx, int(math.ceil((2 * m + wv) / stride))
-
-
-def _smoothed_sign(V: np.ndarray) -> np.ndarray:
-    """``tanh(v / v_eps)``: the Coulomb friction's regressor (:mod:`tripend_pin.parameters`)."""
-    return np.tanh(V * (1.0 / COULOMB_SMOOTHING))
-
-
-def _with_friction(rows: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray | None) -> np.ndarray:
-    """The rows ``(R, n, 2 n)`` with the friction columns: ``d`` (``viscous`` (R, n)), then ``c`` if given."""
-    eye = np.eye(rows.shape[1])
-    cols = [rows, np.einsum("rj,jk->rjk", viscous, eye)]
-    if coulomb is not None:
-        cols.append(np.einsum("rj,jk->rjk", coulomb, eye))
-    return np.concatenate(cols, axis=2)
-
-
-def _acceleration_rows(gen: CartPendulum, qr: np.ndarray, u: np.ndarray, h: float,
-                       s: IdentificationSettings) -> tuple[np.ndarray, np.ndarray, int]:
-    """Savitzky-Golay acceleration-form rows ``(R, n, 3 n or 4 n)``, the samples used, the rows errors correlate."""
-    N = len(qr)
-    win = _odd_window(s.window, h, s.polyorder)
-    if N < 3 * win:
-        raise IdentificationError(f"record too short: {N} samples, the filter window of {win} samples "
-                                  f"needs at least {3 * win}")
-    Q, V, Acc = (savgol_filter(qr, win, s.polyorder, deriv=k, delta=h, axis=0) for k in (0, 1, 2))
-    if s.cart_acceleration == "input":
-        Acc[:, 0] = savgol_filter(u, win, s.polyorder)
-    stride = max(1, win // 30) if s.stride is None else s.stride
-    idx = np.arange(win, N - win, stride)
-    rows = acceleration_rows(gen, Q[idx], V[idx], Acc[idx])
-    Phi = _with_friction(rows, V[idx, 1:], _smoothed_sign(V[idx, 1:]) if s.coulomb else None)
-    return Phi, idx, int(math.ceil(win / stride))
-
-
 @dataclasses.dataclass(frozen=True)
 class BaseFit:
     """What a record determines: the base parameters up to one common factor (:func:`base_fit`).
@@ -188,7 +126,7 @@ class BaseFit:
         The settings of the fit (anchor link, confidence).
     shape : ndarray, shape (3 n,) or (4 n,)
         ``[h, I, d]`` (then ``c`` with ``settings.friction == "coulomb"``) for an anchor first
-        moment ``h_anchor = 1`` [m, m^2, s/rad, s^2].
+        moment ``h_anchor = 1``.
     shape_cov : ndarray, shape (3 n, 3 n) or (4 n, 4 n)
         Its covariance (zero row and column for the anchor).
     residual : float
@@ -429,8 +367,7 @@ def _piece_rows(robot: CartPendulum, t: np.ndarray, y: np.ndarray, u: np.ndarray
     yr[:, 1:] = np.unwrap(yr[:, 1:], axis=0)
     q_abs = yr @ robot.maps.T.T + robot.maps.phi
     qr = (q_abs - gen.maps.phi) @ gen.maps.Tinv.T
-    rows_of = _momentum_rows if s.method == "momentum" else _acceleration_rows
-    Phi, _, correlated = rows_of(gen, qr, cols[:, nq], h, s)
+    Phi, _, correlated = filtered_rows(gen, qr, cols[:, nq], h, s)
     return Phi, correlated
 
 
