@@ -135,7 +135,7 @@ class CoordinateMaps:
         """
         tr = vr * self.negd
         if self.has_coulomb:
-            tr += self._c_neg * np.tanh(vr * self._inv_eps)
+            self.add_coulomb(tr, vr)
         return tr
 
     def add_coulomb(self, tr: np.ndarray, vr: np.ndarray) -> None:
