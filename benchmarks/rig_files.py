@@ -15,8 +15,9 @@ read through a TOML description and identified with the weighed masses and the t
 With ``--out DIR`` the first plant's ``swing.mat`` and ``rig.toml`` are kept there (docs/rig.md).
 With ``--coulomb C1,C2,C3`` [N m] the plants also have Coulomb friction on the joints
 (``Parameters.c``: ``-c tanh(omega_rel / 0.01 rad/s)``, simulated by the package) and the table
-compares the viscous fit, the model ``identify_record`` keeps (``friction="auto"``: viscous or
-viscous + Coulomb, by held-out error), the true plant and the nominal model.
+compares the equation-error fit alone (``refine=False``), the model ``identify_record`` keeps by
+default (``friction="auto"``: viscous or viscous + Coulomb by held-out error, then the output-error
+refinement when it predicts better), the true plant and the nominal model.
 """
 
 from __future__ import annotations
@@ -94,25 +95,26 @@ def main() -> None:
         rec = read_record(mat, RecordFormat.from_file(spec))
         t1 = time.perf_counter()
         settings = IdentificationSettings(masses=true.m, anchor_com=true.a[-1])
-        viscous = identify_record(nominal, rec, dataclasses.replace(settings, friction="viscous"))
+        eq = identify_record(nominal, rec, dataclasses.replace(settings, refine=False))  # equation error alone
         t2 = time.perf_counter()
-        res = identify_record(nominal, rec, settings)  # friction="auto": both models fitted and validated
+        res = identify_record(nominal, rec, settings)  # the default: friction by held-out error, then refined
         t3 = time.perf_counter()
-        ide, v, vv = res.identification, res.validation, viscous.validation
+        ide, v, ve = res.identification, res.validation, eq.validation
         vt = validate(plant, rec)
-        print(f"plant {seed}: {len(rec.pieces)} pieces ({rec.samples} samples), read {t1 - t0:.2f} s, viscous fit + "
-              f"validation {t2 - t1:.2f} s, auto (both) {t3 - t2:.2f} s; {res.summary()}; active constraints "
-              f"{ide.active or 'none'}")
-        print("  horizon [s]    viscous   identified   true plant   nominal")
+        print(f"plant {seed}: {len(rec.pieces)} pieces ({rec.samples} samples), read {t1 - t0:.2f} s, equation error "
+              f"(both friction models, validated) {t2 - t1:.2f} s, the default (with the refinement) {t3 - t2:.2f} s; "
+              f"{res.summary()}; active constraints {ide.active or 'none'}")
+        print("  horizon [s]   equation error   identified   true plant   nominal")
         for k, h in enumerate(v.horizons):
-            print(f"  {h:11.3g}   {vv.error[k]:8.5f}   {v.error[k]:10.5f}   {vt.error[k]:10.5f}   "
+            print(f"  {h:11.3g}   {ve.error[k]:14.5f}   {v.error[k]:10.5f}   {vt.error[k]:10.5f}   "
                   f"{v.nominal_error[k]:7.4f}")
+        print(f"  at {v.horizons[-1]:g} s: identified / true = {v.error[-1] / vt.error[-1]:.3f}")
         keys = ("a", "J", "d") + (("c",) if any(true.c) and res.friction == "coulomb" else ())
         rel = {n: np.abs(np.array(getattr(ide.parameters, n)) / np.array(getattr(true, n)) - 1).max() for n in keys}
         print("  largest relative error: " + ", ".join(f"{n} {e:.2%}" for n, e in rel.items()))
         if res.friction == "coulomb":
             print(f"  c = {np.round(ide.parameters.c, 5).tolist()} +- {np.round(ide.intervals['c'], 5).tolist()} "
-                  f"(true {list(true.c)})")
+                  f"(true {list(true.c)}); equation error alone {np.round(eq.identification.parameters.c, 5).tolist()}")
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import tripend_pin
+import tripend_pin.identification.refinement
 import tripend_pin.identification.regressors
 import tripend_pin.identification.rows
 import tripend_pin.identification.settings
@@ -273,6 +274,10 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.solver.fit_record(bad, None)),
     "tripend_pin.identification.record_fit.identify_record": (
         "robot", lambda bad, c: identification.identify_record(bad, None)),
+    "tripend_pin.identification.refinement.refine": (
+        "robot", lambda bad, c: identification.refine(bad, None, None)),
+    "tripend_pin.identification.refinement.window_sensitivities": (
+        "model", lambda bad, c: identification.refinement.window_sensitivities(bad, None, 1, 1e-3, False)),
     "tripend_pin.identification.rows.filtered_rows": (
         "gen", lambda bad, c: identification.rows.filtered_rows(bad, None, None, 1e-3, None)),
     "tripend_pin.identification.swings.free_swings": (

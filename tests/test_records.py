@@ -21,7 +21,7 @@ import scipy.io as sio
 from tripend_pin import CartPendulum, Parameters
 from tripend_pin.cli import main
 from tripend_pin.errors import IdentificationError, MissingDependencyError
-from tripend_pin.identification import IdentificationSettings, fit_record, free_swings
+from tripend_pin.identification import IdentificationSettings, fit_record, free_swings, identify_record
 from tripend_pin.records import Piece, Record, RecordFormat, read_record
 
 COUNTS = 4096
@@ -345,8 +345,10 @@ def test_cli_identify_mat_with_format(tmp_path, plant, nominal, swings, counts, 
     assert summary["horizons"] == [0.1, 0.25, 0.5, 1.0] and summary["held_out"] == ["swings.mat:swings[4]"]
     assert all(e < 0.01 for e in summary["identified"]) and summary["nominal"][-1] > summary["identified"][-1]
     got = Parameters.from_dict(json.loads(out.read_text()))
-    want = fit_record(nominal, read_record(paths, fmt), _settings(plant)).physical().parameters
-    np.testing.assert_allclose(got.J, want.J, rtol=1e-12)
+    # the command is identify_record: friction model by held-out error, output-error refinement when it helps
+    kept = identify_record(nominal, read_record(paths, fmt), _settings(plant))
+    np.testing.assert_allclose(got.J, kept.identification.parameters.J, rtol=1e-12)
+    assert summary["friction"] == kept.friction and summary["refined"] == kept.refined
     # a bad file: exit code 2, the message names it, nothing written
     bad = tmp_path / "bad.csv"
     bad.write_text("\n".join(_lines(swings, counts)[:100]) + "\n")

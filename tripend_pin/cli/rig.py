@@ -40,7 +40,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     rec = read_record(args.records, fmt)
     settings = IdentificationSettings(masses=None if args.masses is None else tuple(args.masses),
                                       anchor_link=args.anchor_link, anchor_com=args.anchor_com,
-                                      filter_width=args.filter_width, friction=args.friction)
+                                      filter_width=args.filter_width, friction=args.friction, refine=args.refine)
     held = f", held out {', '.join(rec.held_out)}" if rec.held_out else ""
     say(f"{len(rec.pieces)} piece(s), {rec.samples} samples{', clamped cart' if rec.clamped else ''}{held}")
     fitted = identify_record(robot, rec, settings)
@@ -53,7 +53,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     if check is not None:
         say(check.table())
         summary = {**check.to_dict(), "held_out": list(rec.held_out), "active": list(result.active),
-                   "distance": result.distance, "friction": fitted.friction, "compared": fitted.compared}
+                   "distance": result.distance, "friction": fitted.friction, "compared": fitted.compared,
+                   "refined": fitted.refined}
         report = atomic_write_text(out.with_name(out.stem + "_validation.json"), json_dumps(summary, indent=2) + "\n")
         figure = plot_validation(check, out.with_name(out.stem + "_validation.png"))
         say(f"saved {report}, {figure}")
@@ -156,4 +157,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--friction", choices=("auto", "viscous", "coulomb"), default="auto",
                    help="joint friction model: viscous, viscous + Coulomb, or auto (default): the one that "
                         "predicts the held-out pieces better")
+    p.add_argument("--no-refine", dest="refine", action="store_false",
+                   help="keep the equation-error fit (default: refined by the simulation error when that predicts "
+                        "the held-out pieces better)")
     p.set_defaults(func=cmd_identify)

@@ -59,6 +59,7 @@ angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_
 from .excitation import Excitation, ExcitationSettings, excitation
 from .record_fit import RecordIdentification, identify_record
 from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
+from .refinement import RefinementSettings, refine
 from .settings import IdentificationSettings
 from .solver import BaseFit, Identification, base_fit, fit_record, identification, identify
 from .swings import free_swings
@@ -67,4 +68,5 @@ from .validation import HORIZONS, Validation, ValidationSettings, validate
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
            "identify", "identification", "BaseFit", "base_fit", "fit_record", "Record", "read_record", "write_record",
            "record_of", "check_record", "MIN_SAMPLES", "free_swings",
-           "validate", "Validation", "ValidationSettings", "HORIZONS", "identify_record", "RecordIdentification"]
+           "validate", "Validation", "ValidationSettings", "HORIZONS", "identify_record", "RecordIdentification",
+           "refine", "RefinementSettings"]

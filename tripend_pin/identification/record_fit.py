@@ -9,17 +9,24 @@ validated (:func:`~tripend_pin.identification.validate`), and the Coulomb model 
 when its median prediction error at the longest horizon is smaller than the viscous
 model's by more than :data:`COULOMB_GAIN` (2 %; a tie goes to the model with fewer
 parameters).  ``"viscous"`` or ``"coulomb"`` fit that model only.
+
+On a clamped-cart record the kept model is then refined by the simulation error
+(:func:`~tripend_pin.identification.refinement.refine`, ``IdentificationSettings.refine``) and the
+refined model replaces it when it predicts the held-out pieces better at the longest horizon.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from ..errors import ArgumentError, IdentificationError
 from ..model import CartPendulum, check_robot
 from ..records import Record
+from .refinement import RefinementSettings, refine
 from .settings import IdentificationSettings
-from .solver import Identification, fit_record
+from .solver import BaseFit, Identification, fit_record
 from .validation import Validation, ValidationSettings, validate
 
 __all__ = ["RecordIdentification", "identify_record", "COULOMB_GAIN"]
@@ -43,13 +50,17 @@ class RecordIdentification:
         The friction model kept.
     compared : dict of str to float
         Each fitted model's median held-out error at the longest horizon [rad] (empty without
-        held-out pieces; a model whose fit failed is missing).
+        held-out pieces; a model whose fit failed is missing): ``"viscous"``, ``"coulomb"``
+        (equation error) and ``"refined"`` (the kept model after the refinement, when it ran).
+    refined : bool
+        The kept model is the refined one.
     """
 
     identification: Identification
     validation: Validation | None
     friction: str
     compared: dict[str, float]
+    refined: bool = False
 
     def summary(self) -> str:
         """One line: the friction model kept and why.
@@ -58,15 +69,17 @@ class RecordIdentification:
         -------
         str
         """
-        if len(self.compared) < 2:
+        if not self.compared:
             return f"friction model: {self.friction}"
         h = "" if self.validation is None else f" at {self.validation.horizons[-1]:g} s"
         errs = ", ".join(f"{k} {v:.5f} rad" for k, v in self.compared.items())
-        return f"friction model: {self.friction} (held-out error{h}: {errs})"
+        how = "output-error refined" if self.refined else "equation error"
+        return f"friction model: {self.friction}, {how} (held-out error{h}: {errs})"
 
 
 def identify_record(robot: CartPendulum, record: Record, settings: IdentificationSettings | None = None,
-                    validation: ValidationSettings | None = None) -> RecordIdentification:
+                    validation: ValidationSettings | None = None,
+                    refinement: RefinementSettings | None = None) -> RecordIdentification:
     """Identify the link parameters from a record, choosing the friction model by held-out error.
 
     Parameters
@@ -80,6 +93,8 @@ def identify_record(robot: CartPendulum, record: Record, settings: Identificatio
         ``friction`` picks the model (module docstring); the rest as :func:`fit_record`.
     validation : ValidationSettings, optional
         Settings of the validation.
+    refinement : RefinementSettings, optional
+        Settings of the output-error refinement (``settings.refine``).
 
     Returns
     -------
@@ -105,21 +120,32 @@ def identify_record(robot: CartPendulum, record: Record, settings: Identificatio
     held_out = bool(record.held_out)
     models = ("viscous", "coulomb") if s.friction == "auto" and held_out else \
         ("coulomb",) if s.friction == "coulomb" else ("viscous",)
-    fits: dict[str, tuple[Identification, Validation | None]] = {}
+    fits: dict[str, tuple[BaseFit, Identification, Validation | None]] = {}
     first: IdentificationError | None = None
     for model in models:
         try:
-            ident = fit_record(robot, record, dataclasses.replace(s, friction=model)).physical()
+            base = fit_record(robot, record, dataclasses.replace(s, friction=model))
+            ident = base.physical()
         except IdentificationError as exc:
             first = first or exc
             continue
-        fits[model] = (ident, validate(ident.parameters, record, robot, validation) if held_out else None)
+        fits[model] = (base, ident, validate(ident.parameters, record, robot, validation) if held_out else None)
     if not fits:
         assert first is not None
         raise first
-    compared = {k: float(v.error[-1]) for k, (_, v) in fits.items() if v is not None}
+    compared = {k: float(v.error[-1]) for k, (_, _, v) in fits.items() if v is not None}
     best = next(iter(fits))
     if len(compared) == 2 and compared["coulomb"] < (1.0 - COULOMB_GAIN) * compared["viscous"]:
         best = "coulomb"
-    ident, check = fits[best]
+    base, ident, check = fits[best]
+    if not (s.refine and held_out and record.clamped and check is not None):
+        return RecordIdentification(ident, check, best, compared)
+    try:
+        better = refine(robot, record, base, refinement).physical()
+    except (IdentificationError, np.linalg.LinAlgError):  # no refinement: the equation-error model stands
+        return RecordIdentification(ident, check, best, compared)
+    check_r = validate(better.parameters, record, robot, validation)
+    compared["refined"] = float(check_r.error[-1])
+    if check_r.error[-1] < check.error[-1]:
+        return RecordIdentification(better, check_r, best, compared, refined=True)
     return RecordIdentification(ident, check, best, compared)

@@ -64,6 +64,11 @@ class IdentificationSettings:
         one with the smaller held-out prediction error; the fits of rows alone
         (:func:`~tripend_pin.identification.base_fit`, ``identification``, ``fit_record``) have
         no held-out data to choose by and fit the viscous model.
+    refine : bool
+        :func:`~tripend_pin.identification.identify_record` refines the kept model by the
+        simulation error (:func:`~tripend_pin.identification.refinement.refine`, clamped-cart records
+        with held-out pieces) and keeps the refined model when it predicts the held-out pieces
+        better (default True).
     """
 
     masses: tuple[float, ...] | None = None
@@ -80,6 +85,7 @@ class IdentificationSettings:
     max_condition: float = 1e6
     inertia_floor: float = 1e-5
     friction: str = "auto"
+    refine: bool = True
 
     @property
     def coulomb(self) -> bool:
