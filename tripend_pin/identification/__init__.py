@@ -50,6 +50,14 @@ right-hand side; the others follow from least squares with the link rows weighte
 inverse residual spread of a first pass.  Their covariance is the Newey-West (sandwich) estimate
 with the residuals correlated over the filters' support, propagated (linearised) to ``a, J, d``.
 
+Friction model and refinement
+-----------------------------
+The joints' friction is viscous, or viscous plus Coulomb (``IdentificationSettings.friction``;
+:func:`identify_record` chooses by held-out error).  On a clamped-cart record
+:func:`identify_record` then refines the equation-error estimate by the simulation error over
+short windows (:mod:`~tripend_pin.identification.refinement`) and keeps the refined model when
+it predicts the held-out pieces better.
+
 Record files
 ------------
 CSV with a header ``t,u,x_c,phi_1,...,phi_n`` (s, m/s^2, m, rad; relative joint

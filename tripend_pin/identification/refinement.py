@@ -212,8 +212,9 @@ def refine(robot: CartPendulum, record: Record, fit: BaseFit, settings: Refineme
     record : tripend_pin.records.Record
         A clamped-cart record; its fitted (not held-out) pieces are used.
     fit : BaseFit
-        The equation-error fit to start from (:func:`~tripend_pin.identification.fit_record`); its
-        settings give the convention (masses, anchor) and the friction model (its columns).
+        The equation-error fit (:func:`~tripend_pin.identification.fit_record`); the refinement
+        starts from its consistent estimate (:meth:`BaseFit.physical`), its settings give the
+        convention (masses, anchor) and the friction model (its columns).
     settings : RefinementSettings, optional
 
     Returns
@@ -243,7 +244,7 @@ def refine(robot: CartPendulum, record: Record, fit: BaseFit, settings: Refineme
     masses, anchor, a_anchor = fit.settings.resolve(robot)
     n = robot.n_links
     h_anchor = float(masses[anchor] * a_anchor + robot.parameters.l[anchor] * masses[anchor + 1:].sum())
-    theta = fit.shape * h_anchor
+    theta = fit.physical().base  # the consistent estimate (the unconstrained one may be no model)
     coulomb = theta.size > 3 * n
     wins = _windows(record, s)
     if not wins:
@@ -266,7 +267,7 @@ def refine(robot: CartPendulum, record: Record, fit: BaseFit, settings: Refineme
         return float(sum(np.sum(r * r) for r, _ in res))
 
     res = run(theta, X0, True)
-    if res is None:
+    if res is None:  # a consistent estimate on a bound (J at its floor) that Parameters refuses
         raise IdentificationError("the equation-error estimate is not a physical model to refine")
     lam, c0 = 1e-3, cost(res)
     for _ in range(s.max_iterations):
