@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from tripend_pin import CartPendulum, Parameters
-from tripend_pin.errors import ArgumentError, IdentificationError
+from tripend_pin.errors import ArgumentError, IdentificationError, ParameterError
 from tripend_pin.identification import (
     IdentificationSettings,
+    RefinementSettings,
     fit_record,
     free_swings,
     identify_record,
@@ -178,3 +179,15 @@ def test_output_error_refinement_predicts_like_the_true_parameters(coulomb_case)
     with pytest.raises(IdentificationError, match="clamped"):
         moving = Record(rec.pieces, rec.held_out, clamped=False)
         refine(CartPendulum.default(), moving, fit_record(CartPendulum.default(), rec, settings))
+
+
+def test_refinement_refuses_bad_settings_and_arguments():
+    robot = CartPendulum.default()
+    with pytest.raises(ParameterError, match="window"):
+        RefinementSettings(window=0.0).check()
+    with pytest.raises(ParameterError, match="step"):
+        RefinementSettings(step=0).check()
+    with pytest.raises(ArgumentError, match="RefinementSettings"):
+        refine(robot, None, None, {})
+    with pytest.raises(ArgumentError, match="record must be"):
+        refine(robot, None, None)
