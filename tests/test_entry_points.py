@@ -26,7 +26,9 @@ import numpy as np
 import pytest
 
 import tripend_pin
+import tripend_pin.identification.refinement
 import tripend_pin.identification.regressors
+import tripend_pin.identification.rows
 import tripend_pin.identification.settings
 from tripend_pin import (
     ArgumentError,
@@ -270,6 +272,14 @@ ROBOT_ENTRY_POINTS = {
         "robot", lambda bad, c: identification.solver.base_fit(bad, None, None, None)),
     "tripend_pin.identification.solver.fit_record": (
         "robot", lambda bad, c: identification.solver.fit_record(bad, None)),
+    "tripend_pin.identification.record_fit.identify_record": (
+        "robot", lambda bad, c: identification.identify_record(bad, None)),
+    "tripend_pin.identification.refinement.refine": (
+        "robot", lambda bad, c: identification.refine(bad, None, None)),
+    "tripend_pin.identification.refinement.window_sensitivities": (
+        "model", lambda bad, c: identification.refinement.window_sensitivities(bad, None, 1, 1e-3, False)),
+    "tripend_pin.identification.rows.filtered_rows": (
+        "gen", lambda bad, c: identification.rows.filtered_rows(bad, None, None, 1e-3, None)),
     "tripend_pin.identification.swings.free_swings": (
         "plant", lambda bad, c: identification.free_swings(bad, [[3.0, 0.0, 0.0]], 1.0)),
     "tripend_pin.identification.solver.BaseFit": (

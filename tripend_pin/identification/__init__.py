@@ -6,7 +6,7 @@ cart acceleration ``u``.  With the cart motion imposed, the link rows of the
 equations of motion (relative coordinates, where the joint torques are the joint
 friction only) read
 
-    Y_links(q, v, a) pi = -d * v_links,
+    Y_links(q, v, a) pi = -d * v_links   (- c * tanh(v_links / v_eps) with the Coulomb friction),
 
 with ``Y`` Pinocchio's joint-torque regressor (``pin.computeJointTorqueRegressor``,
 ``rnea(q, v, a) = Y pi``) and ``pi`` the inertial parameters of the links.
@@ -21,9 +21,10 @@ parameters*, per link ``j`` (``M_j = m_{j+1} + ... + m_n`` the mass above it):
     h_j = m_j a_j + l_j M_j        first moment about joint j [kg m],
     I_j = J_j + m_j a_j^2 + l_j^2 M_j   inertia about joint j [kg m^2],
     d_j                            joint viscous friction [N m s/rad],
+    c_j                            joint Coulomb friction [N m] (``friction="coulomb"``),
 
 and the equations are homogeneous in them (no force or torque is measured).  The
-record determines these ``3 n`` numbers up to one common factor, and the link
+record determines these ``3 n`` (``4 n``) numbers up to one common factor, and the link
 accelerations of a model depend on nothing else.  The individual masses and the
 common factor need ``n + 1`` values from elsewhere; the convention here
 (:class:`IdentificationSettings`): the link **masses** ``m`` are given (weighed;
@@ -49,6 +50,14 @@ right-hand side; the others follow from least squares with the link rows weighte
 inverse residual spread of a first pass.  Their covariance is the Newey-West (sandwich) estimate
 with the residuals correlated over the filters' support, propagated (linearised) to ``a, J, d``.
 
+Friction model and refinement
+-----------------------------
+The joints' friction is viscous, or viscous plus Coulomb (``IdentificationSettings.friction``;
+:func:`identify_record` chooses by held-out error).  On a clamped-cart record
+:func:`identify_record` then refines the equation-error estimate by the simulation error over
+short windows (:mod:`~tripend_pin.identification.refinement`) and keeps the refined model when
+it predicts the held-out pieces better.
+
 Record files
 ------------
 CSV with a header ``t,u,x_c,phi_1,...,phi_n`` (s, m/s^2, m, rad; relative joint
@@ -56,7 +65,9 @@ angles), one sample a row, uniformly sampled (:func:`read_record`, :func:`write_
 """
 
 from .excitation import Excitation, ExcitationSettings, excitation
+from .record_fit import RecordIdentification, identify_record
 from .records import MIN_SAMPLES, Record, check_record, read_record, record_of, write_record
+from .refinement import RefinementSettings, refine
 from .settings import IdentificationSettings
 from .solver import BaseFit, Identification, base_fit, fit_record, identification, identify
 from .swings import free_swings
@@ -65,4 +76,5 @@ from .validation import HORIZONS, Validation, ValidationSettings, validate
 __all__ = ["ExcitationSettings", "Excitation", "excitation", "IdentificationSettings", "Identification",
            "identify", "identification", "BaseFit", "base_fit", "fit_record", "Record", "read_record", "write_record",
            "record_of", "check_record", "MIN_SAMPLES", "free_swings",
-           "validate", "Validation", "ValidationSettings", "HORIZONS"]
+           "validate", "Validation", "ValidationSettings", "HORIZONS", "identify_record", "RecordIdentification",
+           "refine", "RefinementSettings"]
