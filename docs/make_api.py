@@ -35,7 +35,7 @@ MODULES = [
     "tripend_pin.identification.settings", "tripend_pin.identification.solver", "tripend_pin.identification.regressors",
     "tripend_pin.identification.records", "tripend_pin.identification.consistency",
     "tripend_pin.identification.validation",
-    "tripend_pin.rig", "tripend_pin.rig_study",
+    "tripend_pin.rig", "tripend_pin.rig_settings", "tripend_pin.rig_study",
     "tripend_pin.export", "tripend_pin.export.tables", "tripend_pin.export.chain", "tripend_pin.export.c_source",
     "tripend_pin.export.writers", "tripend_pin.export.compiled", "tripend_pin.comparison",
     "tripend_pin.viz", "tripend_pin.viz.animation", "tripend_pin.viz.replay", "tripend_pin.viz.inline",

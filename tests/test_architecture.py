@@ -27,6 +27,7 @@ LAYER_OF = {
     "estimation": "control",  # state estimators (EKF, linear Kalman filter, dirty derivative)
     "identification": "simulation", "rig": "simulation",  # excitation, identification, the rig pipeline
     "rig_study": "simulation",  # its Monte Carlo
+    "rig_settings": "simulation",  # the pipeline's settings
     "design": "design", "control": "control",
     "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
     "transitions_catalog": "simulation",  # the transition catalogue's closed loop
