@@ -103,6 +103,7 @@ def test_replay_draws_the_design_translucent_beside_the_run(sequence, noisy_run,
     assert "new MeshCat.Viewer" in out.read_text()
 
 
+@pytest.mark.long
 def test_cli_compare_on_a_saved_simulation(sequence, noisy_run, tmp_path, capsys):
     import json
 
@@ -149,12 +150,14 @@ def test_cli_compare_reads_a_rig_log_in_its_own_layout(sequence, noisy_run, tmp_
         'angle_zero = "hanging"\nangle_unit = "deg"\nheld_out = []\n')
     design = str(ROOT / "trajectories" / "sequence.npz")
     assert main(["compare", str(tmp_path / "log.csv"), design, "--format", str(tmp_path / "rig.toml"),
-                 "--start", "0.25", "-o", str(tmp_path / "out"), "--no-html", "--no-figures"]) == 0
+                 "--start", "0.25", "-o", str(tmp_path / "out"), "--no-html"]) == 0
     data = json.loads((tmp_path / "out" / "comparison.json").read_text())
     for mine, theirs in zip(data["phases"], noisy_run.phases):
         assert mine["max_tracking_error"] == pytest.approx(theirs.max_tracking_error, abs=1e-9)
         assert mine["end_error"] == pytest.approx(theirs.final_state_error, abs=1e-9)
         assert mine["force_peak"] == pytest.approx(theirs.peak_force, abs=1e-9)
+    figures = sorted(p.name for p in (tmp_path / "out").glob("compare*.png"))
+    assert figures[0] == "compare.png" and len(figures) == 1 + len(sequence.phases)
     capsys.readouterr()
     (tmp_path / "two.toml").write_text((tmp_path / "rig.toml").read_text().replace('["a0", "a1", "a2"]', '["a0", "a1"]')
                                        .replace('["w0", "w1", "w2"]', '["w0", "w1"]'))

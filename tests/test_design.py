@@ -112,7 +112,8 @@ def test_experimental_parameters_swapped_through_urdf(tmp_path):
     assert not np.allclose(orbit.p, P_REPORT, atol=1e-3)  # another robot, another orbit
 
 
-@pytest.mark.parametrize("maker", [swing_up, swing_down], ids=["swing_up", "swing_down"])
+@pytest.mark.parametrize("maker", [swing_up, pytest.param(swing_down, marks=pytest.mark.long)],
+                         ids=["swing_up", "swing_down"])
 def test_swing_maneuvers(robot, maker):
     m = maker(robot)
     assert m.success

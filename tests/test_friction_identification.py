@@ -78,6 +78,7 @@ def test_filtered_equation_needs_the_coulomb_column():
     assert np.abs(lhs).max() > 1e-3 * scale  # without the Coulomb term the rows are clearly off zero
 
 
+@pytest.mark.long
 def test_coulomb_plant_free_swings_identify_its_coulomb_friction(coulomb_case):
     true, rec, settings, res = coulomb_case
     assert res.friction == "coulomb" and set(res.compared) == {"viscous", "coulomb"}
@@ -95,6 +96,7 @@ def test_coulomb_plant_free_swings_identify_its_coulomb_friction(coulomb_case):
     assert res.compared["coulomb"] < 0.9 * res.compared["viscous"]
 
 
+@pytest.mark.long
 def test_friction_setting_forces_the_model_and_rows_alone_stay_viscous(coulomb_case):
     true, rec, settings, res = coulomb_case
     nominal = CartPendulum.default()
@@ -166,6 +168,7 @@ def test_window_sensitivities_are_the_finite_differences_of_the_swing():
         assert np.abs(S[:, :, 6 + k] - fd).max() < 1e-5 * scale, k
 
 
+@pytest.mark.long
 def test_output_error_refinement_predicts_like_the_true_parameters(coulomb_case):
     true, rec, settings, res = coulomb_case
     ref = identify_record(CartPendulum.default(), rec, dataclasses.replace(settings, refine=True))

@@ -27,6 +27,7 @@ def test_path_end_points_and_midpoint():
         parameter_path(a, Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,)), 0.5)
 
 
+@pytest.mark.long
 def test_swing_up_carried_to_the_experimental_robot_matches_its_direct_design(robot, experimental):
     carried = continue_design(swing_up(robot), experimental)
     assert carried.robot is experimental and carried.stats["homotopy_steps"] >= 1

@@ -39,6 +39,7 @@ def test_effort_closed_form_matches_quadrature(basis, cart, rng):
     np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-8)
 
 
+@pytest.mark.long
 def test_effort_optimal_orbit_is_exact_gentler_and_stabilisable(square_orbit, effort_orbit):
     m = effort_orbit
     n = m.robot.n_links

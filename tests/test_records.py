@@ -328,6 +328,7 @@ def test_pieces_and_records_check_their_arrays():
         Record((a, a))
 
 
+@pytest.mark.long
 def test_cli_identify_mat_with_format(tmp_path, plant, nominal, swings, counts, capsys):
     paths, fmt = _write_layout("mat5-cells-of-structs-deg-flipped-hanging", tmp_path, swings, counts)
     spec = tmp_path / "rig.toml"

@@ -46,6 +46,7 @@ def test_spare_reversal_with_damping_meets_the_goal_exactly(robot):
     assert down.feasibility().ok
 
 
+@pytest.mark.long
 def test_mirrored_reversal_of_a_swing_up_is_the_mirror_image_swing_down(robot):
     up = catalog.swing_up(robot)  # from theta = +pi (directions -1)
     down = reversed_spare(up, "swing_down", mirror=True)

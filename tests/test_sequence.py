@@ -19,7 +19,12 @@ def sequence():
     return trajio.load(TRAJ / "sequence.npz", robot=CartPendulum.default())
 
 
-@pytest.mark.parametrize("name", NAMES)
+#: the orbit and the swing-up every run; the three other shipped designs (each a Radau check at rtol 1e-12 of
+#: a 1.5-2.1 s manoeuvre through unstable equilibria) with the long studies
+SHIPPED = [n if n in ("periodic", "swing_up") else pytest.param(n, marks=pytest.mark.long) for n in NAMES]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_maneuvers_verify_and_are_feasible(name):
     m = trajio.load(TRAJ / f"{name}.npz", robot=CartPendulum.default())
     assert m.success and m.name == name
