@@ -139,7 +139,7 @@ def _read_mat(src: str, fmt: RecordFormat) -> list[Table]:
         return _tables_of(src, _read_mat73(src), fmt)
     try:
         data = loadmat(src, simplify_cells=True)
-    except NotImplementedError:
+    except RuntimeError:  # scipy refuses a v7.3 file the header check missed (a RuntimeError subclass)
         return _tables_of(src, _read_mat73(src), fmt)
     except (ValueError, OSError, TypeError, IndexError, EOFError) as exc:
         raise IdentificationError(f"{src}: not a readable .mat file: {exc}") from exc
