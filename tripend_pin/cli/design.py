@@ -32,7 +32,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -55,7 +55,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -79,7 +79,7 @@ def cmd_transitions(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -149,7 +149,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------

@@ -19,7 +19,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -83,7 +83,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------

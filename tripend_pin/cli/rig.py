@@ -19,7 +19,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -69,7 +69,7 @@ def cmd_commission(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------

@@ -53,7 +53,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
@@ -136,7 +136,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (see :func:`build_parser`).
+        The parsed command line (see :func:`tripend_pin.cli.build_parser`).
 
     Returns
     -------
