@@ -11,21 +11,6 @@ from .common import say
 __all__ = ["add_parsers", "cmd_export", "cmd_compare"]
 
 
-def _design(path: Path) -> Any:
-    from .. import trajio
-    from ..design.maneuver import Maneuver
-    from ..design.sequence import ManeuverSequence
-    from ..errors import ExportError
-
-    obj = trajio.load(path)
-    if isinstance(obj, Maneuver):
-        return ManeuverSequence([obj], names=[obj.name])
-    if not isinstance(obj, ManeuverSequence):
-        raise ExportError(f"{path}: holds a {type(obj).__name__}, not a designed manoeuvre or sequence; "
-                          "there is no controller to build from it")
-    return obj
-
-
 def cmd_export(args: argparse.Namespace) -> int:
     """``tripend export``: write a design's stabilising controller as Simulink tables, CSV or C.
 
@@ -39,9 +24,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     int
         The exit code: 0.
     """
-    from ..export import controller_export, write_export
+    from ..export import controller_export, load_design, write_export
 
-    exp = controller_export(_design(args.file), rate=args.rate)
+    exp = controller_export(load_design(args.file), rate=args.rate)
     files = write_export(exp, args.format, args.out)
     say(f"{len(exp.phases)} phases, {len(exp.controllers)} controllers, {exp.duration:.6g} s at {exp.rate:g} Hz")
     for f in files:
@@ -65,9 +50,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .. import viz
     from .._io import atomic_write_text, json_dumps
     from ..comparison import compare_run, read_run
+    from ..export import load_design
     from ..figures.comparison import plot_comparison
 
-    seq = _design(args.design)
+    seq = load_design(args.design)
     run = read_run(args.run, seq.robot, args.format)
     cmp = compare_run(seq, run.t, run.x, run.force, start=args.start)
     say(f"run start in the design: {cmp.start:.6g} s ({cmp.aligned_by}); {cmp.t.size} samples")

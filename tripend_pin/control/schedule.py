@@ -16,10 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-__all__ = ["CubicTable", "GainSchedule", "feedback"]
+from ..state import wrap_angle
 
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi  # as tripend_pin.state.wrap_angle
+__all__ = ["CubicTable", "GainSchedule", "feedback"]
 
 
 class CubicTable:
@@ -201,6 +200,6 @@ def feedback(u_ff: float, gain: list[float], x: list[float], ref: list[float], n
     for j, (kj, xj, rj) in enumerate(zip(gain, x, ref)):
         e = xj - rj
         if 0 < j <= n_links:
-            e = -((_PI - e) % _TWO_PI - _PI)  # wrap_angle, inlined
+            e = wrap_angle(e)
         acc += kj * e
     return u_ff - acc

@@ -47,7 +47,8 @@ from .tables import (
 )
 from .writers import FORMATS, MANIFEST, MAT_NAME, csv_files, mat_contents, write_export
 
-__all__ = ["export", "controller_export", "ControllerExport", "ControllerEntry", "PhaseEntry", "SampledTables",
+__all__ = ["export", "load_design", "controller_export", "ControllerExport", "ControllerEntry", "PhaseEntry",
+           "SampledTables",
            "ChainConstants", "chain_constants", "write_export", "mat_contents", "csv_files", "c_files", "FORMATS",
            "MANIFEST", "MAT_NAME", "HEADER_NAME", "SOURCE_NAME", "EXPORT_FORMAT", "EXPORT_FORMAT_VERSION",
            "state_names", "state_units"]
@@ -90,12 +91,36 @@ def export(source: ManeuverSequence | Maneuver | str | os.PathLike, fmt: str, ou
     if fmt not in FORMATS:
         raise ArgumentError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     if isinstance(source, (str, os.PathLike)):
-        from .. import trajio
-
-        loaded = trajio.load(source)
-        if not isinstance(loaded, (ManeuverSequence, Maneuver)):
-            raise ExportError(f"{source}: holds a {type(loaded).__name__}, not a designed manoeuvre or sequence; "
-                              "there is no controller to build from it")
-        source = loaded
+        source = load_design(source)
     exp = controller_export(source, controller, rate=rate)
     return write_export(exp, fmt, out_dir)
+
+
+def load_design(path: str | os.PathLike) -> ManeuverSequence:
+    """The design in a trajectory file, as a sequence (a single manoeuvre: a one-phase sequence).
+
+    Parameters
+    ----------
+    path : path-like
+        A file written by :func:`tripend_pin.trajio.save`.
+
+    Returns
+    -------
+    ManeuverSequence
+
+    Raises
+    ------
+    ExportError
+        The file holds a simulation record: there is no controller to build from it.
+    TrajectoryFileError
+        A missing, corrupted or foreign file.
+    """
+    from .. import trajio
+
+    obj = trajio.load(path)
+    if isinstance(obj, Maneuver):
+        return ManeuverSequence([obj], names=[obj.name])
+    if not isinstance(obj, ManeuverSequence):
+        raise ExportError(f"{path}: holds a {type(obj).__name__}, not a designed manoeuvre or sequence; "
+                          "there is no controller to build from it")
+    return obj
