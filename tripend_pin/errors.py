@@ -40,6 +40,8 @@ class                      raised for                                   builtin 
                            robot (NaN, non-monotone time, wrong
                            columns, too short, unexciting data,
                            physically impossible estimates)
+``RepresentationError``    a robot the planar chain's closed form       ``ValueError``
+                           (compiled code) does not reproduce
 ``ExportError``            a controller that cannot be exported: a      ``ValueError``
                            robot generated code cannot represent, an
                            output folder holding other files
@@ -61,6 +63,7 @@ __all__ = [
     "ArgumentError",
     "MissingDependencyError",
     "IdentificationError",
+    "RepresentationError",
     "ExportError",
 ]
 
@@ -153,6 +156,10 @@ class IdentificationError(TripendError, ValueError):
     are not physically consistent (non-positive masses or inertias, a centre of
     mass outside its link).
     """
+
+
+class RepresentationError(TripendError, ValueError):
+    """A robot whose model the planar chain's closed form (compiled code, generated code) does not reproduce."""
 
 
 class ExportError(TripendError, ValueError):

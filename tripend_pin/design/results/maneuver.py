@@ -12,6 +12,7 @@ from scipy.interpolate import CubicHermiteSpline
 from ..._validate import as_scalar, as_times, as_vector
 from ...errors import ArgumentError, ParameterError
 from ...model import CartPendulum, check_robot
+from ...native import SeriesInput, engine_for
 from ...state import join_state
 from .series import CartSeries
 
@@ -128,9 +129,13 @@ class Verification:
                    cart_error=float(max(abs(gap[0]), abs(gap[nq]))), max_deviation=max_deviation)
 
 
+#: The integrators of :meth:`Maneuver.verify`.
+VERIFY_METHODS = ("Radau", "DOP853", "extended")
+
+
 def _method(method: Any) -> str:
-    if method not in ("Radau", "DOP853"):
-        raise ArgumentError(f"method must be 'Radau' or 'DOP853', got {method!r}")
+    if method not in VERIFY_METHODS:
+        raise ArgumentError(f"method must be one of {VERIFY_METHODS}, got {method!r}")
     return str(method)
 
 
@@ -445,6 +450,21 @@ class Maneuver:
 
         return rhs
 
+    def _integrate(self, t0: float, t1: float, x0: np.ndarray, t_eval: np.ndarray, method: str,
+                   rtol: float) -> tuple[np.ndarray, np.ndarray]:
+        """Times and states (m, 2 nq) of the feedforward run from ``x0`` at ``t0`` to ``t1``, reported at ``t_eval``."""
+        how = _method(method)
+        engine = engine_for(self.robot) if how == "extended" else None
+        if engine is not None:
+            c, w = self.series.coefficients(self.p), self.series.omegas
+            u = SeriesInput(w, -c * w ** 2, self.series.basis == "sine")
+            res = engine.integrate(u, (t0, t1), x0, "full", rtol=rtol, t_eval=t_eval, extended=True)
+            return res.t, res.y.T
+        if how == "extended":  # no compiled engine for this robot: the implicit check of the Pinocchio path
+            how, rtol = "Radau", max(rtol, 1e-12)
+        sol = solve_ivp(self._feedforward_rhs(), (t0, t1), x0, method=how, rtol=rtol, atol=rtol, t_eval=t_eval)
+        return sol.t, sol.y.T
+
     def verify(self, rtol: float = 1e-12, method: str = "Radau") -> Verification:
         """Inject u*(t) into the full model (cart included) and integrate from the start state (eq. 2.11).
 
@@ -455,11 +475,14 @@ class Maneuver:
         ----------
         rtol : float, optional
             Relative and absolute tolerance of the integrator (default 1e-12).
-        method : {"Radau", "DOP853"}, optional
-            The integrator (default "Radau", the automatic design's check,
-            :data:`~tripend_pin.design.search.CHECK`).  "DOP853", the design's own method, is 20-50
-            times faster; at rtol 1e-13 it agrees with Radau on the triples' designs but misses
+        method : {"Radau", "DOP853", "extended"}, optional
+            The integrator (default "Radau", on Pinocchio).  "DOP853", the design's own method, is
+            20-50 times faster; at rtol 1e-13 it agrees with Radau on the triples' designs but misses
             by more on the quadruple's most unstable ones (2.2e-4 against 1.2e-6 on a 1.132 s orbit).
+            "extended": DOP853 in the compiled engine in extended precision (64-bit mantissa, rtol
+            down to 1.1e-17; :mod:`tripend_pin.native`), the automatic design's check
+            (:func:`~tripend_pin.design.search.check_settings`); Radau at ``max(rtol, 1e-12)``
+            where the engine does not serve the robot.
 
         Returns
         -------
@@ -471,9 +494,7 @@ class Maneuver:
         ArgumentError
             ``method`` not one of the two.
         """
-        sol = solve_ivp(self._feedforward_rhs(), (0.0, self.duration), self.state(0.0), method=_method(method),
-                        rtol=rtol, atol=rtol, t_eval=self._t)
-        X = sol.y.T
+        _, X = self._integrate(0.0, self.duration, self.state(0.0), self._t, method, rtol)
         ref = self.x
         nq = self.robot.nq
         return Verification.of(X[-1] - ref[-1], nq, float(np.max(np.abs(X[:, 1:nq] - ref[: len(X), 1:nq]))))
@@ -495,7 +516,7 @@ class Maneuver:
             Relative and absolute tolerance of the integrator (default 1e-12).
         at : float, optional
             Where the two integrations meet, as a fraction of the duration, in (0, 1) (default 0.5).
-        method : {"Radau", "DOP853"}, optional
+        method : {"Radau", "DOP853", "extended"}, optional
             The integrator, as in :meth:`verify`.
 
         Returns
@@ -512,18 +533,16 @@ class Maneuver:
             ``method`` not one of the two.
         """
         frac = as_scalar("at", at)
-        how = _method(method)
+        _method(method)
         if not 0.0 < frac < 1.0:
             raise ParameterError(f"at must be in (0, 1), got {frac}")
-        rhs, T, nq = self._feedforward_rhs(), self.duration, self.robot.nq
+        T, nq = self.duration, self.robot.nq
         tm = frac * T
         grid = self._t
-        fwd = solve_ivp(rhs, (0.0, tm), self.state(0.0), method=how, rtol=rtol, atol=rtol,
-                        t_eval=np.r_[grid[grid < tm], tm])
-        bwd = solve_ivp(rhs, (T, tm), self.state(T), method=how, rtol=rtol, atol=rtol,
-                        t_eval=np.r_[grid[grid > tm][::-1], tm])
-        dev = max(float(np.max(np.abs(s.y[1:nq].T - self.states(s.t)[:, 1:nq]))) for s in (fwd, bwd))
-        return Verification.of(fwd.y[:, -1] - bwd.y[:, -1], nq, dev)
+        runs = [self._integrate(0.0, tm, self.state(0.0), np.r_[grid[grid < tm], tm], method, rtol),
+                self._integrate(T, tm, self.state(T), np.r_[grid[grid > tm][::-1], tm], method, rtol)]
+        dev = max(float(np.max(np.abs(X[:, 1:nq] - self.states(t)[:, 1:nq]))) for t, X in runs)
+        return Verification.of(runs[0][1][-1] - runs[1][1][-1], nq, dev)
 
     def with_offset(self, offset: np.ndarray) -> Maneuver:
         """Same manoeuvre with the positions shifted by ``offset`` (shape (nq,)).

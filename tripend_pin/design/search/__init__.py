@@ -8,12 +8,14 @@ were first published.
 
 from .candidates import (
     CHECK,
+    EXTENDED_CHECK,
     KINDS,
     SEARCH_BVP,
     TWO_SIDED_AMPLIFICATION,
     Candidate,
     SearchOutcome,
     assess,
+    check_settings,
     exactness,
     orbit_spec,
 )
@@ -35,4 +37,6 @@ __all__ = [
     "exactness",
     "TWO_SIDED_AMPLIFICATION",
     "CHECK",
+    "EXTENDED_CHECK",
+    "check_settings",
 ]

@@ -19,12 +19,13 @@ import numpy as np
 
 from ...errors import ArgumentError, DesignError
 from ...model import CartPendulum, check_robot
+from ...native import engine_for
 from ..results.maneuver import Maneuver
 from ..solvers.bvp_problem import BVPOptions
 from ..solvers.least_norm import maneuver_amplification
 
 __all__ = ["AutoResult", "find_error", "Candidate", "SearchOutcome", "KINDS", "SEARCH_BVP", "orbit_spec", "assess",
-           "exactness", "TWO_SIDED_AMPLIFICATION", "CHECK"]
+           "exactness", "TWO_SIDED_AMPLIFICATION", "CHECK", "EXTENDED_CHECK", "check_settings"]
 
 
 @dataclass(frozen=True)
@@ -241,18 +242,40 @@ def orbit_spec(orbit: Maneuver) -> tuple[float, tuple[float, ...], tuple[float, 
 #: whatever the design: :func:`exactness` then decides by the two-sided integration.
 TWO_SIDED_AMPLIFICATION = 1e9
 
-#: The integration of :func:`exactness` (:meth:`Maneuver.verify`): Radau at rtol 1e-12, an implicit
-#: method independent of the design's explicit DOP853.  DOP853 at rtol 1e-13 is 20-50 times faster and
-#: agrees on the triples' designs, but on the quadruple's 1.132 s orbit it misses by 2.2e-4 where
-#: Radau misses by 1.2e-6 (docs/design.md "Ranking"), so the check stays with Radau.
+#: The integration of :func:`exactness` (:meth:`Maneuver.verify`) on the Pinocchio path: Radau at
+#: rtol 1e-12, an implicit method independent of the design's explicit DOP853.  DOP853 in double
+#: precision at rtol 1e-13 is 20-50 times faster and agrees on the triples' designs, but on the
+#: quadruple's 1.132 s orbit it misses by 2.2e-4 where Radau misses by 1.2e-6 (docs/design.md "Ranking").
 CHECK: Mapping[str, Any] = MappingProxyType({"method": "Radau", "rtol": 1e-12})
+
+#: The integration of :func:`exactness` where the compiled engine serves the robot: DOP853 in extended
+#: precision (64-bit mantissa) at rtol 1e-15, a thousand times below the double-precision design's
+#: tolerance and round-off, so that what it reports is the design's own miss (docs/native.md).
+EXTENDED_CHECK: Mapping[str, Any] = MappingProxyType({"method": "extended", "rtol": 1e-15})
+
+
+def check_settings(m: Maneuver) -> Mapping[str, Any]:
+    """The integration :func:`exactness` uses for ``m``: :data:`EXTENDED_CHECK`, else :data:`CHECK`.
+
+    Parameters
+    ----------
+    m : Maneuver
+
+    Returns
+    -------
+    Mapping
+        Keyword arguments of :meth:`Maneuver.verify`.
+    """
+    engine = engine_for(m.robot)
+    return EXTENDED_CHECK if engine is not None and engine.mantissa_bits > 53 else CHECK
 
 
 def exactness(m: Maneuver) -> tuple[bool, float, float]:
     """Whether forward integration confirms a design: the one exactness check of the automatic design.
 
-    Confirmed when :meth:`Maneuver.verify` (with :data:`CHECK`) meets the end state to 1e-6.  When it does not and the
-    manoeuvre's amplification exceeds :data:`TWO_SIDED_AMPLIFICATION` (no design could), the
+    Confirmed when :meth:`Maneuver.verify` (with :func:`check_settings`) meets the end state to
+    1e-6.  When it does not and the manoeuvre's amplification exceeds
+    :data:`TWO_SIDED_AMPLIFICATION` (no design could), the
     forward integration from the start and the backward one from the end must meet at half the
     duration to 1e-6 (:meth:`Maneuver.verify_two_sided`).
 
@@ -269,10 +292,11 @@ def exactness(m: Maneuver) -> tuple[bool, float, float]:
     junction_error : float
         The two-sided check's error at the meeting time (NaN when not needed).
     """
-    err = m.verify(**CHECK).boundary_error
+    how = check_settings(m)
+    err = m.verify(**how).boundary_error
     if err <= 1e-6 or maneuver_amplification(m) <= TWO_SIDED_AMPLIFICATION:
         return bool(err <= 1e-6), err, float("nan")
-    junction = m.verify_two_sided(**CHECK).boundary_error
+    junction = m.verify_two_sided(**how).boundary_error
     return bool(junction <= 1e-6), err, junction
 
 

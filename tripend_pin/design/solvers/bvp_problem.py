@@ -4,8 +4,10 @@
 states; it evaluates the right-hand side ``eta'' = beta_f(eta, eta') + beta_g(eta) u(t, p)``
 (report eq. 2.9) and its derivatives from Pinocchio's RNEA derivatives, for the
 collocation solver (:mod:`~tripend_pin.design.solvers.bvp`) and multiple shooting
-(:mod:`~tripend_pin.design.solvers.shooting`).  :class:`BVPOptions` are the
-solver's settings.
+(:mod:`~tripend_pin.design.solvers.shooting`).  Its integrations (:meth:`BVPProblem.flow`,
+:meth:`BVPProblem.trajectory`) run in the compiled engine (:mod:`tripend_pin.native`) when
+it serves the robot, else through :func:`scipy.integrate.solve_ivp` on Pinocchio; both are
+DOP853 with the same step-size control.  :class:`BVPOptions` are the solver's settings.
 """
 
 from __future__ import annotations
@@ -19,17 +21,24 @@ from ..._validate import as_count, positive
 from ...errors import DesignError
 from ...kernels import Kernels
 from ...model import CartPendulum, check_robot
+from ...native import ChainEngine, SeriesInput, engine_for
 from ..results.series import CartSeries
 
 __all__ = ["BVPOptions", "BVPProblem"]
 
 
-def _node_terms(kernels: Kernels, y: np.ndarray, u: np.ndarray, jac: bool):
+def _node_terms(kernels: Kernels, engine: ChainEngine | None, y: np.ndarray, u: np.ndarray, jac: bool):
     """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,).
 
     Returns ``acc (n, m)``, ``dy (n, 2n, m)`` and ``du (n, m)`` (None without ``jac``);
-    one Pinocchio pass per node (:meth:`Kernels.link_accelerations`), the rest vectorised.
+    one call of the compiled engine, else one Pinocchio pass per node
+    (:meth:`Kernels.link_accelerations`) with the rest vectorised.
     """
+    if engine is not None:
+        out = engine.link_batch(y.T, u, jac)
+        if not jac:
+            return out[0].T, None, None
+        return out[0].T, np.moveaxis(out[1], 0, 2), out[2].T
     n, nq = kernels.n_links, kernels.nq
     m = y.shape[1]
     Q = np.zeros((m, nq))
@@ -116,6 +125,7 @@ class BVPProblem:
         self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
         self.n = robot.n_links
         self.kernels = robot.kernels()  # this problem's own workspace
+        self.engine = engine_for(robot)  # the compiled chain, or None (Pinocchio through scipy)
 
     def fun(self, t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Right-hand side ``dy/dt = [eta_dot; eta'']`` at the mesh nodes (eq. 2.9).
@@ -135,7 +145,7 @@ class BVPProblem:
             ``dy/dt`` at the nodes.
         """
         u = self.series.evaluate(t, p, 2)
-        acc, _, _ = _node_terms(self.kernels, y, u, False)
+        acc, _, _ = _node_terms(self.kernels, self.engine, y, u, False)
         return np.vstack([y[self.n:], acc])
 
     def fun_jac(self, t: np.ndarray, y: np.ndarray, p: np.ndarray):
@@ -159,7 +169,7 @@ class BVPProblem:
         """
         n, m, k = self.n, y.shape[1], len(p)
         u = self.series.evaluate(t, p, 2)
-        _, dy, du = _node_terms(self.kernels, y, u, True)
+        _, dy, du = _node_terms(self.kernels, self.engine, y, u, True)
         df_dy = np.zeros((2 * n, 2 * n, m))
         df_dy[:n, n:, :] = np.eye(n)[:, :, None]
         df_dy[n:] = dy
@@ -229,6 +239,68 @@ class BVPProblem:
 
         return f
 
+    def input(self, p: np.ndarray, sensitivities: bool = False) -> SeriesInput:
+        """The cart acceleration of ``p`` for the compiled engine.
+
+        Parameters
+        ----------
+        p : ndarray, shape (k,)
+            Free series parameters.
+        sensitivities : bool, optional
+            Include ``d amp / d p`` (for the variational equations).
+
+        Returns
+        -------
+        SeriesInput
+        """
+        w, a, G, sine = self.series.acceleration_kernel(p)
+        return SeriesInput(w, a, sine, G if sensitivities else None)
+
+    def trajectory(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12,
+                   t_eval: np.ndarray | None = None, blowup: float = 0.0) -> tuple[np.ndarray, bool]:
+        """Link states from ``y0`` at ``t0`` towards ``t1`` (DOP853, rtol = atol).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Start and end times [s] (``t1 < t0`` integrates backwards).
+        y0 : ndarray, shape (2n,)
+            Link state at ``t0``.
+        p : ndarray, shape (k,)
+            Free series parameters.
+        rtol : float, optional
+            Relative and absolute tolerance (default 1e-12).
+        t_eval : ndarray, shape (M,), optional
+            Output times, ordered from ``t0`` to ``t1`` (default: ``t1`` alone).
+        blowup : float, optional
+            Stop when ``max |y|`` exceeds it (0: never); the states returned end there.
+
+        Returns
+        -------
+        y : ndarray, shape (2n, M')
+            States at the output times reached (``M' <= M``; the last column is where the
+            integration stopped when ``t_eval`` is None).
+        success : bool
+            The integration reached ``t1``.
+        """
+        if self.engine is not None:
+            res = self.engine.integrate(self.input(p), (t0, t1), y0, "links", rtol=rtol, t_eval=t_eval,
+                                        blowup=blowup)
+            return (res.y if t_eval is not None else res.y_end[:, None]), res.success
+        events = None
+        if blowup > 0:
+            def blown_up(t: float, y: np.ndarray) -> float:
+                return blowup - float(np.max(np.abs(y)))
+
+            blown_up.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's attributes
+            events = blown_up
+        sol = solve_ivp(self.rhs(p), (t0, t1), y0, method="DOP853", rtol=rtol, atol=rtol, t_eval=t_eval,
+                        events=events)
+        ok = bool(sol.success and sol.status == 0)
+        if t_eval is None:
+            return (sol.y[:, -1:] if sol.y.shape[1] else np.asarray(y0, float)[:, None] * np.nan), ok
+        return sol.y, ok
+
     # ---- shooting with variational equations (polish)
     def flow(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12):
         """State at t1 from y0 at t0, with sensitivities d/dy0 (2n, 2n) and d/dp (2n, k).
@@ -262,10 +334,14 @@ class BVPProblem:
         W0 = np.zeros((N, N + k))
         W0[:, :N] = np.eye(N)
         z0 = np.concatenate([y0, W0.ravel()])
-        sol = solve_ivp(self._augmented(p), (t0, t1), z0, method="DOP853", rtol=rtol, atol=rtol)
-        if not sol.success:
-            raise DesignError(f"shooting integration failed: {sol.message}")
-        z = sol.y[:, -1]
+        if self.engine is not None:
+            res = self.engine.integrate(self.input(p, True), (t0, t1), z0, "variational", rtol=rtol)
+            ok, message, z = res.success, res.message, res.y_end
+        else:
+            sol = solve_ivp(self._augmented(p), (t0, t1), z0, method="DOP853", rtol=rtol, atol=rtol)
+            ok, message, z = sol.success, sol.message, sol.y[:, -1]
+        if not ok:
+            raise DesignError(f"shooting integration failed: {message}")
         W = z[N:].reshape(N, N + k)
         return z[:N], W[:, :N].copy(), W[:, N:].copy()
 

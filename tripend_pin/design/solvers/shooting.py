@@ -12,7 +12,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .bvp_problem import BVPProblem
 
@@ -72,17 +71,10 @@ def shooting_residual(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarra
     N, k, m = 2 * prob.n, len(p), len(nodes) - 1
     R = np.zeros(m * N)
     if not jacobian:
-        rhs = prob.rhs(p)
-
-        def blown_up(t: float, y: np.ndarray) -> float:  # a far-off iterate diverges: stop, R is large anyway
-            return _BLOWUP - float(np.max(np.abs(y)))
-
-        blown_up.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads the event's attributes
-        for i in range(m):
-            sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", rtol=rtol, atol=rtol,
-                            events=blown_up)
+        for i in range(m):  # a far-off iterate diverges: stop at _BLOWUP, R is large anyway
+            y, _ = prob.trajectory(nodes[i], nodes[i + 1], S[i], p, rtol=rtol, blowup=_BLOWUP)
             target = prob.yb if i == m - 1 else S[i + 1]
-            R[i * N:(i + 1) * N] = (sol.y[:, -1] if sol.y.shape[1] else np.full(N, np.nan)) - target
+            R[i * N:(i + 1) * N] = y[:, -1] - target
         return R, None
     J = np.zeros((m * N, (m - 1) * N + k))
     for i in range(m):
@@ -179,12 +171,11 @@ def two_sided_reference(prob: BVPProblem, p: np.ndarray, t_grid: np.ndarray,
         Largest difference between the two integrations (NaN when one failed).
     """
     T = prob.series.duration
-    rhs = prob.rhs(p)
-    fwd = solve_ivp(rhs, (0.0, T), prob.ya, method="DOP853", t_eval=t_grid, rtol=1e-12, atol=1e-12)
-    bwd = solve_ivp(rhs, (T, 0.0), prob.yb, method="DOP853", t_eval=t_grid[::-1], rtol=1e-12, atol=1e-12)
-    if not (fwd.success and bwd.success and fwd.y.shape == fallback.shape and bwd.y.shape == fallback.shape):
+    yf, ok_f = prob.trajectory(0.0, T, prob.ya, p, t_eval=t_grid)
+    yb, ok_b = prob.trajectory(T, 0.0, prob.yb, p, t_eval=t_grid[::-1])
+    if not (ok_f and ok_b and yf.shape == fallback.shape and yb.shape == fallback.shape):
         return fallback, float("nan")
-    yf, yb = fwd.y, bwd.y[:, ::-1]
+    yb = yb[:, ::-1]
     s = t_grid / T
     w = s * s * (3.0 - 2.0 * s)
     return (1.0 - w) * yf + w * yb, float(np.max(np.abs(yf - yb)))
@@ -234,7 +225,7 @@ def segment_path(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray], p
     Parameters
     ----------
     prob : BVPProblem
-        The problem (its :meth:`BVPProblem.rhs`).
+        The problem (its :meth:`BVPProblem.trajectory`).
     nodes : ndarray, shape (m + 1,)
         Shooting node times [s].
     S : sequence of ndarray, shape (2n,)
@@ -249,12 +240,10 @@ def segment_path(prob: BVPProblem, nodes: np.ndarray, S: Sequence[np.ndarray], p
     ndarray, shape (2n, M)
         The states (DOP853, rtol = atol = 1e-12); NaN on a segment whose integration failed.
     """
-    rhs = prob.rhs(p)
     out = np.full((2 * prob.n, t_grid.size), np.nan)
     for i in range(nodes.size - 1):
         sel = (t_grid >= nodes[i]) & ((t_grid < nodes[i + 1]) | (i == nodes.size - 2))
-        sol = solve_ivp(rhs, (nodes[i], nodes[i + 1]), S[i], method="DOP853", t_eval=t_grid[sel],
-                        rtol=1e-12, atol=1e-12)
-        if sol.success and sol.y.shape[1] == sel.sum():
-            out[:, sel] = sol.y
+        y, ok = prob.trajectory(nodes[i], nodes[i + 1], S[i], p, t_eval=t_grid[sel])
+        if ok and y.shape[1] == sel.sum():
+            out[:, sel] = y
     return out
