@@ -22,6 +22,7 @@ LAYER_OF = {
     "trajio": "design",  # files of design objects: above design, below control
     "parameters": "model", "urdf": "model", "loader": "model", "kernels": "model", "model": "model",
     "coordinates": "model", "kernels_linearize": "model",
+    "native": "model",  # the compiled chain: closed form, DOP853, plant steps
     "sensors": "model",  # the measurement model: encoders of the relative joint angles, cart encoder
     "records": "model",  # a rig's record files read into the model's convention
     "estimation": "control",  # state estimators (EKF, linear Kalman filter, dirty derivative)
