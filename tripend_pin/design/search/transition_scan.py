@@ -24,6 +24,7 @@ from typing import Any
 from ..._validate import as_count, positive
 from ...errors import ArgumentError, DesignError, ParameterError
 from ..results.maneuver import Maneuver
+from .candidates import check_settings
 
 __all__ = ["TransitionOptions", "scan", "boundary_error"]
 
@@ -153,7 +154,8 @@ def boundary_error(m: Maneuver) -> float:
     Returns
     -------
     float
-        Largest end-state error of the forward integration (Radau, rtol 1e-12) [mixed SI units].
+        Largest end-state error of the forward integration (the automatic design's check,
+        :func:`~tripend_pin.design.search.candidates.check_settings`) [mixed SI units].
 
     Raises
     ------
@@ -164,7 +166,7 @@ def boundary_error(m: Maneuver) -> float:
         raise ArgumentError(f"m must be a Maneuver, got {type(m).__name__}")
     err = m.stats.get("boundary_error")
     if not isinstance(err, float) or not math.isfinite(err):
-        err = float(m.verify().boundary_error)
+        err = float(m.verify(**check_settings(m)).boundary_error)
         m.stats["boundary_error"] = err
     return err
 
