@@ -91,7 +91,17 @@ class SeriesInput:
         return 0 if self.G is None else int(self.G.shape[1])
 
     def __call__(self, t: float) -> float:
-        """``u(t)`` [m/s^2]."""
+        """``u(t)`` [m/s^2].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        float
+        """
         trig = np.sin if self.sine else np.cos
         return float(self.amp @ trig(self.omega * t))
 
