@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "tripend_pin"
 
 LAYERS = ["base", "model", "design", "control", "simulation", "viz", "app"]
 LAYER_OF = {
-    "errors": "base", "_validate": "base", "_io": "base", "state": "base",
+    "errors": "base", "_validate": "base", "_io": "base", "state": "base", "_threads": "base",
     "trajectory": "model",  # a protocol over a robot's states
     "trajio": "design",  # files of design objects: above design, below control
     "parameters": "model", "urdf": "model", "loader": "model", "kernels": "model", "model": "model",

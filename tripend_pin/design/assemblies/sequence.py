@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ..._threads import one_blas_thread
 from ..._validate import as_count, as_scalar
 from ...errors import ArgumentError, DesignError, ParameterError
 from ...model import CartPendulum, check_robot
@@ -191,6 +192,7 @@ def _pair(robot: CartPendulum, kinds: tuple[str, str], fixed: dict[str, Any], op
     return out
 
 
+@one_blas_thread
 def full_sequence(robot: CartPendulum, cycles: int = 5,
                   progress: Callable[[str, float], None] | None = None, *, objective: Objective | None = None,
                   optimal: OptimalOptions | None = None, durations: str | None = None,

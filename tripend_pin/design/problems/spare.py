@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._threads import one_blas_thread
 from ..._validate import as_count, as_vector, positive
 from ...errors import ArgumentError, DesignError
 from ...model import CartPendulum, check_robot
@@ -416,6 +417,7 @@ def _maneuver(robot: CartPendulum, kind: str, fb: FreeBoundary, z: np.ndarray, s
                     status=0 if success else 1, message=message, periodic=kind == "periodic", name=kind)
 
 
+@one_blas_thread
 def spare_design(robot: CartPendulum, kind: str, duration: float, *, directions: Any = None,
                  theta_dot0: Any = None, orbit: Maneuver | None = None,
                  guess: Maneuver | None = None, settings: SpareSettings | None = None) -> Maneuver:

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._threads import one_blas_thread
 from ..._validate import positive
 from ...errors import ArgumentError, DesignError
 from ...model import CartPendulum, check_robot
@@ -132,6 +133,7 @@ def _homotopy(robot: CartPendulum, kind: str, fixed: Mapping[str, Any],
     return m, dataclasses.replace(c, message=f"parameter homotopy from the bundled robot; {c.message}")
 
 
+@one_blas_thread
 def find(robot: CartPendulum, kind: str, fixed: Mapping[str, Any], options: AutoOptions | None = None) -> AutoResult:
     """Search the :data:`AUTO` arguments of a catalogue function and design the best grid point.
 

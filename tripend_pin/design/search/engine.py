@@ -25,6 +25,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from ..._threads import one_blas_thread
 from ..._validate import as_count, as_scalar, positive
 from ...errors import ArgumentError, DesignError, TripendError
 from ...model import CartPendulum, check_robot
@@ -236,6 +237,7 @@ def stretch_search(robot: CartPendulum, outcome: SearchOutcome, *, verify: bool 
     return SearchOutcome(results, outcome.seconds + time.perf_counter() - t_start, outcome.skipped)
 
 
+@one_blas_thread
 def _evaluate(urdf: str, job: list[Candidate], verify: bool, cache: Any) -> list[Candidate]:
     """Design one job (runs in a worker process): one grid point, or a sweep of entry/defuse durations."""
     robot = _robot(urdf)

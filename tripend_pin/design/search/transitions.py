@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._threads import one_blas_thread
 from ..._validate import as_count, positive
 from ...errors import ArgumentError, DesignError
 from ...model import CartPendulum, check_robot
@@ -389,6 +390,7 @@ def _candidates(robot: CartPendulum, start: str, goal: str, duration: float | No
     return [(T, d) for T in extra_T for d in sets[:opts.extra_direction_sets] if (T, d) not in seen]
 
 
+@one_blas_thread
 def transition(robot: CartPendulum, start: str, goal: str, duration: float | None = None,
                directions: Sequence[int] | None = None, *, options: TransitionOptions | None = None,
                reverse: Maneuver | None = None, scan: bool = True) -> Maneuver:

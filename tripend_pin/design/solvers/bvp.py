@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from ..._threads import one_blas_thread
 from ..._validate import as_array, as_count, as_scalar, as_vector, positive
 from ...errors import ArgumentError, DesignError, ParameterError
 from ...model import CartPendulum, check_robot
@@ -138,6 +139,7 @@ def continuation_step(robot: CartPendulum, duration: float, ya: np.ndarray, yb: 
     return t, res.sol(t), np.asarray(res.p, float)
 
 
+@one_blas_thread
 def design(
     robot: CartPendulum,
     duration: float,

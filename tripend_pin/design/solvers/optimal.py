@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize as sopt
 
+from ..._threads import one_blas_thread
 from ..._validate import as_count, positive
 from ...errors import ArgumentError, DesignError
 from ..results.maneuver import Maneuver
@@ -237,6 +238,7 @@ class _Objective:
         return f, g
 
 
+@one_blas_thread
 def optimize(square: Maneuver, objective: Objective = "effort", options: OptimalOptions | None = None) -> Maneuver:
     """Re-design ``square`` with spare series terms to minimise ``objective`` (same boundary conditions).
 
