@@ -59,6 +59,8 @@ def perturbed(seed: int, spread: float = 0.05) -> Parameters:
 ROBOTS: dict[str, Parameters] = {
     "experimental": Parameters.preset("experimental"),
     "bundled +-5 % (seed 1)": perturbed(1),
+    "bundled +-5 % (seed 2)": perturbed(2),
+    "bundled +-5 % (seed 3)": perturbed(3),
     "single": Parameters(l=(0.3,), a=(0.15,), m=(0.5,), J=(0.004,), d=(0.001,)),
     "double": Parameters(l=(0.35, 0.45), a=(0.18, 0.21), m=(0.7, 0.5), J=(0.0071, 0.0084), d=(0.005, 0.003)),
     "quadruple": Parameters(l=(0.25, 0.3, 0.35, 0.4), a=(0.13, 0.15, 0.17, 0.19), m=(0.5, 0.45, 0.4, 0.35),
