@@ -23,7 +23,7 @@ from tripend_pin.design.least_norm import maneuver_amplification
 from tripend_pin.design.maneuver import Maneuver
 from tripend_pin.design.optimal import effort
 from tripend_pin.design.reversal import reversed_spare
-from tripend_pin.design.search import exactness
+from tripend_pin.design.search import check_settings, exactness
 from tripend_pin.design.series import CartSeries
 from tripend_pin.design.spare import SPARE_KINDS, SpareSettings, shooting_segment, spare_design, spare_durations
 from tripend_pin.design.spare_guess import hermite_guess
@@ -57,9 +57,9 @@ def orbit(double):
 
 
 def _checked(m):
-    """The design meets its goal by forward integration and stays within every limit."""
+    """The design is confirmed by forward integration (the automatic design's check) and stays within every limit."""
     assert m.success
-    assert m.verify().boundary_error <= 1e-6
+    assert exactness(m)[0]
     assert m.feasibility().ok, m.feasibility().violations
     return m
 
@@ -212,7 +212,8 @@ def test_the_automatic_design_of_a_long_chain_uses_spare_terms_and_the_cache(dou
 @pytest.fixture(scope="module")
 def quad_orbit():
     quad = CartPendulum.from_parameters(QUADRUPLE)
-    # 0.962 s stretched from 1.019 s: forward integration alone confirms it (9.1e-7)
+    # 0.962 s stretched from 1.019 s: forward integration misses by 1.1e-6 (Radau) .. 1.2e-6 (extended
+    # precision, converged), its amplification 3.8e9: confirmed two-sided (junction 2.9e-10)
     return spare_search(quad, "periodic", [1.019, 0.962], stop_at_feasible=False).maneuvers[1]
 
 
@@ -245,10 +246,11 @@ def test_a_quadruple_entry_too_unstable_for_one_sided_integration_is_confirmed_t
     np.testing.assert_allclose(m.state(m.duration)[1:], quad_orbit.state(0.0)[1:], atol=1e-9)
     np.testing.assert_allclose(m.state(0.0)[1:], np.r_[0, 0, 0, -TWO_PI, np.zeros(5)], atol=1e-12)
     amp = maneuver_amplification(m)
-    err = m.verify().boundary_error
+    err = m.verify().boundary_error  # Radau in double precision
     assert amp > 1e11 and 1e-6 < err < 1e-14 * amp  # the miss is round-off grown by the amplification
     ok, err2, junction = exactness(m)
-    assert ok and err2 == err and junction < 1e-7  # the check integrates as verify() does (search.CHECK)
+    assert err2 == m.verify(**check_settings(m)).boundary_error  # the check integrates as verify() with its settings
+    assert ok and err2 > 1e-6 and junction < 1e-7
     nq, X = quad.nq, m.x
     wrong = Maneuver(quad, m.series, m.p * (1 + 1e-6), m.t, np.c_[X[:, 1:nq], X[:, nq + 1:]], settings={}, stats={},
                      success=True, status=0, message="perturbed", periodic=False, name="entry")

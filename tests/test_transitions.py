@@ -24,6 +24,7 @@ from tripend_pin import ArgumentError, CartPendulum, Parameters
 from tripend_pin.control import BalancingLQR, equilibrium_state
 from tripend_pin.design.bvp import BVPProblem, shooting_nodes, shooting_residual
 from tripend_pin.design.least_norm import amplification, maneuver_amplification
+from tripend_pin.design.search import check_settings
 from tripend_pin.design.transition_scan import TransitionOptions, boundary_error
 from tripend_pin.design.transition_table import TransitionTable, hold, tour_order, transitions
 from tripend_pin.design.transitions import (
@@ -163,7 +164,7 @@ def test_scan_rejects_designs_that_forward_integration_does_not_confirm(single):
     assert [round(e["duration"] / log[0]["duration"], 3) for e in log] == [1.0, round(2.8 / 2.4, 3)]
     assert all(e["feasible"] for e in log)
     assert m.stats["boundary_error"] == min(e["boundary_error"] for e in log)  # the most exact one is kept
-    assert m.verify().boundary_error == m.stats["boundary_error"]  # the scan's value is verify()'s
+    assert m.verify(**check_settings(m)).boundary_error == m.stats["boundary_error"]  # the check's value
 
 
 @pytest.mark.long
@@ -174,7 +175,7 @@ def test_scan_skips_the_forward_integration_of_ill_conditioned_candidates(single
     (entry,) = m.settings["scan"]
     assert entry["feasible"] and entry["amplification"] > 1e-3
     assert np.isnan(entry["boundary_error"]) and "boundary_error" not in m.stats  # above the gate: not integrated
-    assert boundary_error(m) == m.verify().boundary_error <= 1e-6  # the check itself is not gated
+    assert boundary_error(m) == m.verify(**check_settings(m)).boundary_error <= 1e-6  # the check itself is not gated
 
 
 @pytest.mark.long
