@@ -232,3 +232,17 @@ def test_too_many_links_fall_back_and_engines_pickle():
     copy = pickle.loads(pickle.dumps(engine))
     th, w = np.array([0.3]), np.array([1.0])
     assert np.array_equal(copy.link_acceleration(th, w, 2.0), engine.link_acceleration(th, w, 2.0))
+
+
+def test_collocation_terms_are_pinocchios(swing_up, rng):
+    m = swing_up
+    native = BVPProblem(m.robot, m.series, m.x[0, [1, 2, 3, 5, 6, 7]], m.x[-1, [1, 2, 3, 5, 6, 7]])
+    pinocchio = BVPProblem(m.robot, m.series, native.ya, native.yb)
+    pinocchio.engine = None
+    t = np.linspace(0.0, m.duration, 40)
+    y = rng.uniform(-3.0, 3.0, (6, t.size))
+    f, fr = native.fun(t, y, m.p), pinocchio.fun(t, y, m.p)
+    assert np.max(np.abs(f - fr)) <= 1e-12 * np.max(np.abs(fr))
+    (dy, dp), (dyr, dpr) = native.fun_jac(t, y, m.p), pinocchio.fun_jac(t, y, m.p)
+    assert np.max(np.abs(dy - dyr)) <= 1e-12 * np.max(np.abs(dyr))
+    assert np.max(np.abs(dp - dpr)) <= 1e-12 * np.max(np.abs(dpr))

@@ -21,24 +21,25 @@ from ..._validate import as_count, positive
 from ...errors import DesignError
 from ...kernels import Kernels
 from ...model import CartPendulum, check_robot
-from ...native import ChainEngine, SeriesInput, engine_for
+from ...native import SeriesInput, engine_for
 from ..results.series import CartSeries
 
 __all__ = ["BVPOptions", "BVPProblem"]
 
 
-def _node_terms(kernels: Kernels, engine: ChainEngine | None, y: np.ndarray, u: np.ndarray, jac: bool):
+def _node_terms(prob: BVPProblem, y: np.ndarray, u: np.ndarray, jac: bool):
     """Link accelerations (and Jacobians) at every mesh node; y (2n, m), u (m,).
 
     Returns ``acc (n, m)``, ``dy (n, 2n, m)`` and ``du (n, m)`` (None without ``jac``);
     one call of the compiled engine, else one Pinocchio pass per node
     (:meth:`Kernels.link_accelerations`) with the rest vectorised.
     """
-    if engine is not None:
-        out = engine.link_batch(y.T, u, jac)
+    if prob.engine is not None:
+        out = prob.engine.link_batch(y.T, u, jac)
         if not jac:
             return out[0].T, None, None
         return out[0].T, np.moveaxis(out[1], 0, 2), out[2].T
+    kernels = prob.kernels
     n, nq = kernels.n_links, kernels.nq
     m = y.shape[1]
     Q = np.zeros((m, nq))
@@ -124,8 +125,15 @@ class BVPProblem:
         check_robot(robot)
         self.robot, self.series, self.ya, self.yb = robot, series, ya, yb
         self.n = robot.n_links
-        self.kernels = robot.kernels()  # this problem's own workspace
         self.engine = engine_for(robot)  # the compiled chain, or None (Pinocchio through scipy)
+        self._kernels: Kernels | None = None
+
+    @property
+    def kernels(self) -> Kernels:
+        """This problem's own Pinocchio workspace (built on first use: the compiled engine needs none)."""
+        if self._kernels is None:
+            self._kernels = self.robot.kernels()
+        return self._kernels
 
     def fun(self, t: np.ndarray, y: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Right-hand side ``dy/dt = [eta_dot; eta'']`` at the mesh nodes (eq. 2.9).
@@ -145,7 +153,7 @@ class BVPProblem:
             ``dy/dt`` at the nodes.
         """
         u = self.series.evaluate(t, p, 2)
-        acc, _, _ = _node_terms(self.kernels, self.engine, y, u, False)
+        acc, _, _ = _node_terms(self, y, u, False)
         return np.vstack([y[self.n:], acc])
 
     def fun_jac(self, t: np.ndarray, y: np.ndarray, p: np.ndarray):
@@ -169,7 +177,7 @@ class BVPProblem:
         """
         n, m, k = self.n, y.shape[1], len(p)
         u = self.series.evaluate(t, p, 2)
-        _, dy, du = _node_terms(self.kernels, self.engine, y, u, True)
+        _, dy, du = _node_terms(self, y, u, True)
         df_dy = np.zeros((2 * n, 2 * n, m))
         df_dy[:n, n:, :] = np.eye(n)[:, :, None]
         df_dy[n:] = dy
