@@ -9,6 +9,7 @@ import numpy as np
 from .design.assemblies.sequence import auto_phases
 from .design.search.options import AutoOptions
 from .model import CartPendulum, check_robot
+from .native import build_failure, engine_for
 
 __all__ = ["equilibria", "describe", "feasibility_report"]
 
@@ -60,7 +61,8 @@ def describe(robot: CartPendulum) -> str:
     Returns
     -------
     str
-        Source and URDF hash, the link and cart parameters, the limits, and the
+        Source and URDF hash, what computes the designs (:func:`tripend_pin.native.engine_for`),
+        the link and cart parameters, the limits, and the
         equilibria of :func:`equilibria` with their number of unstable eigenvalues.
 
     Raises
@@ -71,7 +73,10 @@ def describe(robot: CartPendulum) -> str:
     check_robot(robot)
     p = robot.parameters
     coulomb = any(p.c) or p.c0 > 0  # the Coulomb columns only for a robot that has it
-    lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", "",
+    engine = engine_for(robot)
+    compute = (f"compiled engine (closed form checked against Pinocchio; extended precision {engine.mantissa_bits}-bit "
+               f"mantissa)" if engine is not None else f"Pinocchio ({build_failure() or 'no compiled engine'})")
+    lines = [f"{robot!r}", f"URDF sha256 {robot.urdf_hash[:16]}...", f"designs computed by: {compute}", "",
              "link     l [m]    a [m]    m [kg]   J [kg m2]  d [N m s]" + ("    c [N m]" if coulomb else "")]
     for i in range(p.n_links):
         lines.append(f"{i + 1:>4}  {p.l[i]:8.4f} {p.a[i]:8.4f} {p.m[i]:8.4f} {p.J[i]:10.5f} {p.d[i]:9.4f}"
