@@ -492,7 +492,7 @@ class Maneuver:
         Raises
         ------
         ArgumentError
-            ``method`` not one of the two.
+            ``method`` not one of :data:`VERIFY_METHODS`.
         """
         _, X = self._integrate(0.0, self.duration, self.state(0.0), self._t, method, rtol)
         ref = self.x
@@ -530,7 +530,7 @@ class Maneuver:
         ParameterError
             ``at`` not in (0, 1).
         ArgumentError
-            ``method`` not one of the two.
+            ``method`` not one of :data:`VERIFY_METHODS`.
         """
         frac = as_scalar("at", at)
         _method(method)
