@@ -71,7 +71,10 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
                 progress: Callable[[str, float], None] | None = None) -> PhaseSearch:
     """Search every phase of the complete sequence; the ranked orbits in turn until entry and defuse are feasible.
 
-    Chains of :attr:`~tripend_pin.design.auto.AutoOptions.spare_links` links or more get one
+    When the orbit grid has no feasible point, the orbit of the automatic design
+    (:func:`~tripend_pin.design.search.auto.find`: the grid's best re-designed under the
+    limits, then spare terms) is tried.  Chains of
+    :attr:`~tripend_pin.design.auto.AutoOptions.spare_links` links or more get one
     orbit with spare terms (:func:`~tripend_pin.design.spare_scan.spare_find`, the top link's
     rate chosen by the solver) and entry and defuse continued from it.
 
@@ -146,6 +149,13 @@ def auto_phases(robot: CartPendulum, options: AutoOptions | None = None,
         if done or not orbits.skipped or len(feasible) >= opts.orbits_tried:
             break
         orbits = timed("search periodic", functools.partial(grid, enough=None), robot, "periodic", durations)
+    if not feasible and not long_chain:  # no orbit on the grid: the automatic design's rescue and spare terms
+        try:
+            rescued = timed("periodic", find, robot, "periodic", {"duration": AUTO, "theta_dot0": AUTO}, opts)
+        except DesignError as exc:
+            errors["periodic"] = exc
+        else:
+            joined(rescued)
     if not feasible and "periodic" not in errors:
         errors["periodic"] = find_error(robot, "periodic", orbits)
     for kind, r in tried.items():
