@@ -29,7 +29,7 @@ MODULES = [
     "tripend_pin.control.cascade",
     "tripend_pin.control.bem", "tripend_pin.control.ceic",
     "tripend_pin.control.ceic_settings", "tripend_pin.sensors", "tripend_pin.estimation",
-    "tripend_pin.simulate", "tripend_pin.closed_loop", "tripend_pin.transitions_catalog",
+    "tripend_pin.simulate", "tripend_pin.simulate_step", "tripend_pin.closed_loop", "tripend_pin.transitions_catalog",
     "tripend_pin.simulation_result", "tripend_pin.robustness", "tripend_pin.robustness_settings",
     "tripend_pin.robustness_results", "tripend_pin.identification", "tripend_pin.identification.excitation",
     "tripend_pin.identification.settings", "tripend_pin.identification.solver", "tripend_pin.identification.regressors",

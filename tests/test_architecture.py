@@ -30,7 +30,8 @@ LAYER_OF = {
     "rig_study": "simulation",  # its Monte Carlo
     "rig_settings": "simulation",  # the pipeline's settings
     "design": "design", "control": "control",
-    "simulate": "simulation", "closed_loop": "simulation", "robustness": "simulation",
+    "simulate": "simulation", "simulate_step": "simulation",  # the step loop (compiled plant or RK4 on Pinocchio)
+    "closed_loop": "simulation", "robustness": "simulation",
     "transitions_catalog": "simulation",  # the transition catalogue's closed loop
     "robustness_results": "simulation", "robustness_settings": "simulation", "simulation_result": "simulation",
     "export": "simulation",  # the switched controller as tables and C, compiled in the loop

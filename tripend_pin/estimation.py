@@ -68,6 +68,7 @@ from scipy.linalg.lapack import dposv as _posv
 from ._validate import as_array, as_vector, fast_number, fast_vector, positive
 from .errors import ArgumentError, ControlError, ParameterError
 from .model import CartPendulum, check_robot
+from .native import TaylorStep, engine_for
 from .sensors import DirtyDerivative, Sensors
 from .state import wrap_angle_error
 
@@ -394,8 +395,13 @@ class EKF(_Kalman):
         self._ker = robot.kernels()
         m = robot.maps
         self._Tinv, self._T, self._phi, self._maps = m.Tinv, m.T, m.phi, m
+        # the step compiled (the closed form's Jacobian) where the native engine serves the model
+        engine = engine_for(robot) if input == "acceleration" else None
+        self._taylor = None if engine is None else TaylorStep(engine, self.dt)
 
     def _step(self, x: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
+        if self._taylor is not None:
+            return self._taylor(x, u)
         nq, h, ker = self.nq, self.dt, self._ker
         q, v = self._Tinv.dot(x[:nq] - self._phi), self._Tinv.dot(x[nq:])
         tr = self._maps.friction(v)

@@ -47,11 +47,9 @@ import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-import numpy as np
-
 from .control.tvlqr import TVLQR, default_weights, tvlqr
 from .design.assemblies.catalog import periodic_orbit
-from .design.problems.defaults import DEFAULT_DURATIONS
+from .design.problems.defaults import DEFAULT_DURATIONS, default_rates
 from .design.results.maneuver import Maneuver
 from .design.search.options import AutoOptions
 from .design.solvers.bvp_problem import BVPOptions
@@ -207,7 +205,7 @@ def record_on(plant: CartPendulum, exc: Excitation, settings: RigSettings | None
     if not res.success:
         raise IdentificationError(f"the excitation failed on the plant: {res.message}")
     channel = s.sensors.channel(plant)
-    y = np.array([channel.read(x) for x in res.x])
+    y = channel.read_many(res.x)
     return Record(t=res.t.copy(), u=res.u.copy(), y=y)
 
 
@@ -312,7 +310,9 @@ def redesign(model: CartPendulum, settings: RigSettings | None = None) -> tuple[
     s = RigSettings() if settings is None else settings
     reason = ""
     try:
-        orbit = periodic_orbit(model)
+        # the report's rates given explicitly: the catalogue's fallback to its automatic search (taken at
+        # its bare defaults) would come before the stretched periods, out of turn and at ten times their cost
+        orbit = periodic_orbit(model, theta_dot0=default_rates(model.n_links))
         if orbit.feasibility().ok:
             return orbit, "report"
         if s.auto == "failed":

@@ -382,6 +382,36 @@ class SensorChannel:
             line.append(y)
         return line[0]
 
+    def read_many(self, X: np.ndarray) -> np.ndarray:
+        """:meth:`read` of the states ``X`` one after the other, at once (the same readings).
+
+        Parameters
+        ----------
+        X : ndarray, shape (N, nx)
+            True absolute states in the order they are read (float64, finite; not validated).
+
+        Returns
+        -------
+        ndarray, shape (N, nq)
+            The reading due at each of them (``delay`` samples old); the channel's noise
+            generator and delay line move on as ``N`` calls of :meth:`read` would.
+        """
+        nq, N = self.nq, len(X)
+        if N == 0:
+            return np.empty((0, nq))
+        # T^-1 is lower bidiagonal with entries +-1: every entry is one rounded difference, the same in any order
+        Y = X[:, :nq].dot(self._Tinv.T) - self._off
+        if self._noisy:
+            Y += self._std * self._rng.standard_normal((N, nq))  # the draws of N calls, in their order
+        on, st = self._on, self._steps
+        Y[:, on] = st[on] * np.round(Y[:, on] / st[on])
+        line = self._line
+        before = list(line) if line else [Y[0]] * line.maxlen  # type: ignore[operator]
+        out = np.concatenate([np.array(before[1:]).reshape(-1, nq), Y])[:N]
+        line.clear()
+        line.extend(list(before) + list(Y[-line.maxlen:]))  # type: ignore[operator]
+        return out
+
 
 class DirtyDerivative:
     """Dirty-derivative estimator: positions as read, velocities by filtered finite differences.

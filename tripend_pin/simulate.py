@@ -66,16 +66,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ._validate import as_array, as_scalar, as_vector, positive
 from .errors import ArgumentError, ParameterError
-from .kernels import Kernels
 from .model import CartPendulum, check_robot
-from .sensors import SensorChannel, Sensors
+from .sensors import Sensors
+from .simulate_step import RunPlan, Samples, compiled_plant, step_loop
 from .simulation_result import TERMINAL_EVENTS, SimulationEvent, SimulationResult
 from .state import wrap_angle_error
 
@@ -120,32 +120,6 @@ class IntegrationSettings:
 _DEFAULT_INTEGRATION = IntegrationSettings()
 
 
-# ---------------------------------------------------------------------------- integration
-def _rk4_weights(h: float) -> np.ndarray:
-    """Weights ``W`` (2, 4) of :func:`_rk4`: ``[dq; dv] = W [a1; a2; a3; a4]``."""
-    return np.array([[h * h / 6.0, h * h / 6.0, h * h / 6.0, 0.0], [h / 6.0, h / 3.0, h / 3.0, h / 6.0]])
-
-
-def _rk4(accel: Callable[[float, np.ndarray, np.ndarray], np.ndarray], t: float, q: np.ndarray, v: np.ndarray,
-         h: float, a1: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of ``q' = v, v' = accel(t, q, v)`` from ``(q, v)`` with ``a1 = accel(t, q, v)``.
-
-    Written for the second-order form: the stage velocities are substituted into the
-    position updates, ``q_{k+1} = q + h v + h^2/6 (a1 + a2 + a3)`` and
-    ``v_{k+1} = v + h/6 (a1 + 2 a2 + 2 a3 + a4)`` (``W = _rk4_weights(h)``), which is the
-    same method as RK4 on the first-order state with fewer vector operations.
-    """
-    h2 = 0.5 * h
-    hv2 = h2 * v
-    q2 = q + hv2
-    a2 = accel(t + h2, q2, v + h2 * a1)
-    a3 = accel(t + h2, q2 + (h2 * h2) * a1, v + h2 * a2)
-    qh = q2 + hv2
-    a4 = accel(t + h, qh + (h * h2) * a2, v + h * a3)
-    d = W.dot((a1, a2, a3, a4))
-    return qh + d[0], v + d[1]
-
-
 def _noise_std(name: str, value: Any, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -171,45 +145,6 @@ def _impulses(impulses: Sequence[Any], nq: int, t0: float, t_end: float) -> list
 
 
 # ---------------------------------------------------------------------------- simulator
-@dataclasses.dataclass(frozen=True)
-class _Run:
-    """The validated settings of one run (built by :func:`_prepare`)."""
-
-    method: Callable[[float, np.ndarray], Any]
-    input: str
-    x0: np.ndarray
-    t0: float
-    t_end: float
-    h_hold: float
-    sub: int
-    n_int: int
-    continuous: bool
-    w_std: np.ndarray
-    v_std: np.ndarray
-    seed: Any
-    kicks: list[tuple[float, np.ndarray]]
-    lim: float
-    x_max: float
-    v_max: float
-    runaway_speed: float
-    channel: SensorChannel | None = None
-    estimator: Any = None
-
-
-@dataclasses.dataclass
-class _Samples:
-    """What the step loop records (lists, one entry per hold instant)."""
-
-    t: list[float] = dataclasses.field(default_factory=list)
-    x: list[np.ndarray] = dataclasses.field(default_factory=list)
-    u: list[float] = dataclasses.field(default_factory=list)
-    force: list[float] = dataclasses.field(default_factory=list)
-    saturated: list[bool] = dataclasses.field(default_factory=list)
-    x_hat: list[np.ndarray] = dataclasses.field(default_factory=list)
-    events: list[SimulationEvent] = dataclasses.field(default_factory=list)
-    stop: SimulationEvent | None = None
-
-
 def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndarray, duration: float, *,
              rate: float | None = 1000.0, input: str = "force", limits: bool = True,
              process_noise: float | Sequence[float] = 0.0, measurement_noise: float | Sequence[float] = 0.0,
@@ -280,10 +215,11 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
     Notes
     -----
     Three steps, as :func:`scipy.integrate.solve_bvp` splits its work: :func:`_prepare`
-    validates the settings, :func:`_step_loop` integrates on the plant's
-    :class:`~tripend_pin.kernels.Kernels` (relative coordinates: RK4 is affine-invariant,
-    so this is the same as integrating the absolute state) and :func:`_assemble` builds
-    the result.
+    validates the settings, :func:`~tripend_pin.simulate_step.step_loop` samples and
+    integrates (on the compiled plant step where the native engine serves the plant and the
+    controller is sampled, else on the plant's :class:`~tripend_pin.kernels.Kernels` in
+    relative coordinates: RK4 commutes with the constant map between them, so both take the
+    same steps up to round-off) and :func:`_assemble` builds the result.
     """
     if integration is None:
         integration = _DEFAULT_INTEGRATION
@@ -294,13 +230,13 @@ def simulate(plant: CartPendulum, controller: Any, x0: Sequence[float] | np.ndar
                    t0=integration.t0, max_step=integration.max_step, runaway_speed=integration.runaway_speed)
     if sensors is not None or estimator is not None:
         run = _sensing(plant, run, sensors, estimator, rate)
-    samples = _step_loop(plant.kernels(), run)
+    samples = step_loop(plant.kernels(), run, compiled_plant(plant, run))
     return _assemble(samples, controller, run, plant.n_links)
 
 
 def _prepare(plant: CartPendulum, controller: Any, x0: Any, duration: Any, *, rate: Any, input: Any, limits: bool,
              process_noise: Any, measurement_noise: Any, seed: Any, impulses: Any, t0: Any, max_step: Any,
-             runaway_speed: Any) -> _Run:
+             runaway_speed: Any) -> RunPlan:
     """Validate the arguments of :func:`simulate` (the checked entry; the loop checks nothing)."""
     check_robot(plant, "plant")
     if input not in ("force", "acceleration"):
@@ -331,7 +267,7 @@ def _prepare(plant: CartPendulum, controller: Any, x0: Any, duration: Any, *, ra
             raise ArgumentError(f"seed must be None or a non-negative integer, got {seed!r:.80}")
     t_end = t0 + duration
     prm = plant.parameters
-    return _Run(method=method, input=input, x0=x, t0=t0, t_end=t_end, h_hold=h_hold, sub=sub, n_int=n_int,
+    return RunPlan(method=method, input=input, x0=x, t0=t0, t_end=t_end, h_hold=h_hold, sub=sub, n_int=n_int,
                 continuous=rate is None, w_std=_noise_std("process_noise", process_noise, nq),
                 v_std=_noise_std("measurement_noise", measurement_noise, nx), seed=seed,
                 kicks=_impulses(impulses, nq, t0, t_end),
@@ -340,7 +276,7 @@ def _prepare(plant: CartPendulum, controller: Any, x0: Any, duration: Any, *, ra
                 runaway_speed=runaway_speed)
 
 
-def _sensing(plant: CartPendulum, run: _Run, sensors: Any, estimator: Any, rate: Any) -> _Run:
+def _sensing(plant: CartPendulum, run: RunPlan, sensors: Any, estimator: Any, rate: Any) -> RunPlan:
     """Validate ``sensors`` and ``estimator`` and add them to the run."""
     if sensors is None or estimator is None:
         missing = "estimator" if estimator is None else "sensors"
@@ -367,147 +303,7 @@ def _sensing(plant: CartPendulum, run: _Run, sensors: Any, estimator: Any, rate:
     return dataclasses.replace(run, channel=sensors.channel(plant), estimator=estimator)
 
 
-def _step_loop(ker: Kernels, run: _Run) -> _Samples:
-    """Sample, hold and integrate until ``run.t_end`` or a terminal event (no validation)."""
-    nq, nx = ker.nq, ker.nx
-    method, input, continuous, lim = run.method, run.input, run.continuous, run.lim
-    x_max, v_max, runaway_speed = run.x_max, run.v_max, run.runaway_speed
-    t0, t_end, h_hold, sub, n_int = run.t0, run.t_end, run.h_hold, run.sub, run.n_int
-    w_std, v_std = run.w_std, run.v_std
-    use_w, use_v = bool(np.any(w_std > 0)), bool(np.any(v_std > 0))
-    rng = np.random.default_rng(run.seed)
-    kicks, n_kicks, k_kick = run.kicks, len(run.kicks), 0
-    acc_force, acc_acc, to_abs, TT = ker.acceleration_force, ker.acceleration_cart, ker.state_abs, ker.maps.TT
-    out = _Samples()
-    events = out.events
-    channel, estimator = run.channel, run.estimator
-    was_saturated = speed_flagged = False
-    c_hold, ext = 0.0, None  # command and process noise held over the current interval
-    h_step = h_hold / sub
-    W_step = _rk4_weights(h_step)
-
-    def command(t: float, xm: np.ndarray) -> tuple[float, bool]:
-        raw = method(t, xm)
-        try:
-            c = float(raw)
-        except (TypeError, ValueError) as exc:
-            raise ArgumentError(f"controller.{input}(t, x) must return a real number, got {raw!r:.80}") from exc
-        if not math.isfinite(c):
-            return c, False
-        if abs(c) > lim:
-            return math.copysign(lim, c), True
-        return c, False
-
-    def measure(xt: np.ndarray) -> np.ndarray:
-        return xt + v_std * rng.standard_normal(nx) if use_v else xt
-
-    def check(t: float, xt: np.ndarray) -> SimulationEvent | None:
-        vals = xt.tolist()
-        if not math.isfinite(sum(vals)) and not all(map(math.isfinite, vals)):  # NaN and inf propagate
-            return SimulationEvent(t, "nonfinite", "state contains NaN or inf")
-        vmax = max(map(abs, vals[nq:]))
-        if vmax > runaway_speed:
-            return SimulationEvent(t, "runaway", f"velocity {vmax:.3g} > {runaway_speed:.3g}")
-        if abs(vals[0]) > x_max:
-            return SimulationEvent(t, "track_end", f"|x_c| = {abs(vals[0]):.4g} m > x_max = {x_max:.4g} m")
-        return None
-
-    # accelerations at an RK4 stage: the held command, or (rate=None) the controller at that stage
-    if input == "force":
-        def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
-            c = command(t, measure(to_abs(qt, vt)))[0] if continuous else c_hold
-            return acc_force(qt, vt, c, ext)
-    else:
-        def accel(t: float, qt: np.ndarray, vt: np.ndarray) -> np.ndarray:
-            c = command(t, measure(to_abs(qt, vt)))[0] if continuous else c_hold
-            return acc_acc(qt, vt, c, ext)[0]
-
-    def integrate(ta: float, tb: float, qa: np.ndarray, va: np.ndarray, steps: int,
-                  a1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        h = (tb - ta) / steps
-        W = W_step if h == h_step else _rk4_weights(h)
-        for i in range(steps):
-            t = ta + i * h
-            if a1 is None or i > 0:
-                a1 = accel(t, qa, va)
-            qa, va = _rk4(accel, t, qa, va, h, a1, W)
-        return qa, va
-
-    def kick(t: float, qa: np.ndarray, va: np.ndarray, p: np.ndarray) -> np.ndarray:
-        events.append(SimulationEvent(t, "impulse", f"p = {np.round(p, 6).tolist()}"))
-        return ker.velocity_jump(qa, va, p)
-
-    q, v = ker.state_rel(run.x0)
-    while k_kick < n_kicks and kicks[k_kick][0] <= t0:  # impulses at the very start act before the first sample
-        v = kick(t0, q, v, kicks[k_kick][1])
-        k_kick += 1
-    x = to_abs(q, v)
-
-    stop: SimulationEvent | None = check(t0, x)
-    t = t0
-    k = 0
-    while stop is None:
-        if estimator is None:
-            c, sat = command(t, measure(x))
-        else:
-            if k == 0:
-                channel.read(x)  # type: ignore[union-attr]
-                x_hat = np.asarray(estimator.reset(x.copy()), dtype=float)
-            else:
-                x_hat = np.asarray(estimator.update(channel.read(x), c_hold), dtype=float)  # type: ignore[union-attr]
-            out.x_hat.append(x_hat)
-            c, sat = command(t, x_hat)
-        if not math.isfinite(c):
-            stop = SimulationEvent(t, "nonfinite", f"controller returned {c}")
-            break
-        ext = TT @ (w_std * rng.standard_normal(nq)) if use_w else None
-        c_hold = c
-        if input == "force":
-            a_now = acc_force(q, v, c, ext)
-            u_rec, f_rec = a_now.item(0), c  # the cart coordinate is the same in both conventions
-        else:
-            a_now, f_rec = acc_acc(q, v, c, ext)
-            u_rec = c
-        out.t.append(t)
-        out.x.append(x)
-        out.u.append(u_rec)
-        out.force.append(f_rec)
-        out.saturated.append(sat)
-        if sat and not was_saturated:
-            events.append(SimulationEvent(t, "saturation", f"command clipped to +-{lim:.4g}"))
-        was_saturated = sat
-        if not speed_flagged and abs(x.item(nq)) > v_max:
-            events.append(SimulationEvent(t, "speed_limit", f"|x_c'| = {abs(x[nq]):.4g} > v_max = {v_max:.4g}"))
-            speed_flagged = True
-        if k >= n_int:
-            break
-        tb = t0 + (k + 1) * h_hold if k + 1 < n_int else t_end
-        ta, qa, va, a1 = t, q, v, (None if continuous else a_now)
-        while k_kick < n_kicks and kicks[k_kick][0] <= tb:
-            ti, p = kicks[k_kick]
-            if ti > ta:
-                qa, va = integrate(ta, ti, qa, va, sub, a1)
-                ta = ti
-            a1 = None
-            va = kick(ti, qa, va, p)
-            k_kick += 1
-        if tb > ta:
-            qa, va = integrate(ta, tb, qa, va, sub, a1)
-        k += 1
-        xa = to_abs(qa, va)
-        stop = check(tb, xa)
-        if stop is None:
-            x, q, v, t = xa, qa, va, tb
-    if stop is not None:
-        events.append(stop)
-    if not out.t:  # the initial state itself failed a guard
-        out.t, out.x, out.u, out.force, out.saturated = [t0], [x], [math.nan], [math.nan], [False]
-        out.x_hat = []
-    out.stop = stop
-    return out
-
-
-def _assemble(samples: _Samples, controller: Any, run: _Run, n_links: int) -> SimulationResult:
+def _assemble(samples: Samples, controller: Any, run: RunPlan, n_links: int) -> SimulationResult:
     """The :class:`SimulationResult` of a run, with the controller's reference and the wrapped errors."""
     T_arr = np.asarray(samples.t)
     X = np.asarray(samples.x)

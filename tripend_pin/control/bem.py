@@ -43,10 +43,10 @@ from scipy import optimize
 from .._validate import as_count, as_scalar, as_vector, positive
 from ..errors import ArgumentError, ControlError, ParameterError
 from ..model import CartPendulum, check_robot
+from ..native import CascadeKernels, engine_for
 from .bem_newton import newton_direction
 
 __all__ = ["BEMSolution", "BEMSolver", "bem_level0"]
-
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,9 @@ class BEMSolver:
         Magnitude of the model's gravity [m/s^2].
     last_iterations : int
         Newton iterations of the last solve (``max_iter`` when the fallback was used).
+    native : CascadeKernels or None
+        The compiled Newton iteration where the native engine serves the robot, else None
+        (Pinocchio's RNEA derivatives); both take the same iterates up to round-off.
 
     Notes
     -----
@@ -156,6 +159,7 @@ class BEMSolver:
         # a residual below which Newton's next residual is expected under tol (quadratic convergence):
         # that one is first evaluated with plain RNEA, a third of the derivative call
         self.rnea_below = 10.0 * math.sqrt(self.tol)
+        self.native = None if (engine := engine_for(robot)) is None else CascadeKernels(engine)
 
     def reset(self) -> None:
         """Forget the warm starts."""
@@ -455,7 +459,11 @@ class BEMSolver:
         else:
             guess = y0.tolist()
         ql = q.tolist()
-        y, res, it = self._newton(level, guess, ql, v.tolist(), w)
+        if self.native is None:
+            y, res, it = self._newton(level, guess, ql, v.tolist(), w)
+        else:  # the compiled iteration: the same iterates up to round-off
+            it = self.native.newton(level, guess, q, v, w, self.tol, self.max_iter)
+            y, res = (guess if it <= 0 else self.native.y.tolist()), self.native.residual
         if it < 0 or not self._same_branch(level, y, ql):
             starts = [np.array(guess), self._initial_guess(level, q, v, w)]
             for start in starts:

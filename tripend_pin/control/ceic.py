@@ -36,6 +36,7 @@ from scipy import linalg
 from .._validate import as_scalar, as_vector, fast_number, fast_vector, positive
 from ..errors import ArgumentError, ControlError, NonFiniteError, ShapeError
 from ..model import CartPendulum, check_robot
+from ..native import CascadeKernels, engine_for
 from .bem import BEMSolver
 from .ceic_settings import DEFAULT_GAINS, CEICGains, Reference, bundled_urdf_hash, default_reference, zero_reference
 
@@ -184,6 +185,8 @@ class CEIC:
         self._kp = list(gains.kp)
         self._kd = list(gains.kd)
         self._T_top = robot.maps.T[-1].copy()
+        engine = engine_for(robot)
+        self._native = None if engine is None else CascadeKernels(engine)  # the compiled top level
 
     def reset(self) -> None:
         """Forget the BEM warm starts (call before a new simulation)."""
@@ -213,6 +216,36 @@ class CEIC:
         xs = np.zeros(self.robot.nx)
         xs[0], xs[self.robot.nq] = ref[0], ref[1]
         return xs
+
+    def reference_states(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
+        """:meth:`reference_state` at many times, shape (M, nx).
+
+        Parameters
+        ----------
+        ts : array_like, shape (M,)
+            Controller times [s] (a scalar gives M = 1).
+
+        Returns
+        -------
+        ndarray, shape (M, nx)
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            ``ts`` not finite numbers.
+        ArgumentError, NonFiniteError
+            ``reference(t)`` does not return three finite numbers.
+        """
+        times = np.atleast_1d(np.asarray(ts, dtype=float))
+        if times.ndim != 1:
+            raise ShapeError(f"ts must be a scalar or of shape (M,), got shape {times.shape}")
+        if not np.all(np.isfinite(times)):
+            raise NonFiniteError("ts must be finite")
+        nq = self.robot.nq
+        out = np.zeros((times.size, self.robot.nx))
+        for k, t in enumerate(times.tolist()):
+            out[k, 0], out[k, nq] = self._reference(t)[:2]
+        return out
 
     def _reference(self, t: float) -> tuple[float, float, float]:
         ref = self.reference(t)
@@ -258,23 +291,28 @@ class CEIC:
                 if bem is not None:  # (record)
                     bem[i, i:] = y[i + 1:]
             w[i + 1] = kd[i + 1] * (rd[i + 1] - vl[i + 1]) + kp[i + 1] * (r[i + 1] - ql[i + 1])
-        tau = self._top_force(q, v, w[-1])
+        tau = self._top_force(x, w[-1])
         return tau, w, r, rd, bem
 
-    def _top_force(self, q: np.ndarray, v: np.ndarray, w_top: float) -> float:
+    def _top_force(self, x: np.ndarray, w_top: float) -> float:
         """Force giving the top link the acceleration ``w_top`` (level n, eq. 3.30).
 
         ``theta_n'' = a_free_n + b tau`` with the free acceleration ``a_free``
         (tau = 0) and ``b = (M^-1)_{n,0} = B^(n) / D^(n)``; the cart force maps to
-        the same first component in URDF coordinates.
+        the same first component in URDF coordinates.  Compiled where the native
+        engine serves the robot (the same arithmetic on the closed form).
         """
-        k = self.kernels
-        qr, vr = k.q_rel(q), k.maps.Tinv.dot(v)
-        a_free, m0, _ = k.affine_in_force(qr, vr, k.maps.friction(vr), 0.0)  # a(f) = a_free + f M^-1 e_0
-        b = float(self._T_top.dot(m0))
+        nq = self.robot.nq
+        if self._native is not None:
+            a_free, b = self._native.top_response(x)
+        else:
+            k = self.kernels
+            qr, vr = k.q_rel(x[:nq]), k.maps.Tinv.dot(x[nq:])
+            a, m0, _ = k.affine_in_force(qr, vr, k.maps.friction(vr), 0.0)  # a(f) = a + f M^-1 e_0
+            a_free, b = float(self._T_top.dot(a)), float(self._T_top.dot(m0))
         if abs(b) < 1e-12:
-            raise ControlError(f"the cart force does not act on the top link at q = {q} (B^(n) = {b:.3g})")
-        return (w_top - float(self._T_top.dot(a_free))) / b
+            raise ControlError(f"the cart force does not act on the top link at q = {x[:nq]} (B^(n) = {b:.3g})")
+        return (w_top - a_free) / b
 
     def step(self, t: float, x: Sequence[float] | np.ndarray) -> CEICStep:
         """Evaluate the cascade at ``(t, x)`` and return all intermediate quantities.

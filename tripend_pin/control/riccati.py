@@ -25,6 +25,7 @@ import scipy.linalg
 
 from .._validate import as_array
 from ..errors import ArgumentError, ControlError, NonFiniteError, ParameterError, ShapeError
+from ..native.batch import riccati_steps
 
 __all__ = [
     "check_weights",
@@ -204,20 +205,22 @@ def riccati_backward(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     N, nx, _ = _check_grid(A, B)
     Rinv = np.linalg.inv(R)
     S = B @ Rinv @ np.swapaxes(B, 1, 2)  # (2N+1, nx, nx)
-    out = np.empty((N + 1, nx, nx))
-    X = np.array(X_T, dtype=float)
-    out[N] = X
-    h2, h6 = 0.5 * h, h / 6.0
-    for i in range(N - 1, -1, -1):
-        j = 2 * i
-        # backward in time: dX/ds = F(X, t), s = t_f - t
-        k1 = _rhs(X, A[j + 2], S[j + 2], Q)
-        k2 = _rhs(X + h2 * k1, A[j + 1], S[j + 1], Q)
-        k3 = _rhs(X + h2 * k2, A[j + 1], S[j + 1], Q)
-        k4 = _rhs(X + h * k3, A[j], S[j], Q)
-        X = X + h6 * (k1 + 2.0 * (k2 + k3) + k4)
-        X = 0.5 * (X + X.T)
-        out[i] = X
+    out = riccati_steps(A, S, Q, h, X_T)  # the same steps compiled (None without the native engine)
+    if out is None:
+        out = np.empty((N + 1, nx, nx))
+        X = np.array(X_T, dtype=float)
+        out[N] = X
+        h2, h6 = 0.5 * h, h / 6.0
+        for i in range(N - 1, -1, -1):
+            j = 2 * i
+            # backward in time: dX/ds = F(X, t), s = t_f - t
+            k1 = _rhs(X, A[j + 2], S[j + 2], Q)
+            k2 = _rhs(X + h2 * k1, A[j + 1], S[j + 1], Q)
+            k3 = _rhs(X + h2 * k2, A[j + 1], S[j + 1], Q)
+            k4 = _rhs(X + h * k3, A[j], S[j], Q)
+            X = X + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+            X = 0.5 * (X + X.T)
+            out[i] = X
     if not np.all(np.isfinite(out)):
         raise ControlError("differential Riccati solution diverged (NaN or inf); reduce the step or the weights")
     return out

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from ..native import ChainEngine, ScheduleLaw, engine_library
 from ..state import wrap_angle
 
 __all__ = ["CubicTable", "GainSchedule", "feedback"]
@@ -171,6 +172,26 @@ class GainSchedule:
         if k:
             ref = [a + k * b for a, b in zip(ref, self.offset.tolist())]
         return feedback(r[nx], r[nx + 1:], x.tolist(), ref, self.n_links)
+
+    def compiled(self, engine: ChainEngine | None = None) -> ScheduleLaw | None:
+        """:meth:`acceleration` compiled (the same result bit for bit), or None without the native engine.
+
+        Parameters
+        ----------
+        engine : ChainEngine, optional
+            The controller's model, for the compiled law's cart force
+            (:meth:`~tripend_pin.native.plant.ScheduleLaw.force`).
+
+        Returns
+        -------
+        ScheduleLaw or None
+            None when the native engine library is not available
+            (:func:`~tripend_pin.native.build.engine_library`).
+        """
+        if engine_library() is None:
+            return None
+        return ScheduleLaw(self.table.coefficients, self.table.step, self.n_links, self.t_start, self.duration,
+                           self.periodic, self.offset, engine)
 
 
 def feedback(u_ff: float, gain: list[float], x: list[float], ref: list[float], n_links: int) -> float:

@@ -23,6 +23,7 @@ import numpy as np
 from .._validate import as_array, as_count, as_scalar, fast_vector as _vec, positive
 from ..errors import ArgumentError, NonFiniteError
 from ..model import CartPendulum, check_robot
+from ..native import engine_for
 from .riccati import care, check_weights, monodromy, periodic_riccati, riccati_backward
 from .schedule import CubicTable, GainSchedule
 
@@ -259,11 +260,29 @@ class TVLQR:
         self._table = CubicTable(h / 2.0, np.column_stack([Xs, us, K_half]))
         self.schedule = GainSchedule(self._table, robot.n_links, float(t_start), T, self.periodic,
                                      self._offset.copy())
-        self._u = self.schedule.acceleration  # the feedback law, unchecked
+        self._bind_law()
         self._nx = nx
         self._floquet: dict[str, np.ndarray] = {}
         self._angles = slice(1, 1 + robot.n_links)
         self._workspace = robot.workspace  # the calling thread's kernels: the controller is shareable
+
+    def _bind_law(self) -> None:
+        """The feedback law, unchecked: compiled where the native engine is available (the same result
+        bit for bit), with the cart force of the controller's model where the engine serves the robot."""
+        law = self.schedule.compiled(engine_for(self.robot))
+        self._u = self.schedule.acceleration if law is None else law.acceleration
+        self._force = None if law is None or law.engine is None else law.force
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled without the bound law (rebuilt for the receiving process)."""
+        state = dict(self.__dict__)
+        del state["_u"], state["_force"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled with the law of this process (compiled or Python)."""
+        self.__dict__.update(state)
+        self._bind_law()
 
     def _terminal(self, terminal: Any, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         nx = self.robot.nx
@@ -413,6 +432,8 @@ class TVLQR:
             As :meth:`acceleration`.
         """
         x = _vec("x", x, self._nx)
+        if self._force is not None:
+            return self._force(_time(t), x)
         return self._workspace().cart_force(x, self._u(_time(t), x))
 
     # ------------------------------------------------------------------ stability

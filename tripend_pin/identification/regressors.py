@@ -35,6 +35,7 @@ from scipy.signal import oaconvolve
 from .._validate import positive
 from ..errors import ArgumentError
 from ..model import CartPendulum, check_robot
+from ..native.batch import momentum_regressors
 
 __all__ = ["base_columns", "acceleration_rows", "momentum_signals", "smoothing_kernel", "convolve_rows"]
 
@@ -111,7 +112,9 @@ def momentum_signals(robot: CartPendulum, Q: np.ndarray, V: np.ndarray) -> tuple
     -------
     P, E : ndarray, shape (N, n, 2 n)
         Link rows in the base columns: ``P pi = (M(q) v)_links``,
-        ``E pi = (g(q) - dT/dq)_links`` (module docstring).
+        ``E pi = (g(q) - dT/dq)_links`` (module docstring).  Computed in closed form where the
+        native engine serves the robot (:func:`tripend_pin.native.batch.momentum_regressors`, the
+        same rows to round-off), else with Pinocchio sample by sample.
 
     Raises
     ------
@@ -128,22 +131,25 @@ def momentum_signals(robot: CartPendulum, Q: np.ndarray, V: np.ndarray) -> tuple
     free.gravity = pin.Motion.Zero()
     free_data = free.createData()
     N = len(Q)
-    # only the link rows in the base columns are kept, sample by sample (the full regressor has
-    # ten columns per body and a cart row)
-    P = np.empty((N, n, cols.size))
-    C = np.empty((N, n, cols.size))
-    D = np.empty((N, n, cols.size))
-    Dm = np.empty((N, n, cols.size))
     zero = np.zeros(nq)
     speed = np.maximum(np.abs(V).max(axis=1), 1e-3)
     eps = _FD_STEP / speed  # the step along v moves every angle by at most _FD_STEP
+    Qp, Qm = Q + eps[:, None] * V, Q - eps[:, None] * V
+    compiled = momentum_regressors(robot, cols)
+    if compiled is not None:  # the closed form, checked against Pinocchio's regressors when built
+        P, C, D, Dm = compiled(Q, V, Qp, Qm)
+        return P, C - (D - Dm) / (2 * eps[:, None, None])
+    # the full regressors (ten columns per body and a cart row) stored as they come, the link rows in the
+    # base columns taken once at the end: a fancy index per call would cost as much as the call
+    full = np.empty((4, N, nq, 10 * (model.njoints - 1)))
+    P_f, C_f, D_f, Dm_f = full
     regressor = pin.computeJointTorqueRegressor
-    for i in range(N):
-        q, v = Q[i], V[i]
-        P[i] = regressor(free, free_data, q, zero, v)[1:, cols]
-        C[i] = regressor(model, data, q, v, zero)[1:, cols]
-        D[i] = regressor(free, free_data, q + eps[i] * v, zero, v)[1:, cols]
-        Dm[i] = regressor(free, free_data, q - eps[i] * v, zero, v)[1:, cols]
+    for i, (q, v, qp, qm) in enumerate(zip(Q, V, Qp, Qm)):
+        P_f[i] = regressor(free, free_data, q, zero, v)
+        C_f[i] = regressor(model, data, q, v, zero)
+        D_f[i] = regressor(free, free_data, qp, zero, v)
+        Dm_f[i] = regressor(free, free_data, qm, zero, v)
+    P, C, D, Dm = (f[:, 1:, cols] for f in full)
     # dT/dq = M'v - C v, with M'v the derivative of M(q) v along v (central difference)
     return P, C - (D - Dm) / (2 * eps[:, None, None])
 

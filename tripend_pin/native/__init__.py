@@ -15,6 +15,8 @@ the package computes with Pinocchio.  docs/native.md describes the engine and it
 from .build import build_failure, engine_library, find_c_compiler, native_enabled
 from .closed_form import REPRESENTATION_TOL, ChainConstants, chain_constants
 from .engine import MAX_LINKS, ChainEngine, Integration, SeriesInput, engine_for
+from .plant import GUARD_CODES, PLANT_INPUTS, CascadeKernels, PlantStep, ScheduleLaw, TaylorStep
 
 __all__ = ["ChainConstants", "chain_constants", "REPRESENTATION_TOL", "ChainEngine", "Integration", "SeriesInput",
-           "engine_for", "engine_library", "find_c_compiler", "native_enabled", "build_failure", "MAX_LINKS"]
+           "engine_for", "engine_library", "find_c_compiler", "native_enabled", "build_failure", "MAX_LINKS",
+           "PlantStep", "ScheduleLaw", "CascadeKernels", "TaylorStep", "PLANT_INPUTS", "GUARD_CODES"]

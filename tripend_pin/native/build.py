@@ -32,7 +32,7 @@ __all__ = ["find_c_compiler", "C_FLAGS", "SOURCES", "cache_folder", "engine_libr
 C_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 
 #: The engine's source files (in this folder); ``engine.c`` includes the others.
-SOURCES = ("engine.c", "chain_core.inc", "dop853.inc", "dop853_tableau.h")
+SOURCES = ("engine.c", "chain_core.inc", "dop853.inc", "dop853_tableau.h", "plant.inc")
 
 _HERE = Path(__file__).resolve().parent
 _state: dict[str, object] = {}

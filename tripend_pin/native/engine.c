@@ -146,3 +146,4 @@ int tp_link_batch(const double *P, int m, const double *Y, const double *U, doub
     }
     return 0;
 }
+#include "plant.inc"
