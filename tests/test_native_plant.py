@@ -8,7 +8,10 @@
   events), with noise, impulses, sub-steps and the acceleration input; the bundled sequence's
   summary with ``TRIPEND_NATIVE=0`` in a subprocess; the fallbacks;
 * the TV-LQR law bit for bit against the Python law, its cart force against Pinocchio's;
-* the CEIC's Newton iterates and top force against the Pinocchio path, and its closed loop.
+* the CEIC's Newton iterates and top level against the Pinocchio path, and its closed loop;
+* the rig pipeline's kernels: the EKF's prediction against the Taylor step of Pinocchio's
+  linearisation, the Riccati RK4 against the Python one, the momentum regressors against
+  Pinocchio's ``computeJointTorqueRegressor``.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from tripend_pin import CartPendulum, Parameters, trajio
 from tripend_pin.control.ceic import CEIC
 from tripend_pin.control.tvlqr import tvlqr
 from tripend_pin.design.catalog import periodic_orbit
-from tripend_pin.native import CascadeKernels, PlantStep, engine_for, find_c_compiler
+from tripend_pin.native import CascadeKernels, PlantStep, TaylorStep, engine_for, find_c_compiler
 from tripend_pin.simulate import simulate
 from tripend_pin.simulate_step import compiled_plant, rk4, rk4_weights, step_loop
 
@@ -327,3 +330,58 @@ def test_ceic_top_response_is_the_pinocchio_one(rng):
         assert top == pytest.approx(w_top, rel=1e-10, abs=1e-10)
         m0 = ker.affine_in_force(qr, vr, ker.maps.friction(vr), 0.0)[1]  # Pinocchio's M^-1 e_0
         assert b == pytest.approx((ker.maps.T @ m0)[-1], rel=1e-12)
+
+
+# ---------------------------------------------------------------------------- the rig pipeline's kernels
+def test_ekf_prediction_is_the_taylor_step_of_pinocchios_linearisation(rng):
+    robot = _robot("coulomb")
+    step, n, h = TaylorStep(engine_for(robot), 1e-3), robot.n_links, 1e-3
+    for _ in range(5):
+        x, u = _state(rng, n), float(rng.uniform(-20, 20))
+        A, _ = robot.linearize(x, u)  # Pinocchio's ABA derivatives, cart-acceleration input
+        f = np.concatenate([x[n + 1:], [u], robot.internal_dynamics(x[1:n + 1], x[n + 2:], u)])
+        hA = h * A
+        x_next, F = step(x, u)
+        assert np.allclose(x_next, x + h * f + 0.5 * h * hA @ f, rtol=1e-13, atol=1e-14)
+        assert np.allclose(F, np.eye(robot.nx) + hA + 0.5 * hA @ hA, rtol=1e-12, atol=1e-14)
+
+
+def test_compiled_riccati_takes_the_python_steps(orbit_lqr, monkeypatch):
+    import tripend_pin.control.riccati as riccati
+
+    robot, orbit, lqr = orbit_lqr
+    A, B = robot.kernels().linearize_batch(orbit.states(np.linspace(0, 0.5, 201)), orbit.controls(np.linspace(
+        0, 0.5, 201)))
+    Q, R = np.diag(np.arange(1.0, robot.nx + 1)), np.eye(1)
+    X_T = np.eye(robot.nx)
+    compiled = riccati.riccati_backward(A, B, Q, R, 0.005, X_T)
+    monkeypatch.setattr(riccati, "riccati_steps", lambda *args: None)
+    python = riccati.riccati_backward(A, B, Q, R, 0.005, X_T)
+    assert compiled.shape == python.shape == (101, robot.nx, robot.nx)
+    assert np.max(np.abs(compiled - python)) <= 1e-13 * np.max(np.abs(python))
+    assert np.array_equal(compiled, np.swapaxes(compiled, 1, 2))
+
+
+@pytest.mark.parametrize("name", ["adjusted", "n4"])
+def test_momentum_regressors_are_pinocchios(name, rng):
+    import pinocchio as pin
+
+    from tripend_pin.identification.regressors import base_columns
+    from tripend_pin.native.batch import momentum_regressors
+
+    robot = _robot(name)
+    cols, nq = base_columns(robot.n_links), robot.nq
+    regressors = momentum_regressors(robot, cols)
+    assert regressors is not None and momentum_regressors(robot, cols) is regressors  # kept per robot
+    Q, V = rng.uniform(-4, 4, (50, nq)), rng.uniform(-4, 4, (50, nq))
+    Qp, Qm = Q + 1e-4 * V, Q - 2e-4 * V
+    P, C, D, Dm = regressors(Q, V, Qp, Qm)
+    free = pin.Model(robot.model)
+    free.gravity = pin.Motion.Zero()
+    fd, data, zero = free.createData(), robot.model.createData(), np.zeros(nq)
+    for k in range(50):
+        for got, ref in ((P[k], pin.computeJointTorqueRegressor(free, fd, Q[k], zero, V[k])),
+                         (C[k], pin.computeJointTorqueRegressor(robot.model, data, Q[k], V[k], zero)),
+                         (D[k], pin.computeJointTorqueRegressor(free, fd, Qp[k], zero, V[k])),
+                         (Dm[k], pin.computeJointTorqueRegressor(free, fd, Qm[k], zero, V[k]))):
+            assert np.max(np.abs(got - ref[1:, cols])) <= 1e-12 * max(1.0, np.max(np.abs(ref)))

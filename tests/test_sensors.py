@@ -86,6 +86,18 @@ def test_noise_is_seeded_per_channel_and_has_its_std(robot):
     assert other[0] != Y[0, 0]
 
 
+@pytest.mark.parametrize("sensors", [RIG_SENSORS, Sensors(delay=0), Sensors(delay=3, noise=1e-3, seed=4),
+                                     Sensors(counts=None, cart_resolution=None, delay=2)])
+def test_readings_at_once_are_the_readings_one_by_one(robot, sensors):
+    X = np.random.default_rng(0).uniform(-4.0, 4.0, (300, robot.nx))
+    one, many = sensors.channel(robot), sensors.channel(robot)
+    ref = np.array([one.read(x).copy() for x in X])
+    got = np.vstack([many.read_many(X[:1]), many.read_many(X[1:7]), many.read_many(X[7:])])
+    assert np.array_equal(got, ref)  # the same noise draws, grids and delay line
+    assert np.array_equal(many.read(X[5]), one.read(X[5]))  # and the channel goes on alike
+    assert many.read_many(X[:0]).shape == (0, robot.nq)
+
+
 def test_dirty_derivative_closed_form_on_a_ramp(robot):
     dt, w, v = 1e-3, 60.0, 0.5
     dd = DirtyDerivative(robot, dt, w)

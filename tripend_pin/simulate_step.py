@@ -265,7 +265,7 @@ class _PinocchioPlant:
         return qa, va
 
     def interval(self, k: int, ta: float, tb: float, kicks: list[tuple[float, np.ndarray]]) -> tuple[float, float, int]:
-        """Integrate ``[ta, tb]`` with the impulses ``kicks``; ``(u_rec, f_rec, -1)`` (the guards are the loop's)."""
+        """Integrate ``[ta, tb]`` with the impulses ``kicks``: ``(u_rec, f_rec, -2)`` (the loop checks the guards)."""
         a_now, u_rec, f_rec = self.sample()
         qa, va, a1 = self.q, self.v, (None if self.continuous else a_now)
         for ti, p in kicks:
@@ -334,7 +334,8 @@ class _CompiledPlant:
             status = fn(src, c, ext, (tb - ta) / sub, sub, dst)
             if status == -4:
                 raise TripendError("the compiled plant step refused its arguments")
-            return (*self.records(), status)
+            a = self.a_first
+            return (a.item(0), c, status) if self.force_input else (c, a.item(self.nq), status)
         rec = None
         for ti, p in kicks:
             if ti > ta:
@@ -432,7 +433,7 @@ def step_loop(ker: Kernels, run: RunPlan, plant_step: PlantStep | None = None) -
     k = 0
     while stop is None:
         if estimator is None:
-            c, sat = command(t, measure(x))
+            c, sat = command(t, measure(x) if use_v else x)
         else:
             if k == 0:
                 channel.read(x)  # type: ignore[union-attr]
@@ -459,7 +460,7 @@ def step_loop(ker: Kernels, run: RunPlan, plant_step: PlantStep | None = None) -
             k += 1
             break
         tb = t0 + (k + 1) * h_hold if k + 1 < n_int else t_end
-        segment = []
+        segment = []  # the impulses within this interval
         while k_kick < n_kicks and kicks[k_kick][0] <= tb:
             impulse(*kicks[k_kick])
             segment.append(kicks[k_kick])
