@@ -5,7 +5,13 @@
 * :mod:`~tripend_pin.native.build`: the C library, built once per machine with the
   system's compiler (:func:`engine_library`);
 * :mod:`~tripend_pin.native.engine`: :class:`ChainEngine` (dynamics, Jacobians, DOP853
-  in double or extended precision, variational equations) and :func:`engine_for`.
+  in double or extended precision, variational equations) and :func:`engine_for`;
+* :mod:`~tripend_pin.native.plant`: the closed loop's pieces (:class:`PlantStep`, the
+  simulator's RK4 with the command held; :class:`ScheduleLaw`, the TV-LQR law bit for bit;
+  :class:`CascadeKernels`, the CEIC's balance equilibria; :class:`TaylorStep`, the EKF's
+  prediction);
+* :mod:`~tripend_pin.native.batch`: loops over a grid or a record (the Riccati equation's
+  RK4, the identification's momentum regressors).
 
 Pinocchio stays the reference and the general path: where :func:`engine_for` returns
 None (no compiler, ``TRIPEND_NATIVE=0``, a robot the closed form does not reproduce)
