@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ctypes
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -22,27 +21,10 @@ import numpy as np
 
 from .._validate import as_vector
 from ..errors import ExportError, MissingDependencyError
+from ..native.build import C_FLAGS, find_c_compiler
 from .c_source import HEADER_NAME, SOURCE_NAME
 
 __all__ = ["find_c_compiler", "compile_controller", "CompiledController", "C_FLAGS"]
-
-#: Flags of :func:`compile_controller`: ISO C99, no fast-math (the step relies on IEEE arithmetic in source order).
-C_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
-
-
-def find_c_compiler() -> str | None:
-    """The system's C compiler: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on the path (None when there is none).
-
-    Returns
-    -------
-    str or None
-    """
-    for name in ([os.environ["CC"]] if os.environ.get("CC") else []) + ["cc", "gcc", "clang"]:
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
-
 
 def compile_controller(folder: str | os.PathLike, output: str | os.PathLike | None = None) -> Path:
     """Compile the C export in ``folder`` into a shared library.
