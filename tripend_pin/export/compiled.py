@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import os
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +19,7 @@ import numpy as np
 
 from .._validate import as_vector
 from ..errors import ExportError, MissingDependencyError
-from ..native.build import C_FLAGS, find_c_compiler
+from ..native.build import C_FLAGS, compile_library, find_c_compiler
 from .c_source import HEADER_NAME, SOURCE_NAME
 
 __all__ = ["find_c_compiler", "compile_controller", "CompiledController", "C_FLAGS"]
@@ -57,16 +55,9 @@ def compile_controller(folder: str | os.PathLike, output: str | os.PathLike | No
         raise MissingDependencyError("no C compiler found (set CC, or install one, e.g. Debian's gcc)")
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
     out = Path(output) if output is not None else Path(folder) / f"libtripend_controller{suffix}"
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        proc = subprocess.run([cc, *C_FLAGS, "-o", tmp, str(src), "-lm"], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise ExportError(f"{cc} failed on {src} (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    error = compile_library(cc, src, out)
+    if error:
+        raise ExportError(error)
     return out
 
 

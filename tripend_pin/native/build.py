@@ -25,8 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["find_c_compiler", "C_FLAGS", "SOURCES", "cache_folder", "engine_library", "native_enabled",
-           "build_failure"]
+__all__ = ["find_c_compiler", "C_FLAGS", "SOURCES", "cache_folder", "compile_library", "engine_library",
+           "native_enabled", "build_failure"]
 
 #: Flags of every compiled library: ISO C99 (no contraction into fused multiply-adds), no fast-math.
 C_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
@@ -83,16 +83,32 @@ def _digest(cc: str) -> str:
     return h.hexdigest()[:20]
 
 
-def _compile(cc: str, folder: Path, out: Path) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=folder)
+def compile_library(cc: str, source: Path, out: Path) -> str:
+    """Compile ``source`` into the shared library ``out`` (a temporary name, then renamed).
+
+    Parameters
+    ----------
+    cc : str
+        The compiler (:func:`find_c_compiler`).
+    source : Path
+        The C file; its folder is on the include path.
+    out : Path
+        The library to write; its folder is created.
+
+    Returns
+    -------
+    str
+        The compiler's error output on failure, "" on success (``out`` is then whole).
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     os.close(fd)
     try:
-        proc = subprocess.run([cc, *C_FLAGS, "-o", tmp, str(_HERE / "engine.c"), "-lm"], capture_output=True,
-                              text=True)
+        proc = subprocess.run([cc, *C_FLAGS, "-o", tmp, str(source), "-lm"], capture_output=True, text=True)
         if proc.returncode != 0:
-            raise OSError(f"{cc} failed on engine.c (exit {proc.returncode}): {proc.stderr[-1000:]}")
+            return f"{cc} failed on {source} (exit {proc.returncode}):\n{proc.stderr[-2000:]}"
         os.replace(tmp, out)
+        return ""
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -122,7 +138,9 @@ def engine_library() -> ctypes.CDLL | None:
             out = folder / name
             try:
                 if not out.is_file():
-                    _compile(cc, folder, out)
+                    error = compile_library(cc, _HERE / "engine.c", out)
+                    if error:
+                        raise OSError(error)
                 lib = ctypes.CDLL(str(out))
                 _state["why"] = ""
                 break
