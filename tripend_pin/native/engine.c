@@ -2,6 +2,7 @@
  * in double and in x87 extended (long double) precision.  Built at run time by
  * tripend_pin.native.build and called through ctypes by tripend_pin.native.engine;
  * every function checks its sizes and returns a status instead of failing. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -71,7 +72,7 @@ int tp_version(void) { return 1; }
 
 int tp_limits(int *out) { out[0] = TP_MAXN; out[1] = TP_MAXK; return 0; }
 
-int tp_mantissa_bits(void) { return (int)(sizeof(long double) > sizeof(double) ? 64 : 53); }
+int tp_mantissa_bits(void) { return LDBL_MANT_DIG; }  /* 64 on x86-64, 113 on aarch64 Linux, 53 on macOS arm64 */
 
 int tp_link_acc(const double *P, const double *th, const double *w, double u, double *acc)
 {

@@ -162,7 +162,8 @@ class ChainEngine:
     constants : ChainConstants
     n_links : int
     mantissa_bits : int
-        Of the extended precision (64 on x86-64; 53 where long double is double).
+        Of the extended precision (``LDBL_MANT_DIG``: 64 on x86-64, 113 on aarch64 Linux; 53 where
+        long double is double).
     """
 
     def __init__(self, constants: ChainConstants, library: ctypes.CDLL) -> None:
