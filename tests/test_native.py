@@ -196,7 +196,9 @@ def test_energy_is_kept_without_damping_and_input(extended, rng):
 def test_extended_precision_returns_closer_on_an_unstable_run(swing_up):
     m = swing_up
     engine = engine_for(m.robot)
-    assert engine is not None and engine.mantissa_bits > 53
+    assert engine is not None
+    if engine.mantissa_bits <= 53:
+        pytest.skip("long double is double on this platform")
     c, w = m.series.coefficients(m.p), m.series.omegas
     u = SeriesInput(w, -c * w ** 2, m.series.basis == "sine")
     miss = {}
