@@ -42,6 +42,7 @@ from tripend_pin import (
     TripendError,
     identification,
     info,
+    native,
     rig,
     rig_study,
     robustness,
@@ -107,8 +108,10 @@ from tripend_pin.design.transition_table import hold, tour, transitions
 from tripend_pin.design.transitions import mirror_symmetric, transition
 from tripend_pin.estimation import EKF, LinearKF
 from tripend_pin.export import ControllerExport, chain_constants, controller_export
+from tripend_pin.native.batch import momentum_regressors
 from tripend_pin.sensors import DirtyDerivative, SensorChannel, Sensors
 from tripend_pin.simulate import simulate
+from tripend_pin.simulate_step import compiled_plant
 from tripend_pin.transitions_catalog import catalog, closed_loop_error, run_tour, stabilized_run
 
 Z3 = [0.0, 0.0, 0.0]
@@ -293,6 +296,10 @@ ROBOT_ENTRY_POINTS = {
     "tripend_pin.cli.common.sequence_durations": (
         "robot", lambda bad, c: sequence_durations(bad, SimpleNamespace(durations=None))),
     "tripend_pin.export.chain.chain_constants": ("robot", lambda bad, c: chain_constants(bad)),
+    "tripend_pin.native.closed_form.chain_constants": ("robot", lambda bad, c: native.chain_constants(bad)),
+    "tripend_pin.native.engine.engine_for": ("robot", lambda bad, c: native.engine_for(bad)),
+    "tripend_pin.native.batch.momentum_regressors": ("robot", lambda bad, c: momentum_regressors(bad, np.zeros(3))),
+    "tripend_pin.simulate_step.compiled_plant": ("plant", lambda bad, c: compiled_plant(bad, None)),
     "tripend_pin.export.tables.ControllerExport": (
         "robot", lambda bad, c: ControllerExport(bad, None, None, [], [], None, 1000.0, {})),
     "tripend_pin.comparison.read_run": ("robot", lambda bad, c: read_run(c.saved, bad)),

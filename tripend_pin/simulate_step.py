@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import ArgumentError, TripendError
 from .kernels import Kernels
-from .model import CartPendulum
+from .model import CartPendulum, check_robot
 from .native import PlantStep, engine_for
 from .sensors import SensorChannel
 from .simulation_result import SimulationEvent
@@ -199,7 +199,13 @@ def compiled_plant(plant: CartPendulum, run: RunPlan) -> PlantStep | None:
     Returns
     -------
     PlantStep or None
+
+    Raises
+    ------
+    ArgumentError
+        ``plant`` is not a CartPendulum.
     """
+    check_robot(plant, "plant")
     if run.continuous:
         return None
     engine = engine_for(plant)

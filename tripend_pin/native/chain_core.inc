@@ -111,7 +111,10 @@ static int SFX(link_acc)(const SFX(chain) *ch, const REAL *th, const REAL *w, RE
     REAL Mll[TP_MAXN][TP_MAXN], M0[TP_MAXN], b[TP_MAXN];
     int i, n = ch->n;
     SFX(chain_terms)(ch, th, w, Mll, M0, b);
-    if (SFX(chol)(n, Mll)) return -1;
+    if (SFX(chol)(n, Mll)) {  /* a non-finite state: NaN out, as Pinocchio gives */
+        for (i = 0; i < n; ++i) acc[i] = (REAL)NAN;
+        return -1;
+    }
     for (i = 0; i < n; ++i) acc[i] = -(M0[i] * u + b[i]);
     SFX(chol_solve)(n, Mll, acc);
     return 0;
@@ -125,7 +128,13 @@ static int SFX(link_jac)(const SFX(chain) *ch, const REAL *th, const REAL *w, RE
     REAL sn[TP_MAXN], cs[TP_MAXN], rel[TP_MAXN], ds[TP_MAXN];
     int i, j, n = ch->n;
     SFX(chain_terms)(ch, th, w, Mll, M0, b);
-    if (SFX(chol)(n, Mll)) return -1;
+    if (SFX(chol)(n, Mll)) {  /* a non-finite state: NaN out, as Pinocchio gives */
+        for (i = 0; i < n; ++i) {
+            acc[i] = du[i] = (REAL)NAN;
+            for (j = 0; j < 2 * n; ++j) J[i * 2 * n + j] = (REAL)NAN;
+        }
+        return -1;
+    }
     for (i = 0; i < n; ++i) acc[i] = -(M0[i] * u + b[i]);
     SFX(chol_solve)(n, Mll, acc);
     for (i = 0; i < n; ++i) {
@@ -189,7 +198,10 @@ static int SFX(forward_force)(const SFX(chain) *ch, const REAL *x, REAL F, REAL 
     const REAL *th = x + 1, *w = x + n + 2;
     REAL v0 = x[n + 1], b0 = ch->d0 * v0, m_eff = ch->m_total, rhs;
     SFX(chain_terms)(ch, th, w, Mll, M0, b);
-    if (SFX(chol)(n, Mll)) return -1;
+    if (SFX(chol)(n, Mll)) {  /* a non-finite state: NaN out, as Pinocchio gives */
+        for (i = 0; i <= n; ++i) a[i] = (REAL)NAN;
+        return -1;
+    }
     for (i = 0; i < n; ++i) {
         REAL wi = w[i];
         b0 += ch->k[i] * SIN(th[i]) * wi * wi;

@@ -135,7 +135,7 @@ int tp_integrate(const double *P, int K, const double *omega, const double *amp,
 int tp_link_batch(const double *P, int m, const double *Y, const double *U, double *acc, double *J, double *du)
 {
     chain_d ch;
-    int r, n;
+    int r, n, first = 0;
     if (chain_load_d(P, &ch)) return -4;
     n = ch.n;
     for (r = 0; r < m; ++r) {
@@ -143,8 +143,8 @@ int tp_link_batch(const double *P, int m, const double *Y, const double *U, doub
         int status = J ? link_jac_d(&ch, y, y + n, U[r], acc + (size_t)r * n, J + (size_t)r * n * 2 * n,
                                     du + (size_t)r * n)
                        : link_acc_d(&ch, y, y + n, U[r], acc + (size_t)r * n);
-        if (status) return -(r + 1);
+        if (status && !first) first = -(r + 1);  /* that row is NaN; the others are computed */
     }
-    return 0;
+    return first;
 }
 #include "plant.inc"

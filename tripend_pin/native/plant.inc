@@ -226,7 +226,7 @@ static void bem_equations_d(const chain_d *ch, int level, const double *y, const
                             double w, double *F, double *J)
 {
     double Mll[TP_MAXN][TP_MAXN], M0[TP_MAXN], b[TP_MAXN], th[TP_MAXN], wl[TP_MAXN], sn[TP_MAXN], cs[TP_MAXN];
-    double a[TP_MAXQ], v0, tau = y[level];
+    double a[TP_MAXQ] = {0.0}, v0, tau = y[level];
     int n = ch->n, nq = n + 1, i, j;
     for (j = 0; j < nq; ++j) a[j] = j < level ? y[j] : (j == level ? w : 0.0);
     for (i = 0; i < n; ++i) {

@@ -247,8 +247,8 @@ def design(
         with np.errstate(all="ignore"):
             res = solve_bvp(prob.fun, prob.bc, t_mesh, y_mesh, p=p0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
                             tol=tol, max_nodes=max_nodes)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"solve_bvp failed: {exc}") from exc
+    except (np.linalg.LinAlgError, ValueError) as exc:  # a diverged iterate (NaN) stops scipy's Newton
+        raise DesignError(f"BVP for {name!r} did not converge: solve_bvp failed: {exc}") from exc
     t_bvp = time.perf_counter() - t_start
     p = np.asarray(res.p, float)
     bc_res = prob.bc(res.sol(0.0), res.sol(T), p)
