@@ -248,3 +248,16 @@ def test_collocation_terms_are_pinocchios(swing_up, rng):
     (dy, dp), (dyr, dpr) = native.fun_jac(t, y, m.p), pinocchio.fun_jac(t, y, m.p)
     assert np.max(np.abs(dy - dyr)) <= 1e-12 * np.max(np.abs(dyr))
     assert np.max(np.abs(dp - dpr)) <= 1e-12 * np.max(np.abs(dpr))
+
+
+def test_a_non_finite_state_gives_nan_as_pinocchio_does():
+    robot, engine = _engine(ROBOTS["adjusted"])
+    th, w = np.array([np.nan, 0.1, 0.2]), np.zeros(3)
+    assert np.all(np.isnan(robot.kernels().link_acceleration(th, w, 1.0)))
+    assert np.all(np.isnan(engine.link_acceleration(th, w, 1.0)))
+    J, acc, du = engine.link_jacobian(th, w, 1.0)
+    assert np.all(np.isnan(J)) and np.all(np.isnan(acc)) and np.all(np.isnan(du))
+    Y = np.array([[0.1, 0.2, 0.3, 0.0, 0.0, 0.0], [np.inf, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    acc_b, J_b, du_b = engine.link_batch(Y, np.array([1.0, 1.0]), True)
+    assert np.all(np.isfinite(acc_b[0])) and np.all(np.isnan(acc_b[1])) and np.all(np.isnan(J_b[1]))
+    assert np.allclose(acc_b[0], robot.kernels().link_acceleration(Y[0, :3], Y[0, 3:], 1.0), rtol=1e-12)
