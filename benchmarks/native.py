@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"case": name, "pinocchio_s": s, "native_s": f, "speed_up": s / f, "note": what})
         print(f"{name:44s} Pinocchio {s * 1e3:9.2f} ms   native {f * 1e3:8.3f} ms   {s / f:6.1f}x   {what}")
 
-    res = engine.integrate(native.input(m.p), (0.0, T), native.ya, "links", rtol=1e-12)
+    res = engine.integrate(m.series.acceleration_input(m.p), (0.0, T), native.ya, "links", rtol=1e-12)
     sol = solve_ivp(pinocchio.rhs(m.p), (0.0, T), pinocchio.ya, method="DOP853", rtol=1e-12, atol=1e-12)
     row("links, DOP853 rtol 1e-12", lambda: pinocchio.trajectory(0.0, T, pinocchio.ya, m.p),
         lambda: native.trajectory(0.0, T, native.ya, m.p),

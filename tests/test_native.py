@@ -127,12 +127,12 @@ def test_dop853_takes_scipys_steps_on_pinocchio(swing_up):
     T = m.duration
     for rtol in (1e-9, 1e-12):
         sol = solve_ivp(prob.rhs(m.p), (0.0, T), prob.ya, method="DOP853", rtol=rtol, atol=rtol)  # Pinocchio
-        res = prob.engine.integrate(prob.input(m.p), (0.0, T), prob.ya, "links", rtol=rtol)
+        res = prob.engine.integrate(m.series.acceleration_input(m.p), (0.0, T), prob.ya, "links", rtol=rtol)
         assert res.success and res.nfev == sol.nfev and res.nsteps == sol.t.size - 1
         # the swing-up's upright end amplifies the round-off of the two right-hand sides (about 1e5-fold)
         assert np.max(np.abs(res.y_end - sol.y[:, -1])) < 1e-6
         early = solve_ivp(prob.rhs(m.p), (0.0, 0.5), prob.ya, method="DOP853", rtol=rtol, atol=rtol)
-        mine = prob.engine.integrate(prob.input(m.p), (0.0, 0.5), prob.ya, "links", rtol=rtol)
+        mine = prob.engine.integrate(m.series.acceleration_input(m.p), (0.0, 0.5), prob.ya, "links", rtol=rtol)
         assert np.max(np.abs(mine.y_end - early.y[:, -1])) < 1e-12
 
 
@@ -140,8 +140,7 @@ def test_dense_output_matches_integrations_to_the_output_times(swing_up):
     m = swing_up
     robot, engine = m.robot, engine_for(m.robot)
     assert engine is not None
-    c, w = m.series.coefficients(m.p), m.series.omegas
-    u = SeriesInput(w, -c * w ** 2, m.series.basis == "sine")
+    u = m.series.acceleration_input(m.p)
     grid = np.linspace(0.0, 1.0, 11)
     dense = engine.integrate(u, (0.0, 1.0), m.x[0], "full", rtol=1e-13, t_eval=grid)
     assert dense.y.shape == (robot.nx, grid.size) and np.array_equal(dense.t, grid)
@@ -163,14 +162,14 @@ def test_variational_equations_against_differences_and_pinocchio(swing_up):
     for j in range(6):
         e = np.zeros(6)
         e[j] = h
-        yp = engine.integrate(prob.input(m.p), (0.0, t1), prob.ya + e, rtol=1e-13).y_end
-        ym = engine.integrate(prob.input(m.p), (0.0, t1), prob.ya - e, rtol=1e-13).y_end
+        yp = engine.integrate(m.series.acceleration_input(m.p), (0.0, t1), prob.ya + e, rtol=1e-13).y_end
+        ym = engine.integrate(m.series.acceleration_input(m.p), (0.0, t1), prob.ya - e, rtol=1e-13).y_end
         assert np.allclose(Phi[:, j], (yp - ym) / (2 * h), rtol=1e-5, atol=1e-6)
     for j in range(m.p.size):
         e = np.zeros(m.p.size)
         e[j] = h
-        yp = engine.integrate(prob.input(m.p + e), (0.0, t1), prob.ya, rtol=1e-13).y_end
-        ym = engine.integrate(prob.input(m.p - e), (0.0, t1), prob.ya, rtol=1e-13).y_end
+        yp = engine.integrate(m.series.acceleration_input(m.p + e), (0.0, t1), prob.ya, rtol=1e-13).y_end
+        ym = engine.integrate(m.series.acceleration_input(m.p - e), (0.0, t1), prob.ya, rtol=1e-13).y_end
         assert np.allclose(Psi[:, j], (yp - ym) / (2 * h), rtol=1e-5, atol=1e-6)
     prob.engine = None  # the Pinocchio path: scipy's DOP853 on the ABA derivatives
     y1r, Phir, Psir = prob.flow(0.0, t1, prob.ya, m.p)
@@ -199,8 +198,7 @@ def test_extended_precision_returns_closer_on_an_unstable_run(swing_up):
     assert engine is not None
     if engine.mantissa_bits <= 53:
         pytest.skip("long double is double on this platform")
-    c, w = m.series.coefficients(m.p), m.series.omegas
-    u = SeriesInput(w, -c * w ** 2, m.series.basis == "sine")
+    u = m.series.acceleration_input(m.p)
     miss = {}
     for extended, rtol in ((False, 1e-14), (True, 1e-17)):
         fwd = engine.integrate(u, (0.0, m.duration), m.x[0], "full", rtol=rtol, extended=extended)

@@ -12,7 +12,7 @@ from scipy.interpolate import CubicHermiteSpline
 from ..._validate import as_scalar, as_times, as_vector
 from ...errors import ArgumentError, ParameterError
 from ...model import CartPendulum, check_robot
-from ...native import SeriesInput, engine_for
+from ...native import engine_for
 from ...state import join_state
 from .series import CartSeries
 
@@ -456,9 +456,8 @@ class Maneuver:
         how = _method(method)
         engine = engine_for(self.robot) if how == "extended" else None
         if engine is not None:
-            c, w = self.series.coefficients(self.p), self.series.omegas
-            u = SeriesInput(w, -c * w ** 2, self.series.basis == "sine")
-            res = engine.integrate(u, (t0, t1), x0, "full", rtol=rtol, t_eval=t_eval, extended=True)
+            res = engine.integrate(self.series.acceleration_input(self.p), (t0, t1), x0, "full", rtol=rtol,
+                                   t_eval=t_eval, extended=True)
             return res.t, res.y.T
         if how == "extended":  # no compiled engine for this robot: the implicit check of the Pinocchio path
             how, rtol = "Radau", max(rtol, 1e-12)

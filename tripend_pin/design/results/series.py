@@ -26,6 +26,7 @@ import numpy as np
 
 from ..._validate import as_count, as_scalar, as_vector
 from ...errors import ArgumentError, ParameterError
+from ...native import SeriesInput
 
 __all__ = ["CartSeries", "BASES"]
 
@@ -168,6 +169,28 @@ class CartSeries:
         """
         w2 = -self._w ** 2
         return self._w, w2 * self.coefficients(p), w2[:, None] * self._Cj, self.basis == "sine"
+
+    def acceleration_input(self, p: np.ndarray, sensitivities: bool = False) -> SeriesInput:
+        """The cart acceleration of ``p`` as the compiled engine's input (:meth:`acceleration_kernel`).
+
+        Parameters
+        ----------
+        p : array_like, shape (n_params,)
+            Free coefficients [m].
+        sensitivities : bool, optional
+            Include ``d amp / d p`` (for the variational equations).
+
+        Returns
+        -------
+        SeriesInput
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            Bad ``p``.
+        """
+        w, a, G, sine = self.acceleration_kernel(p)
+        return SeriesInput(w, a, sine, G if sensitivities else None)
 
     def _basis(self, t: np.ndarray, order: int) -> np.ndarray:
         """Basis function derivatives of ``order`` at times t: shape (len(t), K)."""

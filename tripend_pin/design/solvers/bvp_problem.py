@@ -21,7 +21,7 @@ from ..._validate import as_count, positive
 from ...errors import DesignError
 from ...kernels import Kernels
 from ...model import CartPendulum, check_robot
-from ...native import SeriesInput, engine_for
+from ...native import engine_for
 from ..results.series import CartSeries
 
 __all__ = ["BVPOptions", "BVPProblem"]
@@ -247,23 +247,6 @@ class BVPProblem:
 
         return f
 
-    def input(self, p: np.ndarray, sensitivities: bool = False) -> SeriesInput:
-        """The cart acceleration of ``p`` for the compiled engine.
-
-        Parameters
-        ----------
-        p : ndarray, shape (k,)
-            Free series parameters.
-        sensitivities : bool, optional
-            Include ``d amp / d p`` (for the variational equations).
-
-        Returns
-        -------
-        SeriesInput
-        """
-        w, a, G, sine = self.series.acceleration_kernel(p)
-        return SeriesInput(w, a, sine, G if sensitivities else None)
-
     def trajectory(self, t0: float, t1: float, y0: np.ndarray, p: np.ndarray, rtol: float = 1e-12,
                    t_eval: np.ndarray | None = None, blowup: float = 0.0) -> tuple[np.ndarray, bool]:
         """Link states from ``y0`` at ``t0`` towards ``t1`` (DOP853, rtol = atol).
@@ -292,8 +275,8 @@ class BVPProblem:
             The integration reached ``t1``.
         """
         if self.engine is not None:
-            res = self.engine.integrate(self.input(p), (t0, t1), y0, "links", rtol=rtol, t_eval=t_eval,
-                                        blowup=blowup)
+            res = self.engine.integrate(self.series.acceleration_input(p), (t0, t1), y0, "links", rtol=rtol,
+                                        t_eval=t_eval, blowup=blowup)
             return (res.y if t_eval is not None else res.y_end[:, None]), res.success
         events = None
         if blowup > 0:
@@ -343,7 +326,7 @@ class BVPProblem:
         W0[:, :N] = np.eye(N)
         z0 = np.concatenate([y0, W0.ravel()])
         if self.engine is not None:
-            res = self.engine.integrate(self.input(p, True), (t0, t1), z0, "variational", rtol=rtol)
+            res = self.engine.integrate(self.series.acceleration_input(p, True), (t0, t1), z0, "variational", rtol=rtol)
             ok, message, z = res.success, res.message, res.y_end
         else:
             sol = solve_ivp(self._augmented(p), (t0, t1), z0, method="DOP853", rtol=rtol, atol=rtol)
