@@ -259,3 +259,18 @@ def test_a_non_finite_state_gives_nan_as_pinocchio_does():
     acc_b, J_b, du_b = engine.link_batch(Y, np.array([1.0, 1.0]), True)
     assert np.all(np.isfinite(acc_b[0])) and np.all(np.isnan(acc_b[1])) and np.all(np.isnan(J_b[1]))
     assert np.allclose(acc_b[0], robot.kernels().link_acceleration(Y[0, :3], Y[0, 3:], 1.0), rtol=1e-12)
+
+
+def test_a_robot_the_closed_form_does_not_reproduce_gets_no_engine(monkeypatch):
+    from tripend_pin.errors import ExportError, RepresentationError
+    from tripend_pin.export import chain_constants as export_constants
+    from tripend_pin.native import chain_constants
+
+    robot = CartPendulum.default()
+    pinocchio = robot.cart_force
+    monkeypatch.setattr(robot, "cart_force", lambda x, u: pinocchio(x, u) * 1.01)  # a model 1 % off the closed form
+    with pytest.raises(RepresentationError, match="not the planar chain's closed form"):
+        chain_constants(robot)
+    with pytest.raises(ExportError, match="not the planar chain's closed form"):
+        export_constants(robot)
+    assert engine_for(robot) is None

@@ -42,4 +42,4 @@ def chain_constants(robot: CartPendulum, probes: int = 16, seed: int = 0) -> Cha
     try:
         return _closed_form_constants(robot, probes, seed)
     except RepresentationError as exc:
-        raise ExportError(str(exc).replace("compiled code", "generated code")) from exc
+        raise ExportError(str(exc)) from exc

@@ -176,8 +176,9 @@ def chain_constants(robot: CartPendulum, probes: int = 16, seed: int = 0) -> Cha
         u = float(rng.uniform(-20.0, 20.0))
         ref, mine = robot.cart_force(x, u), c.cart_force(x, u)
         if abs(mine - ref) > REPRESENTATION_TOL * max(1.0, abs(ref)):
-            raise RepresentationError(f"the robot's model is not the planar chain's closed form that compiled code "
-                              f"evaluates: cart force {ref:.12g} N (Pinocchio) against {mine:.12g} N at x = "
-                              f"{np.round(x, 4).tolist()}, u = {u:.4g}; the closed form covers chains described by "
-                              f"Parameters (l, a, m, J, d, c, m0, d0, c0, g) only")
+            raise RepresentationError(f"the robot's model is not the planar chain's closed form that compiled and "
+                                      f"generated code evaluate: cart force {ref:.12g} N (Pinocchio) against "
+                                      f"{mine:.12g} N at x = "
+                                      f"{np.round(x, 4).tolist()}, u = {u:.4g}; the closed form covers chains "
+                                      f"described by Parameters (l, a, m, J, d, c, m0, d0, c0, g) only")
     return c

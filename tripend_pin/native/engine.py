@@ -161,6 +161,10 @@ class ChainEngine:
     ----------
     constants : ChainConstants
     n_links : int
+    packed : ndarray, shape (6 + 4 n + n^2,)
+        The constants as the compiled functions read them (:meth:`ChainConstants.vector`;
+        read-only, its address fixed for the engine's life: the compiled pieces of
+        :mod:`tripend_pin.native.plant` pass it too).
     mantissa_bits : int
         Of the extended precision (``LDBL_MANT_DIG``: 64 on x86-64, 113 on aarch64 Linux; 53 where
         long double is double).
@@ -169,7 +173,9 @@ class ChainEngine:
     def __init__(self, constants: ChainConstants, library: ctypes.CDLL) -> None:
         self.constants = constants
         self.n_links = constants.n_links
-        self._P = np.ascontiguousarray(constants.vector())
+        self.packed = np.ascontiguousarray(constants.vector())
+        self.packed.flags.writeable = False
+        self._Pa = self.packed.ctypes.data  # its address, read once
         self._lib = library
         vp, d, i = ctypes.c_void_p, ctypes.c_double, ctypes.c_int
         self._acc = library.tp_link_acc
@@ -208,7 +214,7 @@ class ChainEngine:
         """
         th, w = np.ascontiguousarray(eta, float), np.ascontiguousarray(eta_dot, float)
         out = np.empty(self.n_links)
-        self._acc(self._P.ctypes.data, th.ctypes.data, w.ctypes.data, float(u), out.ctypes.data)
+        self._acc(self._Pa, th.ctypes.data, w.ctypes.data, float(u), out.ctypes.data)
         return out
 
     def link_jacobian(self, eta: np.ndarray, eta_dot: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray,
@@ -234,7 +240,7 @@ class ChainEngine:
         n = self.n_links
         th, w = np.ascontiguousarray(eta, float), np.ascontiguousarray(eta_dot, float)
         J, acc, du = np.empty((n, 2 * n)), np.empty(n), np.empty(n)
-        self._jac(self._P.ctypes.data, th.ctypes.data, w.ctypes.data, float(u), acc.ctypes.data, J.ctypes.data,
+        self._jac(self._Pa, th.ctypes.data, w.ctypes.data, float(u), acc.ctypes.data, J.ctypes.data,
                   du.ctypes.data)
         return J, acc, du
 
@@ -263,10 +269,10 @@ class ChainEngine:
         m = UU.size
         acc = np.empty((m, n))
         if not jacobians:
-            self._batch(self._P.ctypes.data, m, YY.ctypes.data, UU.ctypes.data, acc.ctypes.data, None, None)
+            self._batch(self._Pa, m, YY.ctypes.data, UU.ctypes.data, acc.ctypes.data, None, None)
             return (acc,)
         J, du = np.empty((m, n, 2 * n)), np.empty((m, n))
-        self._batch(self._P.ctypes.data, m, YY.ctypes.data, UU.ctypes.data, acc.ctypes.data, J.ctypes.data,
+        self._batch(self._Pa, m, YY.ctypes.data, UU.ctypes.data, acc.ctypes.data, J.ctypes.data,
                     du.ctypes.data)
         return acc, J, du
 
@@ -287,7 +293,7 @@ class ChainEngine:
         """
         xx = np.ascontiguousarray(x, float)
         out = np.empty(self.n_links + 1)
-        self._fwd(self._P.ctypes.data, xx.ctypes.data, float(force), out.ctypes.data)
+        self._fwd(self._Pa, xx.ctypes.data, float(force), out.ctypes.data)
         return out
 
     def cart_force(self, x: np.ndarray, u: float) -> float:
@@ -306,7 +312,7 @@ class ChainEngine:
         """
         xx = np.ascontiguousarray(x, float)
         out = ctypes.c_double()
-        self._force(self._P.ctypes.data, xx.ctypes.data, float(u), ctypes.byref(out))
+        self._force(self._Pa, xx.ctypes.data, float(u), ctypes.byref(out))
         return float(out.value)
 
     # ---- integration (checked entry)
@@ -390,7 +396,7 @@ class ChainEngine:
         end = np.empty(ny)
         stats = (ctypes.c_long * 4)()
         G = series.G if mode == "variational" else None
-        status = self._int(self._P.ctypes.data, series.omega.size, series.omega.ctypes.data, series.amp.ctypes.data,
+        status = self._int(self._Pa, series.omega.size, series.omega.ctypes.data, series.amp.ctypes.data,
                            int(series.sine), k, _ptr(G), MODES[mode], int(bool(extended)), t0, t1, y.ctypes.data, rt,
                            at, _ptr(te), m, Y.ctypes.data, end.ctypes.data, float(blowup), stats)
         got = int(stats[3])

@@ -65,8 +65,8 @@ def _rebuilt(cls: type, args: tuple[Any, ...], needs_engine: bool = True) -> Any
 
 
 def _constants(engine: ChainEngine) -> np.ndarray:
-    """The engine's packed constants (a private copy whose address stays valid)."""
-    return np.ascontiguousarray(engine.constants.vector(), dtype=float)
+    """The engine's packed constants (kept by the caller, so that their address stays valid)."""
+    return engine.packed
 
 
 class PlantStep:
